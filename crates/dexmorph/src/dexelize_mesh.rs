@@ -1,0 +1,508 @@
+//! Exact dexelization of a triangle mesh along the rays of a frame.
+//!
+//! Every vertex is projected once into frame coordinates (ray `(i, j)` at `(i, j)`), so the
+//! triangles around an edge or a vertex see identical coordinates. A ray covers a triangle
+//! when its centre, perturbed by `(eps, eps^2)`, lies inside the projected triangle; with exact
+//! `orient2d` (Shewchuk's adaptive predicate, `robust` crate) the perturbation reduces to a
+//! tie rule on the edge direction that is antisymmetric under reversing the edge. Hence every
+//! ray counts each layer of a closed surface exactly once, whatever edges and vertices it
+//! passes through, and triangles of zero projected area cover nothing.
+//!
+//! A covered triangle adds a fragment with `+1` (front face, the ray enters) or `-1` (back
+//! face). Per ray, fragments are sorted by depth, entries first at equal depth, and the solid
+//! is where the running count (the winding number) is positive: overlapping shells union and
+//! touching intervals merge. A ray whose count goes below zero or does not end at zero is
+//! *unbalanced*: its intervals are dropped and counted.
+//!
+//! Work is split into bands of rows; each band bins, rasterizes and resolves its own rays, so
+//! threads share nothing but the read-only projected mesh.
+
+use rayon::prelude::*;
+use robust::{orient2d, Coord};
+
+use crate::dexel_grid::{assemble, DexelGrid};
+use crate::error::{Error, Result};
+use crate::frame::Frame;
+#[cfg(test)]
+use crate::geometry::Aabb;
+use crate::mesh::Mesh;
+use crate::progress::Progress;
+
+/// Options of [`dexelize`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DexelizeOptions {
+    /// Go on when rays end unbalanced, dropping their intervals, instead of failing with
+    /// [`Error::Unbalanced`].
+    pub allow_unbalanced: bool,
+}
+
+/// The result of [`dexelize`]: the grid and what had to be left out of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dexelization {
+    /// The intervals inside the solid, per ray.
+    pub grid: DexelGrid,
+    /// Rays whose winding count went negative or did not return to zero; their intervals were dropped.
+    pub unbalanced_rays: u64,
+    /// Triangles reaching outside the frame's cells: the part outside was not sampled.
+    pub clipped_triangles: u64,
+}
+
+#[derive(Clone, Copy)]
+struct Fragment {
+    ray: u32,
+    depth: f32,
+    sign: i8,
+}
+
+/// A projected vertex: `x, y` in ray units, `z` the depth.
+type Projected = [f64; 3];
+
+/// Samples `mesh` along every ray of `frame` (see the module documentation).
+///
+/// Fails with [`Error::Unbalanced`] when a ray ends unbalanced, unless
+/// `options.allow_unbalanced`; with [`Error::Cancelled`] when `progress` is cancelled.
+pub fn dexelize(
+    mesh: &Mesh,
+    frame: &Frame,
+    options: &DexelizeOptions,
+    progress: &Progress,
+) -> Result<Dexelization> {
+    let (nu, nw) = (frame.nu(), frame.nw());
+    let projected: Vec<Projected> = mesh
+        .vertices()
+        .par_iter()
+        .map(|&p| {
+            let (x, y, z) = frame.to_local(p);
+            [x, y, z]
+        })
+        .collect();
+
+    let (xmax, ymax) = (nu as f64 - 0.5, nw as f64 - 0.5);
+    let outside = |p: &Projected| p[0] < -0.5 || p[0] > xmax || p[1] < -0.5 || p[1] > ymax;
+    let clipped_triangles = mesh
+        .triangles()
+        .par_iter()
+        .filter(|t| t.iter().any(|&v| outside(&projected[v as usize])))
+        .count() as u64;
+
+    let rows_per_band = band_height(nw);
+    let bands = nw.div_ceil(rows_per_band);
+    let binned = bin_triangles(mesh, &projected, nw, rows_per_band, bands);
+    let domain = depth_domain(&projected);
+
+    progress.start("dexelize", nw as u64);
+    let results: Vec<Result<(Vec<u32>, Vec<f32>, u64)>> = (0..bands)
+        .into_par_iter()
+        .map(|b| {
+            progress.check()?;
+            let rows = b * rows_per_band..((b + 1) * rows_per_band).min(nw);
+            let tris = &binned.triangles[binned.starts[b]..binned.starts[b + 1]];
+            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu);
+            progress.advance("dexelize", rows.len() as u64)?;
+            Ok(band)
+        })
+        .collect();
+
+    let mut unbalanced_rays = 0;
+    let mut chunks = Vec::with_capacity(bands);
+    for r in results {
+        let (counts, depths, bad) = r?;
+        unbalanced_rays += bad;
+        chunks.push((counts, depths));
+    }
+    if unbalanced_rays > 0 && !options.allow_unbalanced {
+        return Err(Error::Unbalanced { rays: unbalanced_rays });
+    }
+    let grid = assemble(*frame, domain, chunks)?;
+    Ok(Dexelization { grid, unbalanced_rays, clipped_triangles })
+}
+
+/// Rows per band: enough bands to balance the threads, few enough to keep per-band setup cheap.
+fn band_height(nw: usize) -> usize {
+    let threads = rayon::current_num_threads().max(1);
+    (nw / (8 * threads)).clamp(4, 64)
+}
+
+/// The depth range of the vertices, widened to the enclosing `f32` values.
+fn depth_domain(projected: &[Projected]) -> [f32; 2] {
+    let (lo, hi) = projected
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[2]), hi.max(p[2])));
+    let (mut a, mut b) = (lo as f32, hi as f32);
+    if f64::from(a) > lo {
+        a = a.next_down();
+    }
+    if f64::from(b) < hi {
+        b = b.next_up();
+    }
+    [a, b]
+}
+
+/// Triangle indices listed per band of rows they may cover, as one CSR array.
+struct Binned {
+    starts: Vec<usize>,
+    triangles: Vec<u32>,
+}
+
+/// The rows `[first, last]` whose ray centres may lie in the projected triangle, clamped to
+/// the frame; `None` if no row can.
+fn row_span(p: [&Projected; 3], nw: usize) -> Option<(usize, usize)> {
+    let lo = p.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min).ceil().max(0.0);
+    let hi = p.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max).floor().min(nw as f64 - 1.0);
+    (lo <= hi).then_some((lo as usize, hi as usize))
+}
+
+fn bin_triangles(
+    mesh: &Mesh,
+    projected: &[Projected],
+    nw: usize,
+    rows_per_band: usize,
+    bands: usize,
+) -> Binned {
+    let spans: Vec<Option<(usize, usize)>> = mesh
+        .triangles()
+        .par_iter()
+        .map(|t| row_span(t.map(|v| &projected[v as usize]), nw))
+        .collect();
+    let mut starts = vec![0usize; bands + 1];
+    for &(a, b) in spans.iter().flatten() {
+        for band in a / rows_per_band..=b / rows_per_band {
+            starts[band + 1] += 1;
+        }
+    }
+    for b in 0..bands {
+        starts[b + 1] += starts[b];
+    }
+    let mut fill = starts.clone();
+    let mut triangles = vec![0u32; starts[bands]];
+    for (t, span) in spans.iter().enumerate() {
+        if let Some((a, b)) = *span {
+            for band in a / rows_per_band..=b / rows_per_band {
+                triangles[fill[band]] = t as u32;
+                fill[band] += 1;
+            }
+        }
+    }
+    Binned { starts, triangles }
+}
+
+/// Whether the ray centre `pt`, perturbed by `(eps, eps^2)`, lies strictly left of `p -> q`.
+fn left_of(p: Coord<f64>, q: Coord<f64>, pt: Coord<f64>) -> bool {
+    let o = orient2d(p, q, pt);
+    if o != 0.0 {
+        o > 0.0
+    } else {
+        // orient2d(p, q, pt + (eps, eps^2)) = -(q.y - p.y) eps + (q.x - p.x) eps^2.
+        q.y < p.y || (q.y == p.y && q.x > p.x)
+    }
+}
+
+/// Rasterizes the band's triangles on `rows` and resolves each ray of the band into intervals.
+/// Returns per-ray endpoint counts, the endpoints, and the number of unbalanced rays.
+fn rasterize_band(
+    mesh: &Mesh,
+    projected: &[Projected],
+    triangles: &[u32],
+    rows: std::ops::Range<usize>,
+    nu: usize,
+) -> (Vec<u32>, Vec<f32>, u64) {
+    let mut fragments = Vec::new();
+    for &t in triangles {
+        let tri = mesh.triangles()[t as usize].map(|v| projected[v as usize]);
+        rasterize_triangle(tri, &rows, nu, &mut fragments);
+    }
+    resolve_rays(fragments, rows.len() * nu)
+}
+
+fn rasterize_triangle(
+    tri: [Projected; 3],
+    rows: &std::ops::Range<usize>,
+    nu: usize,
+    out: &mut Vec<Fragment>,
+) {
+    let c = |p: &Projected| Coord { x: p[0], y: p[1] };
+    let o = orient2d(c(&tri[0]), c(&tri[1]), c(&tri[2]));
+    if o == 0.0 {
+        return;
+    }
+    // Positive projected orientation: the normal points along the ray, a back face.
+    let (sign, [a, b, cc]) = if o > 0.0 { (-1i8, tri) } else { (1i8, [tri[0], tri[2], tri[1]]) };
+    let edges = [(a, b), (b, cc), (cc, a)];
+    let xmin = a[0].min(b[0]).min(cc[0]).ceil().max(0.0);
+    let xmax = a[0].max(b[0]).max(cc[0]).floor().min(nu as f64 - 1.0);
+    let Some((ja, jb)) = row_span([&a, &b, &cc], rows.end) else { return };
+    let (ja, jb) = (ja.max(rows.start), jb);
+    if xmin > xmax || ja > jb {
+        return;
+    }
+    let (zlo, zhi) = (a[2].min(b[2]).min(cc[2]), a[2].max(b[2]).max(cc[2]));
+    let inside = |x: f64, y: f64| {
+        let pt = Coord { x, y };
+        edges.iter().all(|(p, q)| left_of(c(p), c(q), pt))
+    };
+    for j in ja..=jb {
+        let y = j as f64;
+        let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (p, q) in &edges {
+            if (p[1] <= y && y <= q[1]) || (q[1] <= y && y <= p[1]) {
+                let (x0, x1) = if p[1] == q[1] {
+                    (p[0].min(q[0]), p[0].max(q[0]))
+                } else {
+                    let x = p[0] + (y - p[1]) / (q[1] - p[1]) * (q[0] - p[0]);
+                    (x, x)
+                };
+                xl = xl.min(x0);
+                xr = xr.max(x1);
+            }
+        }
+        let lo = (xl.ceil() - 1.0).max(xmin);
+        let hi = (xr.floor() + 1.0).min(xmax);
+        if !(lo <= hi) {
+            continue;
+        }
+        let (mut l, mut r) = (lo as usize, hi as usize);
+        while l <= r && !inside(l as f64, y) {
+            l += 1;
+        }
+        if l > r {
+            continue;
+        }
+        while r > l && !inside(r as f64, y) {
+            r -= 1;
+        }
+        let row = ((j - rows.start) * nu) as u32;
+        for i in l..=r {
+            let depth = interpolate_depth(&a, &b, &cc, i as f64, y).clamp(zlo, zhi);
+            out.push(Fragment { ray: row + i as u32, depth: depth as f32, sign });
+        }
+    }
+}
+
+/// The depth of the triangle's plane at `(x, y)`, from barycentric weights taken as the areas
+/// of the sub-triangles around the point: accurate even for slivers nearly parallel to the ray.
+fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64) -> f64 {
+    let area = |p: &Projected, q: &Projected| (p[0] - x) * (q[1] - y) - (p[1] - y) * (q[0] - x);
+    let (wa, wb, wc) = (area(b, c).max(0.0), area(c, a).max(0.0), area(a, b).max(0.0));
+    let s = wa + wb + wc;
+    if s > 0.0 {
+        (wa * a[2] + wb * b[2] + wc * c[2]) / s
+    } else {
+        (a[2] + b[2] + c[2]) / 3.0
+    }
+}
+
+/// Groups fragments by ray (counting sort), orders each ray's fragments by depth with entries
+/// first, and keeps the stretches of positive winding.
+fn resolve_rays(mut fragments: Vec<Fragment>, rays: usize) -> (Vec<u32>, Vec<f32>, u64) {
+    let mut starts = vec![0u32; rays + 1];
+    for f in &fragments {
+        starts[f.ray as usize + 1] += 1;
+    }
+    for r in 0..rays {
+        starts[r + 1] += starts[r];
+    }
+    let mut sorted = vec![Fragment { ray: 0, depth: 0.0, sign: 0 }; fragments.len()];
+    let mut fill = starts.clone();
+    for f in fragments.drain(..) {
+        sorted[fill[f.ray as usize] as usize] = f;
+        fill[f.ray as usize] += 1;
+    }
+    drop(fragments);
+
+    let mut counts = Vec::with_capacity(rays);
+    let mut depths = Vec::with_capacity(sorted.len());
+    let mut unbalanced = 0;
+    for r in 0..rays {
+        let ray = &mut sorted[starts[r] as usize..starts[r + 1] as usize];
+        ray.sort_unstable_by(|p, q| p.depth.total_cmp(&q.depth).then(q.sign.cmp(&p.sign)));
+        let before = depths.len();
+        let (mut count, mut start, mut balanced) = (0i32, 0f32, true);
+        for f in ray.iter() {
+            let was = count;
+            count += i32::from(f.sign);
+            if count < 0 {
+                balanced = false;
+                break;
+            }
+            if was == 0 && count > 0 {
+                start = f.depth;
+            } else if was > 0 && count == 0 && f.depth > start {
+                depths.push(start);
+                depths.push(f.depth);
+            }
+        }
+        if !balanced || count != 0 {
+            depths.truncate(before);
+            unbalanced += 1;
+        }
+        counts.push((depths.len() - before) as u32);
+    }
+    (counts, depths, unbalanced)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame::Axis;
+    use crate::mesh::MeshBuffer;
+    use crate::mesh_topology::MeshInfo;
+    use crate::primitives::{cuboid, icosphere, merge};
+    use crate::stats::GridStats;
+
+    fn run(buffer: MeshBuffer, direction: [f64; 3], delta: f64) -> Result<Dexelization> {
+        let mesh = Mesh::new(buffer).unwrap();
+        let frame = Frame::covering(&mesh.bbox(), direction, delta, delta).unwrap();
+        dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new())
+    }
+
+    fn octahedron(c: [f64; 3], r: f64) -> MeshBuffer {
+        let vertices = vec![
+            [c[0] + r, c[1], c[2]],
+            [c[0] - r, c[1], c[2]],
+            [c[0], c[1] + r, c[2]],
+            [c[0], c[1] - r, c[2]],
+            [c[0], c[1], c[2] + r],
+            [c[0], c[1], c[2] - r],
+        ];
+        let triangles = vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ];
+        MeshBuffer { vertices, triangles }
+    }
+
+    #[test]
+    fn rays_through_edges_and_vertices_count_once() {
+        // Ray centres sit at odd multiples of 0.25: every box edge and vertex lies on rays.
+        let d = run(cuboid([0.25, 0.25, 0.0], [1.25, 1.25, 1.0]), Axis::Z.unit(), 0.5).unwrap();
+        assert_eq!(d.unbalanced_rays, 0);
+        let s = GridStats::of(&d.grid);
+        assert_eq!(s.intervals, 4);
+        assert_eq!(s.volume, 1.0);
+        for axis in [Axis::X, Axis::Y] {
+            let d = run(cuboid([0.25, 0.25, 0.25], [1.25, 1.25, 1.25]), axis.unit(), 0.5).unwrap();
+            assert_eq!(GridStats::of(&d.grid).volume, 1.0);
+        }
+    }
+
+    #[test]
+    fn octahedra_with_vertices_on_rays_stay_balanced() {
+        // Apexes, equatorial vertices and edges exactly on ray centres, in every axis frame.
+        // Along each axis the octahedron's chord through (a, b) is 2 max(0, r - |a| - |b|).
+        for k in 0..8 {
+            let c = [0.25 + 0.5 * f64::from(k), 0.75, 0.25 * f64::from(k)];
+            let r = 0.5 * f64::from(k + 1);
+            for axis in [Axis::X, Axis::Y, Axis::Z] {
+                let d = run(octahedron(c, r), axis.unit(), 0.25).unwrap();
+                assert_eq!(d.unbalanced_rays, 0);
+                let f = d.grid.frame();
+                for r_ in 0..f.rays() {
+                    let p = f.point(r_ % f.nu(), r_ / f.nu(), 0.0);
+                    let (du, dw) = (
+                        crate::geometry::dot(crate::geometry::sub(p, c), f.u()),
+                        crate::geometry::dot(crate::geometry::sub(p, c), f.w()),
+                    );
+                    let chord = 2.0 * (r - du.abs() - dw.abs()).max(0.0);
+                    let ray = d.grid.ray(r_);
+                    let length: f64 = ray.chunks_exact(2).map(|p| f64::from(p[1] - p[0])).sum();
+                    assert!((length - chord).abs() < 1e-5, "ray {r_}: {length} vs {chord}");
+                    assert!(ray.len() <= 2);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn oblique_directions_are_balanced_and_accurate() {
+        let sphere = icosphere([0.3, -0.2, 0.1], 1.0, 4);
+        let exact = MeshInfo::of(&Mesh::new(sphere.clone()).unwrap()).volume.unwrap();
+        let dirs = [[0.3, 0.5, 0.8], [-1.0, 2.0, 0.5], [1.0, 1.0, 1.0], [0.0, -0.6, 0.8]];
+        for dir in dirs {
+            let d = run(sphere.clone(), dir, 0.01).unwrap();
+            assert_eq!(d.unbalanced_rays, 0);
+            assert_eq!(d.clipped_triangles, 0);
+            let v = GridStats::of(&d.grid).volume;
+            assert!((v - exact).abs() / exact < 2e-4, "{dir:?}: {v} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn overlapping_shells_union_and_inner_shells_hollow() {
+        let a = cuboid([0.0; 3], [2.0, 1.0, 1.0]);
+        let b = cuboid([1.0, 0.0, 0.0], [3.0, 1.0, 1.0]);
+        let d = run(merge(&[a, b]), Axis::X.unit(), 0.25).unwrap();
+        assert_eq!(GridStats::of(&d.grid).volume, 3.0);
+        assert_eq!(d.grid.intervals(), 16);
+
+        let outer = cuboid([0.0; 3], [4.0, 4.0, 4.0]);
+        let mut inner = cuboid([1.0; 3], [3.0, 3.0, 3.0]);
+        inner.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+        let d = run(merge(&[outer, inner]), Axis::Z.unit(), 0.5).unwrap();
+        assert_eq!(GridStats::of(&d.grid).volume, 64.0 - 8.0);
+        assert_eq!(
+            d.grid.ray(4 * d.grid.frame().nu() + 4).len(),
+            4,
+            "a ray through the hole has two intervals"
+        );
+    }
+
+    #[test]
+    fn touching_solids_merge_into_one_interval() {
+        let d = run(
+            merge(&[cuboid([0.0; 3], [1.0; 3]), cuboid([0.0, 0.0, 1.0], [1.0, 1.0, 2.0])]),
+            Axis::Z.unit(),
+            0.25,
+        )
+        .unwrap();
+        assert!(d.grid.depths().chunks_exact(2).all(|p| p[1] - p[0] == 2.0));
+        assert_eq!(d.grid.intervals(), 16);
+    }
+
+    #[test]
+    fn open_and_inverted_meshes_are_unbalanced() {
+        let mut open = icosphere([0.0; 3], 1.0, 2);
+        open.triangles.remove(7);
+        let err = run(open.clone(), [0.2, 0.3, 1.0], 0.05).unwrap_err();
+        let Error::Unbalanced { rays } = err else { panic!("{err:?}") };
+        assert!(rays > 0);
+        let mesh = Mesh::new(open).unwrap();
+        let frame = Frame::covering(&mesh.bbox(), [0.2, 0.3, 1.0], 0.05, 0.0).unwrap();
+        let opts = DexelizeOptions { allow_unbalanced: true };
+        let d = dexelize(&mesh, &frame, &opts, &Progress::new()).unwrap();
+        assert_eq!(d.unbalanced_rays, rays);
+        assert!(d.grid.intervals() > 1000);
+
+        let mut inverted = cuboid([0.0; 3], [1.0; 3]);
+        inverted.triangles.iter_mut().for_each(|t| t.swap(0, 1));
+        assert_eq!(
+            run(inverted, Axis::Z.unit(), 0.25).unwrap_err(),
+            Error::Unbalanced { rays: 16 }
+        );
+    }
+
+    #[test]
+    fn clipped_geometry_is_counted() {
+        let mesh = Mesh::new(cuboid([0.0; 3], [2.0; 3])).unwrap();
+        let small = Aabb { min: [0.0; 3], max: [1.0; 3] };
+        let frame = Frame::axis_covering(&small, Axis::Z, 0.25, 0.0).unwrap();
+        let d = dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap();
+        assert!(d.clipped_triangles > 0);
+        assert_eq!(GridStats::of(&d.grid).volume, 2.0);
+    }
+
+    #[test]
+    fn cancellation_stops_the_work() {
+        let mesh = Mesh::new(icosphere([0.0; 3], 1.0, 3)).unwrap();
+        let frame = Frame::axis_covering(&mesh.bbox(), Axis::Z, 0.01, 0.0).unwrap();
+        let progress = Progress::new();
+        progress.cancel();
+        let r = dexelize(&mesh, &frame, &DexelizeOptions::default(), &progress);
+        assert_eq!(r.unwrap_err(), Error::Cancelled);
+    }
+}

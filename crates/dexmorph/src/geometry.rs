@@ -1,0 +1,79 @@
+//! Small vector helpers and the axis-aligned bounding box.
+
+/// A point or vector in 3D.
+pub type Vec3 = [f64; 3];
+
+pub(crate) fn dot(a: Vec3, b: Vec3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+pub(crate) fn sub(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+pub(crate) fn norm(a: Vec3) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// An axis-aligned bounding box `[min, max]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    /// Smallest coordinates.
+    pub min: Vec3,
+    /// Largest coordinates.
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// The empty box: growing it by a point gives that point.
+    pub fn empty() -> Self {
+        Self { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] }
+    }
+
+    /// Whether no point was added.
+    pub fn is_empty(&self) -> bool {
+        (0..3).any(|k| self.min[k] > self.max[k])
+    }
+
+    /// Grows the box to contain `p`.
+    pub fn add(&mut self, p: Vec3) {
+        for k in 0..3 {
+            self.min[k] = self.min[k].min(p[k]);
+            self.max[k] = self.max[k].max(p[k]);
+        }
+    }
+
+    /// The smallest box containing both.
+    pub fn union(&self, other: &Aabb) -> Aabb {
+        let mut b = *self;
+        b.add(other.min);
+        b.add(other.max);
+        b
+    }
+
+    /// Side lengths.
+    pub fn extent(&self) -> Vec3 {
+        sub(self.max, self.min)
+    }
+
+    /// The eight corners.
+    pub fn corners(&self) -> [Vec3; 8] {
+        let (a, b) = (self.min, self.max);
+        std::array::from_fn(|c| {
+            [
+                if c & 1 == 0 { a[0] } else { b[0] },
+                if c & 2 == 0 { a[1] } else { b[1] },
+                if c & 4 == 0 { a[2] } else { b[2] },
+            ]
+        })
+    }
+
+    /// `[[xmin, ymin, zmin], [xmax, ymax, zmax]]`, the layout of the `bbox` stats key.
+    pub fn to_array(&self) -> [[f64; 3]; 2] {
+        [self.min, self.max]
+    }
+}

@@ -1,0 +1,34 @@
+//! # dexmorph
+//!
+//! Offsetting solids for fabrication on ray representations (dexels).
+//!
+//! The pipeline: a [`MeshBuffer`] (plain arrays from a file reader or a binding) is validated
+//! into a [`Mesh`]; [`dexelize`] samples it along the rays of a [`Frame`] into a [`DexelGrid`]
+//! (per ray, the sorted intervals inside the solid); [`segment_morphology`] dilates and erodes
+//! those intervals by a segment along the ray direction (Algorithm 1 of Martinez et al. 2015);
+//! [`ray_set_ops`] combines grids of one frame ray by ray.
+//!
+//! No file formats live here: see the `dexmorph-io` crate.
+
+pub mod dexel_grid;
+pub mod dexelize_mesh;
+pub mod error;
+pub mod frame;
+pub mod geometry;
+pub mod mesh;
+pub mod mesh_topology;
+pub mod primitives;
+pub mod progress;
+pub mod ray_set_ops;
+pub mod segment_morphology;
+pub mod stats;
+
+pub use dexel_grid::DexelGrid;
+pub use dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
+pub use error::{Error, Result};
+pub use frame::{Axis, Frame};
+pub use geometry::{Aabb, Vec3};
+pub use mesh::{Mesh, MeshBuffer};
+pub use mesh_topology::MeshInfo;
+pub use progress::Progress;
+pub use stats::GridStats;
