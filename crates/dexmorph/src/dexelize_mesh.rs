@@ -11,8 +11,11 @@
 //! A covered triangle adds a fragment with `+1` (front face, the ray enters) or `-1` (back
 //! face). Per ray, fragments are sorted by depth, entries first at equal depth, and the solid
 //! is where the running count (the winding number) is positive: overlapping shells union and
-//! touching intervals merge. A ray whose count goes below zero or does not end at zero is
-//! *unbalanced*: its intervals are dropped and counted.
+//! touching intervals merge. A ray whose count does not end at zero is *unbalanced* (the
+//! surface is open or inconsistently oriented along it): its intervals are dropped and
+//! counted. A ray whose count dips below zero crosses an inside-out region (an inverted
+//! shell, or a fold of a self-intersecting surface); such regions are outside by the winding
+//! rule, and the rays are counted so that callers can report them.
 //!
 //! Work is split into bands of rows; each band bins, rasterizes and resolves its own rays, so
 //! threads share nothing but the read-only projected mesh.
@@ -41,8 +44,11 @@ pub struct DexelizeOptions {
 pub struct Dexelization {
     /// The intervals inside the solid, per ray.
     pub grid: DexelGrid,
-    /// Rays whose winding count went negative or did not return to zero; their intervals were dropped.
+    /// Rays whose winding count did not return to zero; their intervals were dropped.
     pub unbalanced_rays: u64,
+    /// Rays whose winding count went below zero somewhere (inside-out or folded surface);
+    /// kept, with the negative stretches outside.
+    pub negative_winding_rays: u64,
     /// Triangles reaching outside the frame's cells: the part outside was not sampled.
     pub clipped_triangles: u64,
 }
@@ -91,7 +97,7 @@ pub fn dexelize(
     let domain = depth_domain(&projected);
 
     progress.start("dexelize", nw as u64);
-    let results: Vec<Result<(Vec<u32>, Vec<f32>, u64)>> = (0..bands)
+    let results: Vec<Result<Band>> = (0..bands)
         .into_par_iter()
         .map(|b| {
             progress.check()?;
@@ -103,18 +109,19 @@ pub fn dexelize(
         })
         .collect();
 
-    let mut unbalanced_rays = 0;
+    let (mut unbalanced_rays, mut negative_winding_rays) = (0, 0);
     let mut chunks = Vec::with_capacity(bands);
     for r in results {
-        let (counts, depths, bad) = r?;
-        unbalanced_rays += bad;
-        chunks.push((counts, depths));
+        let band = r?;
+        unbalanced_rays += band.unbalanced;
+        negative_winding_rays += band.negative;
+        chunks.push((band.counts, band.depths));
     }
     if unbalanced_rays > 0 && !options.allow_unbalanced {
         return Err(Error::Unbalanced { rays: unbalanced_rays });
     }
     let grid = assemble(*frame, domain, chunks)?;
-    Ok(Dexelization { grid, unbalanced_rays, clipped_triangles })
+    Ok(Dexelization { grid, unbalanced_rays, negative_winding_rays, clipped_triangles })
 }
 
 /// Rows per band: enough bands to balance the threads, few enough to keep per-band setup cheap.
@@ -197,15 +204,24 @@ fn left_of(p: Coord<f64>, q: Coord<f64>, pt: Coord<f64>) -> bool {
     }
 }
 
+/// The resolved rays of one band of rows.
+struct Band {
+    /// Endpoints per ray.
+    counts: Vec<u32>,
+    /// The endpoints, ray after ray.
+    depths: Vec<f32>,
+    unbalanced: u64,
+    negative: u64,
+}
+
 /// Rasterizes the band's triangles on `rows` and resolves each ray of the band into intervals.
-/// Returns per-ray endpoint counts, the endpoints, and the number of unbalanced rays.
 fn rasterize_band(
     mesh: &Mesh,
     projected: &[Projected],
     triangles: &[u32],
     rows: std::ops::Range<usize>,
     nu: usize,
-) -> (Vec<u32>, Vec<f32>, u64) {
+) -> Band {
     let mut fragments = Vec::new();
     for &t in triangles {
         let tri = mesh.triangles()[t as usize].map(|v| projected[v as usize]);
@@ -293,7 +309,7 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
 
 /// Groups fragments by ray (counting sort), orders each ray's fragments by depth with entries
 /// first, and keeps the stretches of positive winding.
-fn resolve_rays(mut fragments: Vec<Fragment>, rays: usize) -> (Vec<u32>, Vec<f32>, u64) {
+fn resolve_rays(mut fragments: Vec<Fragment>, rays: usize) -> Band {
     let mut starts = vec![0u32; rays + 1];
     for f in &fragments {
         starts[f.ray as usize + 1] += 1;
@@ -311,33 +327,32 @@ fn resolve_rays(mut fragments: Vec<Fragment>, rays: usize) -> (Vec<u32>, Vec<f32
 
     let mut counts = Vec::with_capacity(rays);
     let mut depths = Vec::with_capacity(sorted.len());
-    let mut unbalanced = 0;
+    let (mut unbalanced, mut negative) = (0, 0);
     for r in 0..rays {
         let ray = &mut sorted[starts[r] as usize..starts[r + 1] as usize];
         ray.sort_unstable_by(|p, q| p.depth.total_cmp(&q.depth).then(q.sign.cmp(&p.sign)));
         let before = depths.len();
-        let (mut count, mut start, mut balanced) = (0i32, 0f32, true);
+        let (mut count, mut start, mut dipped) = (0i32, 0f32, false);
         for f in ray.iter() {
             let was = count;
             count += i32::from(f.sign);
-            if count < 0 {
-                balanced = false;
-                break;
-            }
-            if was == 0 && count > 0 {
+            dipped |= count < 0;
+            if was <= 0 && count > 0 {
                 start = f.depth;
-            } else if was > 0 && count == 0 && f.depth > start {
+            } else if was > 0 && count <= 0 && f.depth > start {
                 depths.push(start);
                 depths.push(f.depth);
             }
         }
-        if !balanced || count != 0 {
+        if count != 0 {
             depths.truncate(before);
             unbalanced += 1;
+        } else if dipped {
+            negative += 1;
         }
         counts.push((depths.len() - before) as u32);
     }
-    (counts, depths, unbalanced)
+    Band { counts, depths, unbalanced, negative }
 }
 
 #[cfg(test)]
@@ -480,10 +495,8 @@ mod tests {
 
         let mut inverted = cuboid([0.0; 3], [1.0; 3]);
         inverted.triangles.iter_mut().for_each(|t| t.swap(0, 1));
-        assert_eq!(
-            run(inverted, Axis::Z.unit(), 0.25).unwrap_err(),
-            Error::Unbalanced { rays: 16 }
-        );
+        let d = run(inverted, Axis::Z.unit(), 0.25).unwrap();
+        assert_eq!((d.unbalanced_rays, d.negative_winding_rays, d.grid.intervals()), (0, 16, 0));
     }
 
     #[test]

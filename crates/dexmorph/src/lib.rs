@@ -11,6 +11,7 @@
 //! No file formats live here: see the `dexmorph-io` crate.
 
 pub mod dexel_grid;
+pub mod depth_map;
 pub mod dexelize_mesh;
 pub mod error;
 pub mod frame;

@@ -1,0 +1,89 @@
+//! `dexmorph demo`: the main job on the built-in model, results into a folder.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use dexmorph::{Frame, GridStats, MeshInfo};
+use serde_json::{json, Value};
+
+use crate::cmd_dexelize::{dexelize_model, stats_json, SegmentOp};
+use crate::model;
+use crate::output::{progress_bar, write_atomically, Timer};
+
+/// The 20 mm XYZ calibration cube (see `assets/README.md`).
+const XYZ_CUBE: &[u8] = include_bytes!("../assets/20mm-xyz-cube.stl");
+
+pub fn run(dir: &Path, json_out: bool, quiet: bool) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut timer = Timer::start();
+    let name = Path::new("20mm-xyz-cube.stl");
+    let mesh = model::from_bytes(XYZ_CUBE, dexmorph_io::Format::Stl)?;
+    let info = MeshInfo::of(&mesh);
+    timer.lap("load");
+
+    let resolution = 0.05;
+    let frame = Frame::axis_covering(&mesh.bbox(), dexmorph::Axis::Z, resolution, 1.0)?;
+    let (progress, bar) = progress_bar(quiet);
+    let d = dexelize_model(name, &mesh, &frame, false, &progress);
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let d = d?;
+    timer.lap("dexelize");
+    crate::cmd_dexelize::warn_about(name, &d);
+
+    let ops = [SegmentOp::Dilate(0.5), SegmentOp::Erode(1.0)];
+    let mut steps = vec![("dexelized", d.grid.clone())];
+    let mut grid = d.grid;
+    for op in ops {
+        grid = op.apply(&grid)?;
+        steps.push((if matches!(op, SegmentOp::Dilate(_)) { "dilated" } else { "eroded" }, grid.clone()));
+    }
+    timer.lap("morphology");
+
+    let mut files = Vec::new();
+    for (label, g) in &steps {
+        let path = dir.join(format!("depth-{label}.png"));
+        let (nu, nw) = (g.frame().nu() as u32, g.frame().nw() as u32);
+        let pixels = dexmorph::depth_map::depth_map(g);
+        write_atomically(&path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))?;
+        files.push(path.display().to_string());
+    }
+    timer.lap("write");
+
+    let mut summary = stats_json(&grid, d.unbalanced_rays);
+    summary.insert("model".into(), json!("20mm-xyz-cube.stl (built in)"));
+    summary.insert("mesh_volume".into(), json!(info.volume));
+    summary.insert(
+        "steps".into(),
+        Value::Array(
+            steps
+                .iter()
+                .map(|(label, g)| {
+                    let s = GridStats::of(g);
+                    json!({"step": label, "intervals": s.intervals, "fragments": s.fragments, "volume": s.volume})
+                })
+                .collect(),
+        ),
+    );
+    summary.insert("operations".into(), Value::Array(ops.iter().map(|o| o.to_json()).collect()));
+    summary.insert("files".into(), json!(files));
+    summary.insert("seconds".into(), timer.to_json());
+    let summary = Value::Object(summary);
+    let stats_path = dir.join("stats.json");
+    write_atomically(&stats_path, |w| {
+        serde_json::to_writer_pretty(&mut *w, &summary)?;
+        Ok(writeln!(w)?)
+    })?;
+    if json_out {
+        println!("{summary}");
+    } else {
+        println!("demo: 20 mm XYZ cube dexelized at {resolution} mm along z");
+        for (label, g) in &steps {
+            let s = GridStats::of(g);
+            println!("  {label:<10} {:>9} intervals  volume {:>10.3} mm^3", s.intervals, s.volume);
+        }
+        println!("  wrote {} and {} depth maps into {}", stats_path.display(), files.len(), dir.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,244 @@
+//! `dexmorph dexelize`: sample a mesh along parallel rays, then dilate or erode along them.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::ArgMatches;
+use dexmorph::segment_morphology::{dilate_along, erode_along};
+use dexmorph::{dexelize, DexelGrid, DexelizeOptions, Dexelization, Error, Frame, GridStats};
+use serde_json::{json, Value};
+
+use crate::model;
+use crate::output::{progress_bar, write_atomically, Timer};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The mesh (.stl, .obj, .ply or .3mf).
+    pub model: PathBuf,
+    /// Ray spacing, in the model's units.
+    #[arg(long, short)]
+    pub resolution: f64,
+    /// Ray direction: x, y, z (optionally signed, -z) or a vector X,Y,Z.
+    #[arg(long, short, default_value = "z", allow_hyphen_values = true)]
+    pub direction: String,
+    /// Empty border around the model's bounding box, in model units [default: one resolution].
+    #[arg(long)]
+    pub margin: Option<f64>,
+    /// Dilate by a segment of this half-length along the rays (repeatable; in order given).
+    #[arg(long, value_name = "R")]
+    pub segment_dilate: Vec<f64>,
+    /// Erode by a segment of this half-length along the rays (repeatable; in order given).
+    #[arg(long, value_name = "R")]
+    pub segment_erode: Vec<f64>,
+    /// Drop the intervals of rays that end unbalanced instead of failing.
+    #[arg(long)]
+    pub allow_unbalanced: bool,
+    /// Write a depth map of the first hits (8-bit gray PNG, one pixel per ray).
+    #[arg(long, value_name = "FILE.png")]
+    pub depth_map: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A segment operation along the ray direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SegmentOp {
+    Dilate(f64),
+    Erode(f64),
+}
+
+impl SegmentOp {
+    pub fn apply(self, grid: &DexelGrid) -> Result<DexelGrid> {
+        Ok(match self {
+            SegmentOp::Dilate(r) => dilate_along(grid, r)?,
+            SegmentOp::Erode(r) => erode_along(grid, r)?,
+        })
+    }
+
+    pub fn to_json(self) -> Value {
+        match self {
+            SegmentOp::Dilate(r) => json!({"op": "segment-dilate", "radius": r}),
+            SegmentOp::Erode(r) => json!({"op": "segment-erode", "radius": r}),
+        }
+    }
+}
+
+/// The segment operations in command-line order.
+fn segment_ops(args: &Args, matches: &ArgMatches) -> Vec<SegmentOp> {
+    let mut ops: Vec<(usize, SegmentOp)> = Vec::new();
+    let indexed = |name: &str| matches.indices_of(name).map(|i| i.collect()).unwrap_or_default();
+    let dil: Vec<usize> = indexed("segment_dilate");
+    let ero: Vec<usize> = indexed("segment_erode");
+    ops.extend(dil.into_iter().zip(&args.segment_dilate).map(|(i, &r)| (i, SegmentOp::Dilate(r))));
+    ops.extend(ero.into_iter().zip(&args.segment_erode).map(|(i, &r)| (i, SegmentOp::Erode(r))));
+    ops.sort_by_key(|(i, _)| *i);
+    ops.into_iter().map(|(_, op)| op).collect()
+}
+
+/// Parses `x`, `-y`, `z` or `X,Y,Z` into a non-zero finite vector.
+pub fn parse_direction(s: &str) -> Result<[f64; 3]> {
+    let t = s.trim().to_ascii_lowercase();
+    let (neg, axis) = match t.strip_prefix('-') {
+        Some(rest) => (true, rest),
+        None => (false, t.strip_prefix('+').unwrap_or(&t)),
+    };
+    let unit = match axis {
+        "x" => Some([1.0, 0.0, 0.0]),
+        "y" => Some([0.0, 1.0, 0.0]),
+        "z" => Some([0.0, 0.0, 1.0]),
+        _ => None,
+    };
+    if let Some(u) = unit {
+        return Ok(if neg { u.map(|c: f64| -c) } else { u });
+    }
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("direction '{s}' is not x, y, z or X,Y,Z");
+    if parts.len() != 3 {
+        bail!(bad());
+    }
+    let mut v = [0.0; 3];
+    for (k, p) in parts.iter().enumerate() {
+        v[k] = p.trim().parse::<f64>().with_context(bad)?;
+    }
+    if v.iter().any(|c| !c.is_finite()) || v.iter().all(|&c| c == 0.0) {
+        bail!("direction '{s}' must be finite and non-zero");
+    }
+    Ok(v)
+}
+
+/// Checks a length given on the command line.
+pub fn check_length(name: &str, value: f64, positive: bool) -> Result<()> {
+    let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+    if !ok {
+        let want = if positive { "a positive" } else { "a non-negative" };
+        bail!("--{name} {value} must be {want} finite length");
+    }
+    Ok(())
+}
+
+/// Dexelizes `mesh` along `direction`, turning an unbalanced result into an error naming the
+/// file and the way out unless `allow_unbalanced`.
+pub fn dexelize_model(
+    path: &Path,
+    mesh: &dexmorph::Mesh,
+    frame: &Frame,
+    allow_unbalanced: bool,
+    progress: &dexmorph::Progress,
+) -> Result<Dexelization> {
+    let options = DexelizeOptions { allow_unbalanced };
+    dexelize(mesh, frame, &options, progress).map_err(|e| match e {
+        Error::Unbalanced { rays } => anyhow::anyhow!(
+            "{}: {rays} rays ended unbalanced (the mesh is not closed and consistently oriented \
+             along them); pass --allow-unbalanced to drop those rays and go on",
+            path.display()
+        ),
+        e => anyhow::Error::new(e).context(path.display().to_string()),
+    })
+}
+
+/// The stats keys shared by every command, from a grid and the count of its unbalanced rays.
+pub fn stats_json(grid: &DexelGrid, unbalanced: u64) -> serde_json::Map<String, Value> {
+    let s = GridStats::of(grid);
+    let f = grid.frame();
+    let mut m = serde_json::Map::new();
+    m.insert("rays".into(), json!(s.rays));
+    m.insert("intervals".into(), json!(s.intervals));
+    m.insert("fragments".into(), json!(s.fragments));
+    m.insert("volume".into(), json!(s.volume));
+    m.insert("unbalanced_rays".into(), json!(unbalanced));
+    m.insert("bbox".into(), if s.bbox.is_empty() { Value::Null } else { json!(s.bbox.to_array()) });
+    m.insert(
+        "frame".into(),
+        json!({
+            "direction": f.direction(), "u": f.u(), "w": f.w(), "origin": f.origin(),
+            "delta": f.delta(), "nu": f.nu(), "nw": f.nw(), "domain": grid.domain(),
+        }),
+    );
+    m
+}
+
+/// Reports on stderr what the dexelization had to leave out or interpret.
+pub fn warn_about(path: &Path, d: &Dexelization) {
+    let p = path.display();
+    if d.unbalanced_rays > 0 {
+        eprintln!("dexmorph: warning: {p}: dropped the intervals of {} unbalanced rays", d.unbalanced_rays);
+    }
+    if d.negative_winding_rays > 0 {
+        eprintln!(
+            "dexmorph: warning: {p}: {} rays cross inside-out regions (inverted shells or folds of a \
+             self-intersecting surface), taken as outside",
+            d.negative_winding_rays
+        );
+    }
+    if d.clipped_triangles > 0 {
+        eprintln!("dexmorph: warning: {p}: {} triangles reach outside the grid and were clipped", d.clipped_triangles);
+    }
+}
+
+pub fn run(args: &Args, matches: &ArgMatches, quiet: bool) -> Result<()> {
+    check_length("resolution", args.resolution, true)?;
+    let margin = args.margin.unwrap_or(args.resolution);
+    check_length("margin", margin, false)?;
+    let direction = parse_direction(&args.direction)?;
+    let ops = segment_ops(args, matches);
+    for op in &ops {
+        match *op {
+            SegmentOp::Dilate(r) => check_length("segment-dilate", r, false)?,
+            SegmentOp::Erode(r) => check_length("segment-erode", r, false)?,
+        }
+    }
+
+    let mut timer = Timer::start();
+    let model = model::load(&args.model)?;
+    timer.lap("load");
+    let frame = Frame::covering(&model.mesh.bbox(), direction, args.resolution, margin)?;
+    let (progress, bar) = progress_bar(quiet);
+    let d = dexelize_model(&args.model, &model.mesh, &frame, args.allow_unbalanced, &progress);
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let d = d?;
+    timer.lap("dexelize");
+    warn_about(&args.model, &d);
+    let mut grid = d.grid;
+    for op in &ops {
+        grid = op.apply(&grid)?;
+    }
+    if !ops.is_empty() {
+        timer.lap("morphology");
+    }
+    if let Some(path) = &args.depth_map {
+        let (nu, nw) = (grid.frame().nu() as u32, grid.frame().nw() as u32);
+        let pixels = dexmorph::depth_map::depth_map(&grid);
+        write_atomically(path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))?;
+        timer.lap("write");
+    }
+
+    let mut out = stats_json(&grid, d.unbalanced_rays);
+    out.insert("model".into(), json!(args.model.display().to_string()));
+    out.insert("clipped_triangles".into(), json!(d.clipped_triangles));
+    out.insert("negative_winding_rays".into(), json!(d.negative_winding_rays));
+    out.insert("dropped_triangles".into(), json!(model.mesh.dropped_triangles()));
+    out.insert("operations".into(), Value::Array(ops.iter().map(|o| o.to_json()).collect()));
+    out.insert("seconds".into(), timer.to_json());
+    if args.json {
+        println!("{}", Value::Object(out));
+    } else {
+        let s = GridStats::of(&grid);
+        println!(
+            "{}: {} x {} rays at {} along {:?}",
+            args.model.display(),
+            frame.nu(),
+            frame.nw(),
+            frame.delta(),
+            frame.direction()
+        );
+        println!("  intervals   {}  fragments {}", s.intervals, s.fragments);
+        println!("  volume      {:.6}", s.volume);
+        for op in &ops {
+            println!("  applied     {}", op.to_json());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! `dexmorph`: offsetting solids for fabrication on dexel (ray) representations.
+//!
+//! Every command prints human text, or one JSON object with `--json`; exits 0 on success and
+//! 2 on bad input with a one-line reason on stderr; never leaves a partial output file.
+
+mod cmd_demo;
+mod cmd_dexelize;
+mod cmd_info;
+mod model;
+mod output;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "dexmorph", version, about = "Offset solids for fabrication on ray representations")]
+struct Cli {
+    /// No progress bars.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe a mesh: size, bounding box, closedness, orientation, volume.
+    Info {
+        /// The mesh (.stl, .obj, .ply or .3mf).
+        model: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Sample a mesh along a grid of parallel rays; optionally dilate or erode along the rays.
+    Dexelize(cmd_dexelize::Args),
+    /// Run the demonstration job on the built-in model and write its results to a folder.
+    Demo {
+        /// Output folder.
+        #[arg(short, long, default_value = "demo-out")]
+        output: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Info { model, json } => cmd_info::run(&model, json),
+        Command::Dexelize(args) => {
+            let sub = matches.subcommand_matches("dexelize").unwrap_or(matches);
+            cmd_dexelize::run(&args, sub, cli.quiet)
+        }
+        Command::Demo { output, json } => cmd_demo::run(&output, json, cli.quiet),
+    }
+}
+
+fn main() -> ExitCode {
+    let matches = Cli::command().get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    match run(cli, &matches) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let cancelled = matches!(e.downcast_ref(), Some(dexmorph::Error::Cancelled));
+            eprintln!("dexmorph: error: {}", one_line(&e));
+            ExitCode::from(if cancelled { 130 } else { 2 })
+        }
+    }
+}
+
+/// The error and its causes on one line.
+fn one_line(e: &anyhow::Error) -> String {
+    let parts: Vec<String> = e.chain().map(|c| c.to_string().replace('\n', " ")).collect();
+    parts.join(": ")
+}

@@ -1,0 +1,91 @@
+//! Writing results: atomic files, JSON on stdout, progress bars on stderr.
+
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use dexmorph::Progress;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{Map, Value};
+
+/// Writes a file so that it either appears whole or not at all: the bytes go to a temporary
+/// file next to `path`, which is renamed over `path` once complete.
+pub fn write_atomically(path: &Path, write: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name = path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
+    let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
+    let result = (|| {
+        let file = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let mut out = std::io::BufWriter::new(file);
+        write(&mut out)?;
+        out.flush().with_context(|| format!("cannot write {}", path.display()))?;
+        out.into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Wall-clock seconds per phase, in the order the phases ran, plus `total`.
+pub struct Timer {
+    start: Instant,
+    last: Instant,
+    phases: Map<String, Value>,
+}
+
+impl Timer {
+    /// Starts the clock.
+    pub fn start() -> Timer {
+        let now = Instant::now();
+        Timer { start: now, last: now, phases: Map::new() }
+    }
+
+    /// Ends the phase `name` (times add up if a phase runs twice).
+    pub fn lap(&mut self, name: &str) {
+        let now = Instant::now();
+        let s = (now - self.last).as_secs_f64();
+        let before = self.phases.get(name).and_then(Value::as_f64).unwrap_or(0.0);
+        self.phases.insert(name.to_owned(), Value::from(before + s));
+        self.last = now;
+    }
+
+    /// The `seconds` object of the stats.
+    pub fn to_json(&self) -> Value {
+        let mut m = self.phases.clone();
+        m.insert("total".into(), Value::from(self.start.elapsed().as_secs_f64()));
+        Value::Object(m)
+    }
+}
+
+/// A [`Progress`] that draws a bar on stderr when it is a terminal and `quiet` is off.
+pub fn progress_bar(quiet: bool) -> (Progress, Option<ProgressBar>) {
+    if quiet || !std::io::stderr().is_terminal() {
+        return (Progress::new(), None);
+    }
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>10} [{bar:40}] {percent:>3}% {elapsed_precise}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let shown = bar.clone();
+    let progress = Progress::with_observer(Arc::new(move |phase: &str, done, total| {
+        if shown.length() != Some(total) {
+            shown.set_length(total);
+            shown.set_message(phase.to_owned());
+        }
+        shown.set_position(done);
+    }));
+    (progress, Some(bar))
+}
