@@ -12,6 +12,7 @@ use crate::model;
 use crate::output::{progress_bar, write_atomically, Timer};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The mesh (.stl, .obj, .ply or .3mf).
     pub model: PathBuf,

@@ -1,0 +1,215 @@
+//! The command-line contract: JSON keys, exit codes, one-line errors, no partial files.
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use crate::support::{assert_bad_input, dexmorph, files_in, models_dir};
+
+fn json_of(out: &std::process::Output) -> Value {
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+fn binary_stl(triangles: &[[[f32; 3]; 3]], declared: u32) -> Vec<u8> {
+    let mut b = vec![0u8; 80];
+    b[..5].copy_from_slice(b"solid");
+    b.extend_from_slice(&declared.to_le_bytes());
+    for t in triangles {
+        b.extend_from_slice(&[0u8; 12]);
+        for v in t {
+            for c in v {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0u8; 2]);
+    }
+    b
+}
+
+const TETRA: [[[f32; 3]; 3]; 4] = [
+    [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]],
+    [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]],
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+];
+
+#[test]
+fn info_reports_the_unit_tetrahedron() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tetra.stl");
+    std::fs::write(&path, binary_stl(&TETRA, 4)).unwrap();
+    let v = json_of(&dexmorph(&["info", path.to_str().unwrap(), "--json"]));
+    assert_eq!(v["triangles"], 4);
+    assert_eq!(v["vertices"], 4);
+    assert_eq!(v["input_vertices"], 12);
+    assert_eq!(v["closed"], true);
+    assert_eq!(v["oriented"], true);
+    assert!((v["volume"].as_f64().unwrap() - 1.0 / 6.0).abs() < 1e-12);
+    assert_eq!(v["bbox"], serde_json::json!([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]));
+}
+
+#[test]
+fn dexelize_reports_the_stats_keys_and_applies_operations_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tetra.stl");
+    std::fs::write(&path, binary_stl(&TETRA, 4)).unwrap();
+    let p = path.to_str().unwrap();
+    let png = dir.path().join("depth.png");
+    let v = json_of(&dexmorph(&[
+        "dexelize", p, "-r", "0.01", "--json", "--segment-erode", "0.0475", "--segment-dilate",
+        "0.0475", "--depth-map", png.to_str().unwrap(),
+    ]));
+    for key in ["rays", "intervals", "fragments", "volume", "unbalanced_rays", "bbox", "seconds"] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    for phase in ["load", "dexelize", "morphology", "write", "total"] {
+        assert!(v["seconds"][phase].as_f64().unwrap() >= 0.0, "{phase}");
+    }
+    assert_eq!(v["operations"][0]["op"], "segment-erode");
+    assert_eq!(v["operations"][1]["op"], "segment-dilate");
+    // Opening along z by a segment of length 0.095 removes exactly the rays whose chord
+    // 1 - x - y through the tetrahedron is at most 0.095, and keeps the others whole (the
+    // chords are multiples of 0.01 on this grid, so none ties with the segment).
+    let plain = json_of(&dexmorph(&["dexelize", p, "-r", "0.01", "--json"]));
+    let (opened, whole) = (v["volume"].as_f64().unwrap(), plain["volume"].as_f64().unwrap());
+    let f = &plain["frame"];
+    let nu = f["nu"].as_u64().unwrap() as u32;
+    let nw = f["nw"].as_u64().unwrap() as u32;
+    let (x0, y0) = (f["origin"][0].as_f64().unwrap(), f["origin"][1].as_f64().unwrap());
+    let mut removed = 0.0;
+    for j in 0..nw {
+        for i in 0..nu {
+            let (x, y) = (x0 + (f64::from(i) + 0.5) * 0.01, y0 + (f64::from(j) + 0.5) * 0.01);
+            let chord = 1.0 - x - y;
+            if x > 0.0 && y > 0.0 && chord > 0.0 && chord <= 0.095 {
+                removed += chord * 1e-4;
+            }
+        }
+    }
+    assert!(((whole - opened) - removed).abs() < 1e-6, "{whole} - {opened} vs {removed}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), nu);
+    assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), nw);
+}
+
+#[test]
+fn malformed_files_are_one_line_errors_without_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let at = |name: &str, bytes: &[u8]| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    let mut nan = TETRA;
+    nan[2][1][0] = f32::NAN;
+    let mut truncated = binary_stl(&TETRA, 4);
+    truncated.truncate(84 + 50 * 2 + 17);
+    let cases = [
+        (at("truncated.stl", &truncated), "STL"),
+        (at("count.stl", &binary_stl(&TETRA, 7)), "7"),
+        (at("nan.stl", &binary_stl(&nan, 4)), "non-finite"),
+        (at("index.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), "9"),
+        (at("header.stl", b"solid"), "STL"),
+        (at("model.xyz", b"v 0 0 0\n"), "xyz"),
+        (dir.path().join("missing.stl"), "missing.stl"),
+    ];
+    for (path, needle) in &cases {
+        let out_png = dir.path().join("out.png");
+        let out = dexmorph(&[
+            "dexelize", path.to_str().unwrap(), "-r", "0.1", "--depth-map",
+            out_png.to_str().unwrap(),
+        ]);
+        assert_bad_input(&out, needle);
+        assert!(!out_png.exists(), "{}: partial output left", path.display());
+        assert_bad_input(&dexmorph(&["info", path.to_str().unwrap()]), needle);
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).collect();
+    assert!(leftovers.iter().all(|p| !p.to_string_lossy().ends_with(".tmp")), "{leftovers:?}");
+}
+
+#[test]
+fn bad_parameters_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tetra.stl");
+    std::fs::write(&path, binary_stl(&TETRA, 4)).unwrap();
+    let p = path.to_str().unwrap();
+    let cases: [(&[&str], &str); 7] = [
+        (&["-r", "0"], "resolution"),
+        (&["-r", "-1"], "resolution"),
+        (&["-r", "nan"], "resolution"),
+        (&["-r", "0.1", "--segment-dilate", "-0.5"], "segment-dilate"),
+        (&["-r", "0.1", "--segment-erode", "inf"], "segment-erode"),
+        (&["-r", "0.1", "-d", "0,0,0"], "direction"),
+        (&["-r", "1e-7"], "resource limit"),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["dexelize", p];
+        args.extend_from_slice(extra);
+        assert_bad_input(&dexmorph(&args), needle);
+    }
+}
+
+#[test]
+fn empty_models_are_errors() {
+    let Some(models) = models_dir() else { return };
+    for path in files_in(&models.join("empty")) {
+        assert_bad_input(&dexmorph(&["info", path.to_str().unwrap()]), "no triangles");
+        assert_bad_input(&dexmorph(&["dexelize", path.to_str().unwrap(), "-r", "1"]), "no triangles");
+    }
+}
+
+/// About 200 rays across the largest extent of a model.
+fn resolution_for(path: &Path) -> String {
+    let v = json_of(&dexmorph(&["info", path.to_str().unwrap(), "--json"]));
+    let bbox = &v["bbox"];
+    let ext = (0..3)
+        .map(|k| bbox[1][k].as_f64().unwrap() - bbox[0][k].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    format!("{}", ext / 200.0)
+}
+
+#[test]
+fn defective_models_give_a_reported_result_or_a_clear_error() {
+    let Some(models) = models_dir() else { return };
+    let mut reported = 0;
+    for path in files_in(&models.join("defective")) {
+        let p = path.to_str().unwrap();
+        let r = resolution_for(&path);
+        let strict = dexmorph(&["dexelize", p, "-r", &r, "--json"]);
+        let lenient = dexmorph(&["dexelize", p, "-r", &r, "--json", "--allow-unbalanced"]);
+        for out in [&strict, &lenient] {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(matches!(out.status.code(), Some(0) | Some(2)), "{p}: {:?} {err}", out.status);
+        }
+        if strict.status.code() == Some(2) {
+            let err = String::from_utf8_lossy(&strict.stderr);
+            assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+            if err.contains("unbalanced") {
+                assert!(err.contains(p) && err.contains("--allow-unbalanced"), "{err}");
+                let v = json_of(&lenient);
+                assert!(v["unbalanced_rays"].as_u64().unwrap() > 0, "{p}");
+                reported += 1;
+            }
+        }
+    }
+    assert!(reported >= 5, "only {reported} defective models reported unbalanced rays");
+}
+
+#[test]
+fn demo_writes_its_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let v = json_of(&dexmorph(&["demo", "-o", out.to_str().unwrap(), "--json"]));
+    let summary: Value = serde_json::from_slice(&std::fs::read(out.join("stats.json")).unwrap()).unwrap();
+    assert_eq!(summary["volume"], v["volume"]);
+    let steps = v["steps"].as_array().unwrap();
+    let vol: Vec<f64> = steps.iter().map(|s| s["volume"].as_f64().unwrap()).collect();
+    // The XYZ cube's exact volume is 7938.68 mm^3 (models README); dilation adds, erosion removes.
+    assert!((vol[0] - 7938.68).abs() / 7938.68 < 1e-3, "{vol:?}");
+    assert!(vol[1] > vol[0] && vol[2] < vol[0], "{vol:?}");
+    for f in v["files"].as_array().unwrap() {
+        assert_eq!(&std::fs::read(f.as_str().unwrap()).unwrap()[..4], b"\x89PNG");
+    }
+}

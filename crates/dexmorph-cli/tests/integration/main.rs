@@ -1,0 +1,5 @@
+//! The one integration-test binary: the command-line contract and the real test models.
+
+mod cli;
+mod models;
+mod support;
