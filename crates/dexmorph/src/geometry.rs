@@ -49,10 +49,10 @@ impl Aabb {
 
     /// The smallest box containing both.
     pub fn union(&self, other: &Aabb) -> Aabb {
-        let mut b = *self;
-        b.add(other.min);
-        b.add(other.max);
-        b
+        Aabb {
+            min: std::array::from_fn(|k| self.min[k].min(other.min[k])),
+            max: std::array::from_fn(|k| self.max[k].max(other.max[k])),
+        }
     }
 
     /// Side lengths.
@@ -75,5 +75,18 @@ impl Aabb {
     /// `[[xmin, ymin, zmin], [xmax, ymax, zmax]]`, the layout of the `bbox` stats key.
     pub fn to_array(&self) -> [[f64; 3]; 2] {
         [self.min, self.max]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn union_with_the_empty_box_is_the_identity() {
+        let b = Aabb { min: [0.0, 1.0, 2.0], max: [3.0, 4.0, 5.0] };
+        assert_eq!(b.union(&Aabb::empty()), b);
+        assert_eq!(Aabb::empty().union(&b), b);
+        assert!(Aabb::empty().union(&Aabb::empty()).is_empty());
     }
 }
