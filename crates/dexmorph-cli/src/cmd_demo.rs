@@ -37,7 +37,10 @@ pub fn run(dir: &Path, json_out: bool, quiet: bool) -> Result<()> {
     let mut grid = d.grid;
     for op in ops {
         grid = op.apply(&grid)?;
-        steps.push((if matches!(op, SegmentOp::Dilate(_)) { "dilated" } else { "eroded" }, grid.clone()));
+        steps.push((
+            if matches!(op, SegmentOp::Dilate(_)) { "dilated" } else { "eroded" },
+            grid.clone(),
+        ));
     }
     timer.lap("morphology");
 
@@ -83,7 +86,12 @@ pub fn run(dir: &Path, json_out: bool, quiet: bool) -> Result<()> {
             let s = GridStats::of(g);
             println!("  {label:<10} {:>9} intervals  volume {:>10.3} mm^3", s.intervals, s.volume);
         }
-        println!("  wrote {} and {} depth maps into {}", stats_path.display(), files.len(), dir.display());
+        println!(
+            "  wrote {} and {} depth maps into {}",
+            stats_path.display(),
+            files.len(),
+            dir.display()
+        );
     }
     Ok(())
 }

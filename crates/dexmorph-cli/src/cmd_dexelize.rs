@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::ArgMatches;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
-use dexmorph::{dexelize, DexelGrid, DexelizeOptions, Dexelization, Error, Frame, GridStats};
+use dexmorph::{dexelize, DexelGrid, Dexelization, DexelizeOptions, Error, Frame, GridStats};
 use serde_json::{json, Value};
 
 use crate::model;
@@ -163,7 +163,10 @@ pub fn stats_json(grid: &DexelGrid, unbalanced: u64) -> serde_json::Map<String, 
 pub fn warn_about(path: &Path, d: &Dexelization) {
     let p = path.display();
     if d.unbalanced_rays > 0 {
-        eprintln!("dexmorph: warning: {p}: dropped the intervals of {} unbalanced rays", d.unbalanced_rays);
+        eprintln!(
+            "dexmorph: warning: {p}: dropped the intervals of {} unbalanced rays",
+            d.unbalanced_rays
+        );
     }
     if d.negative_winding_rays > 0 {
         eprintln!(
@@ -173,7 +176,10 @@ pub fn warn_about(path: &Path, d: &Dexelization) {
         );
     }
     if d.clipped_triangles > 0 {
-        eprintln!("dexmorph: warning: {p}: {} triangles reach outside the grid and were clipped", d.clipped_triangles);
+        eprintln!(
+            "dexmorph: warning: {p}: {} triangles reach outside the grid and were clipped",
+            d.clipped_triangles
+        );
     }
 }
 

@@ -41,16 +41,26 @@ pub fn run(path: &Path, json: bool) -> Result<()> {
         if let Some(unit) = &model.loaded.unit {
             println!("  unit        {unit} (converted to millimetres)");
         }
-        println!("  triangles   {} ({} degenerate dropped)", info.triangles, info.dropped_triangles);
+        println!(
+            "  triangles   {} ({} degenerate dropped)",
+            info.triangles, info.dropped_triangles
+        );
         println!("  vertices    {} welded from {}", info.vertices, model.mesh.input_vertices());
-        println!("  bbox        [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]", lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
+        println!(
+            "  bbox        [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
+            lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
+        );
         println!(
             "  closed      {} ({} boundary, {} non-manifold edges)",
             yes(info.closed),
             info.boundary_edges,
             info.non_manifold_edges
         );
-        println!("  oriented    {} ({} misoriented edges)", yes(info.oriented), info.misoriented_edges);
+        println!(
+            "  oriented    {} ({} misoriented edges)",
+            yes(info.oriented),
+            info.misoriented_edges
+        );
         match info.volume {
             Some(v) => println!("  volume      {v:.6}"),
             None => println!("  volume      - (not a closed, oriented surface)"),

@@ -15,7 +15,11 @@ use std::process::ExitCode;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "dexmorph", version, about = "Offset solids for fabrication on ray representations")]
+#[command(
+    name = "dexmorph",
+    version,
+    about = "Offset solids for fabrication on ray representations"
+)]
 struct Cli {
     /// No progress bars.
     #[arg(long, short, global = true)]

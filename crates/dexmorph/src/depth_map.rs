@@ -33,8 +33,8 @@ mod tests {
     fn nearest_is_brightest_and_rows_are_flipped() {
         let b = Aabb { min: [0.0; 3], max: [1.0, 2.0, 1.0] };
         let f = Frame::axis_covering(&b, Axis::Z, 1.0, 0.0).unwrap();
-        let g = DexelGrid::from_parts(f, [0.0, 4.0], vec![0, 2, 4], vec![0.5, 1.0, 2.5, 3.0])
-            .unwrap();
+        let g =
+            DexelGrid::from_parts(f, [0.0, 4.0], vec![0, 2, 4], vec![0.5, 1.0, 2.5, 3.0]).unwrap();
         assert_eq!(depth_map(&g), vec![64, 255]);
         assert_eq!(depth_map(&DexelGrid::empty(f, [0.0, 1.0])), vec![0, 0]);
     }

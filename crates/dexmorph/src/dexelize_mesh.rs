@@ -53,11 +53,24 @@ pub struct Dexelization {
     pub clipped_triangles: u64,
 }
 
-#[derive(Clone, Copy)]
-struct Fragment {
-    ray: u32,
-    depth: f32,
-    sign: i8,
+/// A fragment packed in one word: the ray within its band (high 31 bits), then a sort key
+/// that orders by depth and puts entries before exits at equal depth (see [`sort_key`]).
+type Fragment = u64;
+
+/// `f32` bits mapped to an unsigned integer of the same order, shifted left by one, with the
+/// low bit set for an exit: integer order is depth order, entries first.
+fn sort_key(depth: f32, entry: bool) -> u64 {
+    // Adding +0 turns -0 into +0, so that the two zeros tie.
+    let b = (depth + 0.0).to_bits();
+    let ordered = if b >> 31 == 1 { !b } else { b | 0x8000_0000 };
+    (u64::from(ordered) << 1) | u64::from(!entry)
+}
+
+/// The depth and entry flag of a [`sort_key`].
+fn from_key(key: u64) -> (f32, bool) {
+    let ordered = (key >> 1) as u32;
+    let b = if ordered >> 31 == 1 { ordered & 0x7fff_ffff } else { !ordered };
+    (f32::from_bits(b), key & 1 == 0)
 }
 
 /// A projected vertex: `x, y` in ray units, `z` the depth.
@@ -91,7 +104,7 @@ pub fn dexelize(
         .filter(|t| t.iter().any(|&v| outside(&projected[v as usize])))
         .count() as u64;
 
-    let rows_per_band = band_height(nw);
+    let rows_per_band = band_height(nw).min(MAX_BAND_RAYS / nu).max(1);
     let bands = nw.div_ceil(rows_per_band);
     let binned = bin_triangles(mesh, &projected, nw, rows_per_band, bands);
     let domain = depth_domain(&projected);
@@ -123,6 +136,9 @@ pub fn dexelize(
     let grid = assemble(*frame, domain, chunks)?;
     Ok(Dexelization { grid, unbalanced_rays, negative_winding_rays, clipped_triangles })
 }
+
+/// Rays in one band must fit the 31 bits a [`Fragment`] gives them.
+const MAX_BAND_RAYS: usize = (1 << 31) - 1;
 
 /// Rows per band: enough bands to balance the threads, few enough to keep per-band setup cheap.
 fn band_height(nw: usize) -> usize {
@@ -242,7 +258,7 @@ fn rasterize_triangle(
         return;
     }
     // Positive projected orientation: the normal points along the ray, a back face.
-    let (sign, [a, b, cc]) = if o > 0.0 { (-1i8, tri) } else { (1i8, [tri[0], tri[2], tri[1]]) };
+    let (entry, [a, b, cc]) = if o > 0.0 { (false, tri) } else { (true, [tri[0], tri[2], tri[1]]) };
     let edges = [(a, b), (b, cc), (cc, a)];
     let xmin = a[0].min(b[0]).min(cc[0]).ceil().max(0.0);
     let xmax = a[0].max(b[0]).max(cc[0]).floor().min(nu as f64 - 1.0);
@@ -273,7 +289,7 @@ fn rasterize_triangle(
         }
         let lo = (xl.ceil() - 1.0).max(xmin);
         let hi = (xr.floor() + 1.0).min(xmax);
-        if !(lo <= hi) {
+        if lo > hi {
             continue;
         }
         let (mut l, mut r) = (lo as usize, hi as usize);
@@ -286,10 +302,10 @@ fn rasterize_triangle(
         while r > l && !inside(r as f64, y) {
             r -= 1;
         }
-        let row = ((j - rows.start) * nu) as u32;
+        let row = ((j - rows.start) * nu) as u64;
         for i in l..=r {
             let depth = interpolate_depth(&a, &b, &cc, i as f64, y).clamp(zlo, zhi);
-            out.push(Fragment { ray: row + i as u32, depth: depth as f32, sign });
+            out.push(((row + i as u64) << 33) | sort_key(depth as f32, entry));
         }
     }
 }
@@ -309,39 +325,44 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
 
 /// Groups fragments by ray (counting sort), orders each ray's fragments by depth with entries
 /// first, and keeps the stretches of positive winding.
-fn resolve_rays(mut fragments: Vec<Fragment>, rays: usize) -> Band {
+fn resolve_rays(fragments: Vec<Fragment>, rays: usize) -> Band {
     let mut starts = vec![0u32; rays + 1];
     for f in &fragments {
-        starts[f.ray as usize + 1] += 1;
+        starts[(f >> 33) as usize + 1] += 1;
     }
     for r in 0..rays {
         starts[r + 1] += starts[r];
     }
-    let mut sorted = vec![Fragment { ray: 0, depth: 0.0, sign: 0 }; fragments.len()];
+    let mut sorted = vec![0u64; fragments.len()];
     let mut fill = starts.clone();
-    for f in fragments.drain(..) {
-        sorted[fill[f.ray as usize] as usize] = f;
-        fill[f.ray as usize] += 1;
+    for f in fragments {
+        let r = (f >> 33) as usize;
+        sorted[fill[r] as usize] = f & ((1 << 33) - 1);
+        fill[r] += 1;
     }
-    drop(fragments);
 
     let mut counts = Vec::with_capacity(rays);
     let mut depths = Vec::with_capacity(sorted.len());
     let (mut unbalanced, mut negative) = (0, 0);
     for r in 0..rays {
         let ray = &mut sorted[starts[r] as usize..starts[r + 1] as usize];
-        ray.sort_unstable_by(|p, q| p.depth.total_cmp(&q.depth).then(q.sign.cmp(&p.sign)));
         let before = depths.len();
+        if ray.is_empty() {
+            counts.push(0);
+            continue;
+        }
+        ray.sort_unstable();
         let (mut count, mut start, mut dipped) = (0i32, 0f32, false);
-        for f in ray.iter() {
+        for &key in ray.iter() {
+            let (depth, entry) = from_key(key);
             let was = count;
-            count += i32::from(f.sign);
+            count += if entry { 1 } else { -1 };
             dipped |= count < 0;
             if was <= 0 && count > 0 {
-                start = f.depth;
-            } else if was > 0 && count <= 0 && f.depth > start {
+                start = depth;
+            } else if was > 0 && count <= 0 && depth > start {
                 depths.push(start);
-                depths.push(f.depth);
+                depths.push(depth);
             }
         }
         if count != 0 {
@@ -390,6 +411,23 @@ mod tests {
             [0, 3, 5],
         ];
         MeshBuffer { vertices, triangles }
+    }
+
+    #[test]
+    fn sort_keys_order_by_depth_then_entries_first() {
+        assert_eq!(sort_key(-0.0, true), sort_key(0.0, true));
+        let depths = [-3.5f32, -1e-30, 0.0, 1e-30, 0.25, 7.0, f32::MAX];
+        let mut keys: Vec<u64> =
+            depths.iter().flat_map(|&d| [sort_key(d, false), sort_key(d, true)]).collect();
+        keys.sort_unstable();
+        let back: Vec<(f32, bool)> = keys.iter().map(|&k| from_key(k)).collect();
+        let mut expect: Vec<(f32, bool)> =
+            depths.iter().flat_map(|&d| [(d, true), (d, false)]).collect();
+        expect.sort_by(|p, q| p.0.total_cmp(&q.0).then(q.1.cmp(&p.1)));
+        assert_eq!(back.len(), expect.len());
+        for (b, e) in back.iter().zip(&expect) {
+            assert_eq!((b.0.to_bits(), b.1), (e.0.to_bits(), e.1));
+        }
     }
 
     #[test]

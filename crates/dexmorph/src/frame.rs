@@ -48,9 +48,9 @@ pub struct Frame {
     nw: usize,
 }
 
-/// The most rays a frame may have: ray indices and CSR offsets must fit their integer types,
-/// and the offsets array alone would take 16 GiB at this size.
-pub const MAX_RAYS: usize = 1 << 32;
+/// The most rays a frame may have: ray indices must fit 31 bits, and the offsets array
+/// alone takes 8 GiB at this size.
+pub const MAX_RAYS: usize = 1 << 31;
 
 /// A right-handed orthonormal basis `(u, w)` with `u x w = v`, for a unit vector `v`.
 ///
@@ -254,7 +254,7 @@ mod tests {
             [0.0, 0.0, -1.0],
             [0.3, -0.4, 0.866],
             [1e-9, 1.0, -1e-9],
-            [0.5, 0.5, -0.7071067811865476],
+            [0.5, 0.5, -std::f64::consts::FRAC_1_SQRT_2],
             [-0.0, 0.0, 1.0],
         ];
         for d in dirs {

@@ -10,8 +10,8 @@
 //!
 //! No file formats live here: see the `dexmorph-io` crate.
 
-pub mod dexel_grid;
 pub mod depth_map;
+pub mod dexel_grid;
 pub mod dexelize_mesh;
 pub mod error;
 pub mod frame;

@@ -44,8 +44,10 @@ impl GridStats {
                         for k in 0..3 {
                             let base = o[k] + i * u[k] + j * w[k];
                             let (du, dw) = (delta * u[k], delta * w[k]);
-                            let lo = base + du.min(0.0) + dw.min(0.0) + (near * v[k]).min(far * v[k]);
-                            let hi = base + du.max(0.0) + dw.max(0.0) + (near * v[k]).max(far * v[k]);
+                            let lo =
+                                base + du.min(0.0) + dw.min(0.0) + (near * v[k]).min(far * v[k]);
+                            let hi =
+                                base + du.max(0.0) + dw.max(0.0) + (near * v[k]).max(far * v[k]);
                             bbox.min[k] = bbox.min[k].min(lo);
                             bbox.max[k] = bbox.max[k].max(hi);
                         }
@@ -82,7 +84,9 @@ mod tests {
         for a in [0.0, 0.5] {
             for b in [0.0, 0.5] {
                 for t in [1.0, 3.0] {
-                    expect.add([0, 1, 2].map(|k| [1.0, 2.0, 3.0][k] + a * u[k] + b * w[k] + t * v[k]));
+                    expect.add(
+                        [0, 1, 2].map(|k| [1.0, 2.0, 3.0][k] + a * u[k] + b * w[k] + t * v[k]),
+                    );
                 }
             }
         }

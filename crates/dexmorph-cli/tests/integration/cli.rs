@@ -57,8 +57,17 @@ fn dexelize_reports_the_stats_keys_and_applies_operations_in_order() {
     let p = path.to_str().unwrap();
     let png = dir.path().join("depth.png");
     let v = json_of(&dexmorph(&[
-        "dexelize", p, "-r", "0.01", "--json", "--segment-erode", "0.0475", "--segment-dilate",
-        "0.0475", "--depth-map", png.to_str().unwrap(),
+        "dexelize",
+        p,
+        "-r",
+        "0.01",
+        "--json",
+        "--segment-erode",
+        "0.0475",
+        "--segment-dilate",
+        "0.0475",
+        "--depth-map",
+        png.to_str().unwrap(),
     ]));
     for key in ["rays", "intervals", "fragments", "volume", "unbalanced_rays", "bbox", "seconds"] {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
@@ -118,14 +127,19 @@ fn malformed_files_are_one_line_errors_without_output() {
     for (path, needle) in &cases {
         let out_png = dir.path().join("out.png");
         let out = dexmorph(&[
-            "dexelize", path.to_str().unwrap(), "-r", "0.1", "--depth-map",
+            "dexelize",
+            path.to_str().unwrap(),
+            "-r",
+            "0.1",
+            "--depth-map",
             out_png.to_str().unwrap(),
         ]);
         assert_bad_input(&out, needle);
         assert!(!out_png.exists(), "{}: partial output left", path.display());
         assert_bad_input(&dexmorph(&["info", path.to_str().unwrap()]), needle);
     }
-    let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).collect();
+    let leftovers: Vec<_> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).collect();
     assert!(leftovers.iter().all(|p| !p.to_string_lossy().ends_with(".tmp")), "{leftovers:?}");
 }
 
@@ -156,7 +170,10 @@ fn empty_models_are_errors() {
     let Some(models) = models_dir() else { return };
     for path in files_in(&models.join("empty")) {
         assert_bad_input(&dexmorph(&["info", path.to_str().unwrap()]), "no triangles");
-        assert_bad_input(&dexmorph(&["dexelize", path.to_str().unwrap(), "-r", "1"]), "no triangles");
+        assert_bad_input(
+            &dexmorph(&["dexelize", path.to_str().unwrap(), "-r", "1"]),
+            "no triangles",
+        );
     }
 }
 
@@ -202,7 +219,8 @@ fn demo_writes_its_results() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let v = json_of(&dexmorph(&["demo", "-o", out.to_str().unwrap(), "--json"]));
-    let summary: Value = serde_json::from_slice(&std::fs::read(out.join("stats.json")).unwrap()).unwrap();
+    let summary: Value =
+        serde_json::from_slice(&std::fs::read(out.join("stats.json")).unwrap()).unwrap();
     assert_eq!(summary["volume"], v["volume"]);
     let steps = v["steps"].as_array().unwrap();
     let vol: Vec<f64> = steps.iter().map(|s| s["volume"].as_f64().unwrap()).collect();

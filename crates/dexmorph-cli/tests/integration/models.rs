@@ -62,8 +62,8 @@ fn sampling_bounds(mesh: &Mesh, frame: &Frame) -> (f64, f64) {
         let depth = [a, b, c].map(|p| dot(p, v));
         let h = depth.iter().cloned().fold(f64::MIN, f64::max)
             - depth.iter().cloned().fold(f64::MAX, f64::min);
-        rigorous += 2f64.sqrt() * delta * area * lateral
-            + std::f64::consts::FRAC_PI_2 * delta * delta * h;
+        rigorous +=
+            2f64.sqrt() * delta * area * lateral + std::f64::consts::FRAC_PI_2 * delta * delta * h;
         if along < 1e-9 {
             lattice += area * delta / 2.0 * (dot(n, u).abs() + dot(n, w).abs()) / twice_area;
         }
@@ -90,7 +90,8 @@ fn closed_models_dexelize_balanced_with_their_volume() {
     let Some(dir) = models_dir() else { return };
     let mut models = files_in(&dir.join("organic"));
     // featuretype.3MF is the one cad model that is not watertight (see the models README).
-    models.extend(files_in(&dir.join("cad")).into_iter().filter(|p| !p.ends_with("featuretype.3MF")));
+    models
+        .extend(files_in(&dir.join("cad")).into_iter().filter(|p| !p.ends_with("featuretype.3MF")));
     assert!(models.len() >= 23, "{models:?}");
     let mut worst = (0.0, String::new());
     let mut failures = Vec::new();
