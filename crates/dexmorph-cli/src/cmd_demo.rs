@@ -8,12 +8,12 @@ use serde_json::{json, Value};
 
 use crate::cmd_dexelize::{dexelize_model, stats_json, SegmentOp};
 use crate::model;
-use crate::output::{progress_bar, write_atomically, Timer};
+use crate::output::{write_atomically, Timer, Ui};
 
 /// The 20 mm XYZ calibration cube (see `assets/README.md`).
 const XYZ_CUBE: &[u8] = include_bytes!("../assets/20mm-xyz-cube.stl");
 
-pub fn run(dir: &Path, json_out: bool, quiet: bool) -> Result<()> {
+pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut timer = Timer::start();
     let name = Path::new("20mm-xyz-cube.stl");
@@ -23,11 +23,8 @@ pub fn run(dir: &Path, json_out: bool, quiet: bool) -> Result<()> {
 
     let resolution = 0.05;
     let frame = Frame::axis_covering(&mesh.bbox(), dexmorph::Axis::Z, resolution, 1.0)?;
-    let (progress, bar) = progress_bar(quiet);
-    let d = dexelize_model(name, &mesh, &frame, false, &progress);
-    if let Some(bar) = &bar {
-        bar.finish_and_clear();
-    }
+    let d = dexelize_model(name, &mesh, &frame, false, ui.progress());
+    ui.clear();
     let d = d?;
     timer.lap("dexelize");
     crate::cmd_dexelize::warn_about(name, &d);

@@ -9,7 +9,7 @@ use dexmorph::{dexelize, DexelGrid, Dexelization, DexelizeOptions, Error, Frame,
 use serde_json::{json, Value};
 
 use crate::model;
-use crate::output::{progress_bar, write_atomically, Timer};
+use crate::output::{write_atomically, Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -134,6 +134,7 @@ pub fn dexelize_model(
              along them); pass --allow-unbalanced to drop those rays and go on",
             path.display()
         ),
+        Error::Cancelled => anyhow::Error::new(Error::Cancelled),
         e => anyhow::Error::new(e).context(path.display().to_string()),
     })
 }
@@ -183,7 +184,7 @@ pub fn warn_about(path: &Path, d: &Dexelization) {
     }
 }
 
-pub fn run(args: &Args, matches: &ArgMatches, quiet: bool) -> Result<()> {
+pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     check_length("resolution", args.resolution, true)?;
     let margin = args.margin.unwrap_or(args.resolution);
     check_length("margin", margin, false)?;
@@ -200,11 +201,8 @@ pub fn run(args: &Args, matches: &ArgMatches, quiet: bool) -> Result<()> {
     let model = model::load(&args.model)?;
     timer.lap("load");
     let frame = Frame::covering(&model.mesh.bbox(), direction, args.resolution, margin)?;
-    let (progress, bar) = progress_bar(quiet);
-    let d = dexelize_model(&args.model, &model.mesh, &frame, args.allow_unbalanced, &progress);
-    if let Some(bar) = &bar {
-        bar.finish_and_clear();
-    }
+    let d = dexelize_model(&args.model, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
+    ui.clear();
     let d = d?;
     timer.lap("dexelize");
     warn_about(&args.model, &d);

@@ -52,13 +52,14 @@ enum Command {
 }
 
 fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
+    let ui = output::Ui::new(cli.quiet);
     match cli.command {
         Command::Info { model, json } => cmd_info::run(&model, json),
         Command::Dexelize(args) => {
             let sub = matches.subcommand_matches("dexelize").unwrap_or(matches);
-            cmd_dexelize::run(&args, sub, cli.quiet)
+            cmd_dexelize::run(&args, sub, &ui)
         }
-        Command::Demo { output, json } => cmd_demo::run(&output, json, cli.quiet),
+        Command::Demo { output, json } => cmd_demo::run(&output, json, &ui),
     }
 }
 
@@ -71,7 +72,8 @@ fn main() -> ExitCode {
     match run(cli, &matches) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            let cancelled = matches!(e.downcast_ref(), Some(dexmorph::Error::Cancelled));
+            let cancelled =
+                e.chain().any(|c| matches!(c.downcast_ref(), Some(dexmorph::Error::Cancelled)));
             eprintln!("dexmorph: error: {}", one_line(&e));
             ExitCode::from(if cancelled { 130 } else { 2 })
         }

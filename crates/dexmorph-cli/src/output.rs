@@ -72,24 +72,56 @@ impl Timer {
     }
 }
 
-/// A [`Progress`] that draws a bar on stderr when it is a terminal and `quiet` is off.
-pub fn progress_bar(quiet: bool) -> (Progress, Option<ProgressBar>) {
-    if quiet || !std::io::stderr().is_terminal() {
-        return (Progress::new(), None);
+/// The terminal side of long operations: one [`Progress`] for the whole run, cancelled by
+/// Ctrl-C, drawing a bar on stderr when it is a terminal and `--quiet` is off.
+pub struct Ui {
+    progress: Progress,
+    bar: Option<ProgressBar>,
+}
+
+impl Ui {
+    /// Sets up the progress bar (if wanted) and the Ctrl-C handler.
+    pub fn new(quiet: bool) -> Ui {
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let bar = ProgressBar::new(0);
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{msg:>10} [{bar:40}] {percent:>3}% {elapsed_precise}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            bar
+        });
+        let progress = match &bar {
+            Some(bar) => {
+                let shown = bar.clone();
+                Progress::with_observer(Arc::new(move |phase: &str, done, total| {
+                    if shown.length() != Some(total) {
+                        shown.set_length(total);
+                        shown.set_message(phase.to_owned());
+                    }
+                    shown.set_position(done);
+                }))
+            }
+            None => Progress::new(),
+        };
+        let on_interrupt = progress.clone();
+        // Without the handler (already set, or no signal support) Ctrl-C simply ends the process.
+        let _ = ctrlc::set_handler(move || on_interrupt.cancel());
+        Ui { progress, bar }
     }
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("{msg:>10} [{bar:40}] {percent:>3}% {elapsed_precise}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    let shown = bar.clone();
-    let progress = Progress::with_observer(Arc::new(move |phase: &str, done, total| {
-        if shown.length() != Some(total) {
-            shown.set_length(total);
-            shown.set_message(phase.to_owned());
+
+    /// The handle to pass to long operations.
+    pub fn progress(&self) -> &Progress {
+        &self.progress
+    }
+
+    /// Removes the bar once a phase is over.
+    pub fn clear(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+            bar.reset();
         }
-        shown.set_position(done);
-    }));
-    (progress, Some(bar))
+    }
 }
