@@ -1,0 +1,195 @@
+"""Type stub of the extension module behind :mod:`dexmorph` (checked by ``mypy.stubtest``)."""
+
+import os
+from collections.abc import Iterable
+from typing import Literal, final
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import TypeAlias
+
+_Vec3: TypeAlias = tuple[float, float, float]
+_Direction: TypeAlias = Literal["x", "y", "z"] | Iterable[float]
+_BBox: TypeAlias = list[list[float]]
+
+__all__ = ["DexelGrid", "DexmorphError", "Frame", "Mesh", "__version__", "load_mesh"]
+__version__: str
+
+class DexmorphError(ValueError):
+    """A failure of the dexmorph core or of a mesh reader; the message is the core's one line."""
+
+def load_mesh(path: str | os.PathLike[str]) -> Mesh:
+    """Read a mesh file (STL, OBJ, PLY or 3MF, by extension) and validate it as a Mesh.
+
+    Reader and validation errors raise DexmorphError with the message the command line
+    prints. Runs without the GIL.
+    """
+
+@final
+class Mesh:
+    """A validated triangle mesh.
+
+    Built from an (n, 3) array of vertex positions and an (m, 3) array of vertex indices per
+    triangle (counter-clockwise seen from outside). The core checks coordinates are finite and
+    indices in range, welds vertices at exactly the same position and drops triangles with two
+    corners at one position; failures raise DexmorphError with the core's message.
+    """
+
+    def __new__(cls, vertices: npt.ArrayLike, faces: npt.ArrayLike) -> Mesh:
+        """Validate and weld a mesh given as vertex positions (n, 3) and triangles (m, 3)."""
+    @property
+    def vertices(self) -> npt.NDArray[np.float64]:
+        """Welded vertex positions, (n, 3) float64, a read-only view on the mesh's memory."""
+    @property
+    def faces(self) -> npt.NDArray[np.uint32]:
+        """Triangles as indices into `vertices`, (m, 3) uint32, a read-only view."""
+    @property
+    def input_vertices(self) -> int:
+        """How many vertices were given before welding."""
+    @property
+    def dropped_triangles(self) -> int:
+        """How many triangles were dropped for having two corners at one position."""
+    @property
+    def bbox(self) -> _BBox:
+        """Bounding box of the vertices, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""
+    def info(self) -> dict[str, object]:
+        """Size, topology and volume, as `dexmorph info` reports them.
+
+        Keys: triangles, vertices, dropped_triangles, bbox, closed, oriented, volume (None
+        unless closed and oriented), boundary_edges, non_manifold_edges, misoriented_edges.
+        """
+    def dexelize(
+        self,
+        resolution: float,
+        direction: _Direction = "z",
+        margin: float | None = None,
+        allow_unbalanced: bool = False,
+    ) -> DexelGrid:
+        """Sample the mesh along rays of spacing `resolution` in `direction`.
+
+        The frame covers the bounding box grown by `margin` (default: one resolution).
+        Unbalanced rays raise DexmorphError unless `allow_unbalanced`, which drops their
+        intervals and counts them in the grid's `unbalanced_rays`. Runs without the GIL;
+        Ctrl-C cancels it.
+        """
+    def dexelize_in(self, frame: Frame, allow_unbalanced: bool = False) -> DexelGrid:
+        """Sample the mesh along the rays of `frame` (for instance another grid's frame).
+
+        Triangles reaching outside the frame's cells are counted in `clipped_triangles`.
+        Runs without the GIL; Ctrl-C cancels it.
+        """
+
+@final
+class Frame:
+    """The geometry of a grid of parallel rays.
+
+    Ray (i, j) passes through origin + (i + 0.5) delta u + (j + 0.5) delta w, has index
+    j * nu + i, and depth t along it is t times the unit direction from there.
+    """
+
+    def __new__(
+        cls,
+        direction: Iterable[float],
+        u: Iterable[float],
+        w: Iterable[float],
+        origin: Iterable[float],
+        delta: float,
+        nu: int,
+        nw: int,
+    ) -> Frame:
+        """Build a frame from all its parts, checked by the core."""
+    @staticmethod
+    def covering(
+        bbox: Iterable[Iterable[float]], direction: _Direction, delta: float, margin: float = 0.0
+    ) -> Frame:
+        """Build the lattice-anchored frame along `direction` covering `bbox` plus `margin`."""
+    @property
+    def direction(self) -> _Vec3:
+        """Unit ray direction."""
+    @property
+    def u(self) -> _Vec3:
+        """First in-plane basis vector (ray index i grows along it)."""
+    @property
+    def w(self) -> _Vec3:
+        """Second in-plane basis vector (ray index j grows along it)."""
+    @property
+    def origin(self) -> _Vec3:
+        """The corner of cell (0, 0) at depth 0."""
+    @property
+    def delta(self) -> float:
+        """Ray spacing (cell side)."""
+    @property
+    def nu(self) -> int:
+        """Number of rays along u."""
+    @property
+    def nw(self) -> int:
+        """Number of rays along w."""
+    @property
+    def rays(self) -> int:
+        """Total number of rays, nu * nw."""
+    def point(self, i: int, j: int, t: float) -> _Vec3:
+        """Return the point of ray (i, j) at depth t."""
+    def to_local(self, p: Iterable[float]) -> _Vec3:
+        """Return frame coordinates (x, y, t) of a point; ray (i, j) sits at (x, y) = (i, j)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+
+@final
+class DexelGrid:
+    """A frame and, per ray, the sorted, disjoint closed intervals inside the solid.
+
+    Stored flat: `offsets` (rays + 1 entries) into `depths` (a0 b0 a1 b1 ..., ray after ray).
+    Grids are immutable; two grids are equal when their frames, domains and intervals are.
+    """
+
+    @staticmethod
+    def from_arrays(
+        frame: Frame,
+        domain: tuple[float, float],
+        offsets: npt.ArrayLike,
+        depths: npt.ArrayLike,
+    ) -> DexelGrid:
+        """Build a grid from its arrays, checked by the core."""
+    @property
+    def frame(self) -> Frame:
+        """The ray geometry."""
+    @property
+    def domain(self) -> tuple[float, float]:
+        """The depth range (lo, hi) known to contain the solid."""
+    @property
+    def offsets(self) -> npt.NDArray[np.uint32]:
+        """CSR offsets into `depths`, rays + 1 entries: a read-only view on the grid's memory."""
+    @property
+    def depths(self) -> npt.NDArray[np.float32]:
+        """All interval endpoints, ray after ray: a read-only view on the grid's memory."""
+    @property
+    def unbalanced_rays(self) -> int:
+        """Rays of the dexelization that ended unbalanced (0 for grids made otherwise)."""
+    @property
+    def negative_winding_rays(self) -> int:
+        """Rays of the dexelization whose winding count went below zero (0 otherwise)."""
+    @property
+    def clipped_triangles(self) -> int:
+        """Triangles reaching outside the frame's cells (0 for grids made otherwise)."""
+    def ray(self, i: int, j: int | None = None) -> npt.NDArray[np.float32]:
+        """Return the endpoints of ray (i, j), or of ray index i: a read-only view."""
+    def stats(self) -> dict[str, object]:
+        """Return the stats keys: rays, intervals, fragments, volume, bbox, unbalanced_rays."""
+    def dilate_along(self, d: float) -> DexelGrid:
+        """Dilate by the segment [-d, d] along the rays."""
+    def erode_along(self, d: float) -> DexelGrid:
+        """Erode by the segment [-d, d] along the rays."""
+    def union(self, other: DexelGrid) -> DexelGrid:
+        """Regularized union with a grid of the same frame."""
+    def intersection(self, other: DexelGrid) -> DexelGrid:
+        """Regularized intersection with a grid of the same frame."""
+    def difference(self, other: DexelGrid) -> DexelGrid:
+        """Regularized difference with a grid of the same frame."""
+    def complement(self) -> DexelGrid:
+        """Return the complement within the depth domain."""
+    def __or__(self, other: DexelGrid, /) -> DexelGrid: ...
+    def __and__(self, other: DexelGrid, /) -> DexelGrid: ...
+    def __sub__(self, other: DexelGrid, /) -> DexelGrid: ...
+    def __invert__(self) -> DexelGrid: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...

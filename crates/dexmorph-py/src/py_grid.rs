@@ -1,0 +1,245 @@
+//! `dexmorph.DexelGrid`: per ray, the sorted intervals inside a solid.
+
+use dexmorph::ray_set_ops::{combine, complement, SetOp};
+use dexmorph::segment_morphology::{dilate_along, erode_along};
+use dexmorph::{DexelGrid, Dexelization, GridStats};
+use numpy::ndarray::ArrayView1;
+use numpy::PyArray1;
+use pyo3::exceptions::PyIndexError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{bbox_value, elements, integer_array, number_array, readonly_view};
+use crate::core_error;
+use crate::py_frame::PyFrame;
+use crate::work::detached;
+
+/// A frame and, per ray, the sorted, disjoint closed intervals [a, b] (depths along the ray)
+/// inside the solid.
+///
+/// Stored flat: `offsets` (rays + 1 entries) into `depths`, which holds a0 b0 a1 b1 ... ray
+/// after ray; ray (i, j) is ray index j * nu + i. Grids are immutable: every operation returns
+/// a new grid. Two grids are equal when their frames, domains and intervals are.
+#[pyclass(name = "DexelGrid", module = "dexmorph._dexmorph", frozen)]
+pub struct PyDexelGrid {
+    grid: DexelGrid,
+    unbalanced_rays: u64,
+    negative_winding_rays: u64,
+    clipped_triangles: u64,
+}
+
+impl PyDexelGrid {
+    /// The grid of a dexelization, with its counts of what was left out.
+    pub(crate) fn from_dexelization(d: Dexelization) -> Self {
+        Self {
+            grid: d.grid,
+            unbalanced_rays: d.unbalanced_rays,
+            negative_winding_rays: d.negative_winding_rays,
+            clipped_triangles: d.clipped_triangles,
+        }
+    }
+
+    /// A grid computed from other grids or arrays: nothing was left out of it.
+    fn derived(grid: DexelGrid) -> Self {
+        Self { grid, unbalanced_rays: 0, negative_winding_rays: 0, clipped_triangles: 0 }
+    }
+
+    fn set_op(&self, py: Python<'_>, op: SetOp, other: &Self) -> PyResult<Self> {
+        detached(py, || combine(op, &self.grid, &other.grid)).map(Self::derived)
+    }
+}
+
+#[pymethods]
+impl PyDexelGrid {
+    /// A grid from its arrays, checked by the core: `offsets` (integers, rays + 1 entries)
+    /// starts at 0, never decreases, steps by even counts and ends at len(depths); the depths
+    /// (converted to float32) of each ray are finite, strictly increasing and inside `domain`,
+    /// the (lo, hi) depth range complements are taken in.
+    #[staticmethod]
+    fn from_arrays(
+        py: Python<'_>,
+        frame: &PyFrame,
+        domain: (f32, f32),
+        offsets: &Bound<'_, PyAny>,
+        depths: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        let offsets = elements(&integer_array(offsets, "offsets")?, "offsets")?
+            .into_iter()
+            .map(|o| {
+                u32::try_from(o).map_err(|_| {
+                    core_error(dexmorph::Error::InvalidGrid(format!(
+                        "offset {o} is outside the range of uint32"
+                    )))
+                })
+            })
+            .collect::<PyResult<Vec<u32>>>()?;
+        let depths = elements(&number_array::<f32>(depths)?, "depths")?;
+        let frame = frame.frame;
+        let grid =
+            detached(py, || DexelGrid::from_parts(frame, [domain.0, domain.1], offsets, depths))?;
+        Ok(Self::derived(grid))
+    }
+
+    /// The ray geometry.
+    #[getter]
+    fn frame(&self) -> PyFrame {
+        PyFrame { frame: *self.grid.frame() }
+    }
+
+    /// The depth range (lo, hi) known to contain the solid; complements are taken within it.
+    #[getter]
+    fn domain(&self) -> (f32, f32) {
+        let [lo, hi] = self.grid.domain();
+        (lo, hi)
+    }
+
+    /// CSR offsets into `depths`, rays + 1 entries (uint32): a read-only view on the grid's
+    /// memory, valid as long as the view lives.
+    #[getter]
+    fn offsets<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<u32>> {
+        let view = ArrayView1::from(slf.get().grid.offsets());
+        // SAFETY: the offsets belong to this frozen object, which never changes them.
+        unsafe { readonly_view(view, slf.as_any()) }
+    }
+
+    /// All interval endpoints a0 b0 a1 b1 ..., ray after ray (float32): a read-only view on
+    /// the grid's memory, valid as long as the view lives.
+    #[getter]
+    fn depths<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray1<f32>> {
+        let view = ArrayView1::from(slf.get().grid.depths());
+        // SAFETY: the depths belong to this frozen object, which never changes them.
+        unsafe { readonly_view(view, slf.as_any()) }
+    }
+
+    /// Rays of the dexelization that ended unbalanced and lost their intervals (0 for grids
+    /// made otherwise).
+    #[getter]
+    fn unbalanced_rays(&self) -> u64 {
+        self.unbalanced_rays
+    }
+
+    /// Rays of the dexelization whose winding count went below zero somewhere (an inside-out
+    /// or folded surface); they are kept, with the negative stretches outside (0 for grids
+    /// made otherwise).
+    #[getter]
+    fn negative_winding_rays(&self) -> u64 {
+        self.negative_winding_rays
+    }
+
+    /// Triangles of the dexelized mesh reaching outside the frame's cells (0 for grids made
+    /// otherwise).
+    #[getter]
+    fn clipped_triangles(&self) -> u64 {
+        self.clipped_triangles
+    }
+
+    /// The endpoints a0 b0 a1 b1 ... of ray (i, j), or of ray index i when j is omitted: a
+    /// read-only float32 view into `depths`.
+    #[pyo3(signature = (i, j = None))]
+    fn ray<'py>(
+        slf: &Bound<'py, Self>,
+        i: i64,
+        j: Option<i64>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let grid = &slf.get().grid;
+        let frame = grid.frame();
+        let index = match j {
+            None => usize::try_from(i).ok().filter(|&r| r < frame.rays()).ok_or_else(|| {
+                PyIndexError::new_err(format!("ray index {i} outside 0..{}", frame.rays()))
+            })?,
+            Some(j) => match (usize::try_from(i), usize::try_from(j)) {
+                (Ok(a), Ok(b)) if a < frame.nu() && b < frame.nw() => b * frame.nu() + a,
+                _ => {
+                    return Err(PyIndexError::new_err(format!(
+                        "ray ({i}, {j}) outside the {} x {} frame",
+                        frame.nu(),
+                        frame.nw()
+                    )))
+                }
+            },
+        };
+        let view = ArrayView1::from(grid.ray(index));
+        // SAFETY: the depths belong to this frozen object, which never changes them.
+        Ok(unsafe { readonly_view(view, slf.as_any()) })
+    }
+
+    /// The stats keys of the command line: a dict with rays, intervals, fragments, volume
+    /// (of the union of the boxes cell x [a, b]), bbox ([[xmin, ymin, zmin], [xmax, ymax,
+    /// zmax]] of that union, None when there is no interval) and unbalanced_rays.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let stats = py.detach(|| GridStats::of(&self.grid));
+        let d = PyDict::new(py);
+        d.set_item("rays", stats.rays)?;
+        d.set_item("intervals", stats.intervals)?;
+        d.set_item("fragments", stats.fragments)?;
+        d.set_item("volume", stats.volume)?;
+        d.set_item("bbox", bbox_value(&stats.bbox))?;
+        d.set_item("unbalanced_rays", self.unbalanced_rays)?;
+        Ok(d)
+    }
+
+    /// Dilation by the segment [-d, d] along the rays (d >= 0): interval ends move outward by
+    /// d and gaps of at most 2d close. The depth domain grows by d at each end.
+    fn dilate_along(&self, py: Python<'_>, d: f64) -> PyResult<Self> {
+        detached(py, || dilate_along(&self.grid, d)).map(Self::derived)
+    }
+
+    /// Erosion by the segment [-d, d] along the rays (d >= 0): interval ends move inward by d
+    /// and intervals of length at most 2d vanish. The depth domain is kept.
+    fn erode_along(&self, py: Python<'_>, d: f64) -> PyResult<Self> {
+        detached(py, || erode_along(&self.grid, d)).map(Self::derived)
+    }
+
+    /// Regularized union with a grid of the same frame; the domain is the hull of both.
+    fn union(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
+        self.set_op(py, SetOp::Union, other)
+    }
+
+    /// Regularized intersection with a grid of the same frame; the domain is the hull of both.
+    fn intersection(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
+        self.set_op(py, SetOp::Intersection, other)
+    }
+
+    /// Regularized difference with a grid of the same frame; the domain is the hull of both.
+    fn difference(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
+        self.set_op(py, SetOp::Difference, other)
+    }
+
+    /// The complement within the depth domain, ray by ray.
+    fn complement(&self, py: Python<'_>) -> PyResult<Self> {
+        detached(py, || complement(&self.grid)).map(Self::derived)
+    }
+
+    fn __or__(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
+        self.union(py, other)
+    }
+
+    fn __and__(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
+        self.intersection(py, other)
+    }
+
+    fn __sub__(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
+        self.difference(py, other)
+    }
+
+    fn __invert__(&self, py: Python<'_>) -> PyResult<Self> {
+        self.complement(py)
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.grid == other.grid
+    }
+
+    fn __repr__(&self) -> String {
+        let f = self.grid.frame();
+        let [lo, hi] = self.grid.domain();
+        format!(
+            "DexelGrid(rays={} ({} x {}), intervals={}, domain=({lo:?}, {hi:?}), delta={:?})",
+            f.rays(),
+            f.nu(),
+            f.nw(),
+            self.grid.intervals(),
+            f.delta()
+        )
+    }
+}
