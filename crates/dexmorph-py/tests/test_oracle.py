@@ -1,9 +1,9 @@
 """Dexelization against ray casting by trimesh, on a real model.
 
 For every ray of the grid, trimesh casts the same ray (from before the model, along the
-frame's direction) and reports every hit. The solid is where the winding number is positive
-(the winding rule), so the hits are resolved the same way from their own triangles' orientation: a
-hit on a triangle facing the ray enters (+1), one facing away leaves (-1), and the endpoints
+frame's direction) and reports every hit. The solid is where the winding number is positive,
+so the hits are resolved the same way from their own triangles' orientation: a hit on a
+triangle facing the ray enters (+1), one facing away leaves (-1), and the endpoints
 are where the running count starts or stops being positive. Those must equal the grid's
 interval endpoints to within 1e-4 of the model's extent.
 
