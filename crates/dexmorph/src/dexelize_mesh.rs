@@ -112,11 +112,11 @@ pub fn dexelize(
     progress.start("dexelize", nw as u64);
     let results: Vec<Result<Band>> = (0..bands)
         .into_par_iter()
-        .map(|b| {
+        .map_init(Scratch::default, |scratch, b| {
             progress.check()?;
             let rows = b * rows_per_band..((b + 1) * rows_per_band).min(nw);
             let tris = &binned.triangles[binned.starts[b]..binned.starts[b + 1]];
-            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu);
+            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu, scratch);
             progress.advance("dexelize", rows.len() as u64)?;
             Ok(band)
         })
@@ -220,6 +220,14 @@ fn left_of(p: Coord<f64>, q: Coord<f64>, pt: Coord<f64>) -> bool {
     }
 }
 
+/// Buffers a worker thread reuses from band to band (fresh pages are expensive).
+#[derive(Default)]
+struct Scratch {
+    fragments: Vec<Fragment>,
+    sorted: Vec<u64>,
+    starts: Vec<u32>,
+}
+
 /// The resolved rays of one band of rows.
 struct Band {
     /// Endpoints per ray.
@@ -237,13 +245,14 @@ fn rasterize_band(
     triangles: &[u32],
     rows: std::ops::Range<usize>,
     nu: usize,
+    scratch: &mut Scratch,
 ) -> Band {
-    let mut fragments = Vec::new();
+    scratch.fragments.clear();
     for &t in triangles {
         let tri = mesh.triangles()[t as usize].map(|v| projected[v as usize]);
-        rasterize_triangle(tri, &rows, nu, &mut fragments);
+        rasterize_triangle(tri, &rows, nu, &mut scratch.fragments);
     }
-    resolve_rays(fragments, rows.len() * nu)
+    resolve_rays(scratch, rows.len() * nu)
 }
 
 fn rasterize_triangle(
@@ -292,16 +301,29 @@ fn rasterize_triangle(
         if lo > hi {
             continue;
         }
-        let (mut l, mut r) = (lo as usize, hi as usize);
-        while l <= r && !inside(l as f64, y) {
-            l += 1;
+        // Off the vertices' rows, the centres strictly between the row's crossings xl < xr
+        // are inside and the others outside; the float crossings are within 1e-10 of the
+        // true ones, so only a crossing near a centre needs the exact test.
+        let on_vertex = a[1] == y || b[1] == y || cc[1] == y;
+        let tol = 1e-9 * (1.0 + xl.abs().max(xr.abs()));
+        let near = |x: f64| (x - x.round()).abs() <= tol;
+        let (lo, hi) = (lo as i64, hi as i64);
+        let mut l = if on_vertex || near(xl) { lo } else { (xl.ceil() as i64).max(lo) };
+        if on_vertex || near(xl) {
+            while l <= hi && !inside(l as f64, y) {
+                l += 1;
+            }
+        }
+        let mut r = if on_vertex || near(xr) { hi } else { (xr.floor() as i64).min(hi) };
+        if on_vertex || near(xr) {
+            while r >= l && !inside(r as f64, y) {
+                r -= 1;
+            }
         }
         if l > r {
             continue;
         }
-        while r > l && !inside(r as f64, y) {
-            r -= 1;
-        }
+        let (l, r) = (l as usize, r as usize);
         let row = ((j - rows.start) * nu) as u64;
         for i in l..=r {
             let depth = interpolate_depth(&a, &b, &cc, i as f64, y).clamp(zlo, zhi);
@@ -325,21 +347,27 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
 
 /// Groups fragments by ray (counting sort), orders each ray's fragments by depth with entries
 /// first, and keeps the stretches of positive winding.
-fn resolve_rays(fragments: Vec<Fragment>, rays: usize) -> Band {
-    let mut starts = vec![0u32; rays + 1];
-    for f in &fragments {
+fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
+    let Scratch { fragments, sorted, starts } = scratch;
+    starts.clear();
+    starts.resize(rays + 1, 0);
+    for f in fragments.iter() {
         starts[(f >> 33) as usize + 1] += 1;
     }
     for r in 0..rays {
         starts[r + 1] += starts[r];
     }
-    let mut sorted = vec![0u64; fragments.len()];
-    let mut fill = starts.clone();
-    for f in fragments {
+    sorted.clear();
+    sorted.resize(fragments.len(), 0);
+    // Each ray's slots fill from its end: `starts[r + 1]` ends as the ray's start.
+    for &f in fragments.iter() {
         let r = (f >> 33) as usize;
-        sorted[fill[r] as usize] = f & ((1 << 33) - 1);
-        fill[r] += 1;
+        starts[r + 1] -= 1;
+        sorted[starts[r + 1] as usize] = f & ((1 << 33) - 1);
     }
+    // Now ray r holds sorted[starts[r + 1]..end of ray r]; restore the starts.
+    starts.rotate_left(1);
+    starts[rays] = fragments.len() as u32;
 
     let mut counts = Vec::with_capacity(rays);
     let mut depths = Vec::with_capacity(sorted.len());
