@@ -2,6 +2,7 @@
 //! [`Mesh`] that every algorithm takes.
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::error::{Error, Result};
 use crate::geometry::{Aabb, Vec3};
@@ -53,7 +54,8 @@ impl Mesh {
         }
 
         let key = |p: &Vec3| p.map(|c| if c == 0.0 { 0u64 } else { c.to_bits() });
-        let mut first: HashMap<[u64; 3], u32> = HashMap::with_capacity(n);
+        let mut first: HashMap<[u64; 3], u32, BuildHasherDefault<WeldHasher>> =
+            HashMap::with_capacity_and_hasher(n, Default::default());
         let mut welded = Vec::with_capacity(n);
         let remap: Vec<u32> = vertices
             .iter()
@@ -128,6 +130,29 @@ impl Mesh {
             vertices: self.vertices.iter().map(|&p| f(p)).collect(),
             triangles: self.triangles.clone(),
         })
+    }
+}
+
+/// A fast multiplicative hash for coordinate bit patterns (the words of one vertex key are
+/// mixed in turn; no protection against adversarial collisions is needed for welding).
+#[derive(Default)]
+struct WeldHasher(u64);
+
+impl Hasher for WeldHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
     }
 }
 
