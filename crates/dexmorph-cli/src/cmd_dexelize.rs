@@ -128,7 +128,12 @@ pub fn dexelize_model(
     progress: &dexmorph::Progress,
 ) -> Result<Dexelization> {
     let options = DexelizeOptions { allow_unbalanced };
-    dexelize(mesh, frame, &options, progress).map_err(|e| match e {
+    dexelize(mesh, frame, &options, progress).map_err(|e| explain(path, e))
+}
+
+/// A core error about the model at `path` as a one-line message naming it.
+pub fn explain(path: &Path, e: Error) -> anyhow::Error {
+    match e {
         Error::Unbalanced { rays } => anyhow::anyhow!(
             "{}: {rays} rays ended unbalanced (the mesh is not closed and consistently oriented \
              along them); pass --allow-unbalanced to drop those rays and go on",
@@ -136,7 +141,7 @@ pub fn dexelize_model(
         ),
         Error::Cancelled => anyhow::Error::new(Error::Cancelled),
         e => anyhow::Error::new(e).context(path.display().to_string()),
-    })
+    }
 }
 
 /// The stats keys shared by every command, from a grid and the count of its unbalanced rays.

@@ -6,6 +6,7 @@
 mod cmd_demo;
 mod cmd_dexelize;
 mod cmd_info;
+mod cmd_offset;
 mod model;
 mod output;
 
@@ -40,6 +41,8 @@ enum Command {
     },
     /// Sample a mesh along a grid of parallel rays; optionally dilate or erode along the rays.
     Dexelize(cmd_dexelize::Args),
+    /// Dilate, erode, open or close a solid by a zonotope (a ball approximation or a tool).
+    Offset(cmd_offset::Args),
     /// Run the demonstration job on the built-in model and write its results to a folder.
     Demo {
         /// Output folder.
@@ -58,6 +61,10 @@ fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
         Command::Dexelize(args) => {
             let sub = matches.subcommand_matches("dexelize").unwrap_or(matches);
             cmd_dexelize::run(&args, sub, &ui)
+        }
+        Command::Offset(args) => {
+            let sub = matches.subcommand_matches("offset").unwrap_or(matches);
+            cmd_offset::run(&args, sub, &ui)
         }
         Command::Demo { output, json } => cmd_demo::run(&output, json, &ui),
     }

@@ -84,6 +84,30 @@ impl DexelGrid {
         DexelGrid { frame, domain, offsets, depths }
     }
 
+    /// The same solid with depth domain `domain`, clipped to it (intervals cut at its ends,
+    /// those left without length dropped). Panics on a domain that is not a finite range.
+    pub fn with_domain(&self, domain: [f32; 2]) -> DexelGrid {
+        assert!(domain[0].is_finite() && domain[1].is_finite() && domain[0] <= domain[1]);
+        let inside = self.depths.iter().all(|&d| d >= domain[0] && d <= domain[1]);
+        if inside {
+            return DexelGrid { domain, ..self.clone() };
+        }
+        let mut offsets = Vec::with_capacity(self.offsets.len());
+        let mut depths = Vec::with_capacity(self.depths.len());
+        offsets.push(0);
+        for r in 0..self.rays() {
+            for p in self.ray(r).chunks_exact(2) {
+                let (a, b) = (p[0].max(domain[0]), p[1].min(domain[1]));
+                if a < b {
+                    depths.push(a);
+                    depths.push(b);
+                }
+            }
+            offsets.push(depths.len() as u32);
+        }
+        DexelGrid { frame: self.frame, domain, offsets, depths }
+    }
+
     /// The ray geometry.
     pub fn frame(&self) -> &Frame {
         &self.frame

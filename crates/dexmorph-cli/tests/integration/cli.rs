@@ -231,3 +231,79 @@ fn demo_writes_its_results() {
         assert_eq!(&std::fs::read(f.as_str().unwrap()).unwrap()[..4], b"\x89PNG");
     }
 }
+
+fn cube_stl(dir: &Path, name: &str, lo: f32, hi: f32) -> std::path::PathBuf {
+    let c = |x: u8, y: u8, z: u8| [x, y, z].map(|b| if b == 0 { lo } else { hi });
+    let quads = [
+        [c(0, 0, 0), c(0, 1, 0), c(1, 1, 0), c(1, 0, 0)],
+        [c(0, 0, 1), c(1, 0, 1), c(1, 1, 1), c(0, 1, 1)],
+        [c(0, 0, 0), c(1, 0, 0), c(1, 0, 1), c(0, 0, 1)],
+        [c(0, 1, 0), c(0, 1, 1), c(1, 1, 1), c(1, 1, 0)],
+        [c(0, 0, 0), c(0, 0, 1), c(0, 1, 1), c(0, 1, 0)],
+        [c(1, 0, 0), c(1, 1, 0), c(1, 1, 1), c(1, 0, 1)],
+    ];
+    let tris: Vec<[[f32; 3]; 3]> =
+        quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    let path = dir.join(name);
+    std::fs::write(&path, binary_stl(&tris, tris.len() as u32)).unwrap();
+    path
+}
+
+#[test]
+fn offset_by_a_tool_grows_the_box_exactly_and_reports_the_chain() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = cube_stl(dir.path(), "cube.stl", 0.0, 1.0);
+    let p = path.to_str().unwrap();
+    // An axis tool of whole steps on a lattice box: the dilation is the exact grown box.
+    let v = json_of(&dexmorph(&[
+        "offset",
+        p,
+        "-r",
+        "0.125",
+        "--shape",
+        "g:1,0,0;0,1,0;0,0,1",
+        "--dilate",
+        "0.25",
+        "--json",
+    ]));
+    assert_eq!(v["volume"].as_f64().unwrap(), 1.5f64.powi(3));
+    assert_eq!(v["bbox"], serde_json::json!([[-0.25, -0.25, -0.25], [1.25, 1.25, 1.25]]));
+    assert_eq!(v["resamplings"], 0);
+    assert_eq!(v["chain"].as_array().unwrap().len(), 3);
+    assert_eq!(v["operations"][0]["generators"].as_array().unwrap().len(), 3);
+    for phase in ["load", "dexelize", "morphology", "total"] {
+        assert!(v["seconds"][phase].as_f64().is_some(), "{phase}: {v}");
+    }
+    // Radius 0 is the identity; operations run in the order given.
+    let id = json_of(&dexmorph(&["offset", p, "-r", "0.125", "--dilate", "0", "--json"]));
+    assert_eq!(id["volume"].as_f64().unwrap(), 1.0);
+    let oc = json_of(&dexmorph(&[
+        "offset", p, "-r", "0.125", "--shape", "cube", "--open", "0.3", "--close", "0.2", "--json",
+    ]));
+    let ops: Vec<&str> =
+        oc["operations"].as_array().unwrap().iter().map(|o| o["op"].as_str().unwrap()).collect();
+    assert_eq!(ops, ["open", "close"]);
+    let h = oc["operations"][0]["hausdorff_to_ball"].as_f64().unwrap();
+    assert!((h - 0.3 * (3f64.sqrt() - 1.0) / (3f64.sqrt() + 1.0)).abs() < 1e-9, "{h}");
+}
+
+#[test]
+fn offset_rejects_bad_shapes_and_radii() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = cube_stl(dir.path(), "cube.stl", 0.0, 1.0);
+    let p = path.to_str().unwrap();
+    let cases: [(&[&str], &str); 7] = [
+        (&["--dilate", "-1"], "--dilate"),
+        (&["--erode", "nan"], "--erode"),
+        (&["--shape", "g:0,0,0", "--dilate", "1"], "zero"),
+        (&["--shape", "g:", "--dilate", "1"], "at least one generator"),
+        (&["--shape", "g:1,2", "--dilate", "1"], "X,Y,Z"),
+        (&["--shape", "blob", "--dilate", "1"], "unknown shape"),
+        (&[], "at least one of"),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["offset", p, "-r", "0.1"];
+        args.extend_from_slice(extra);
+        assert_bad_input(&dexmorph(&args), needle);
+    }
+}

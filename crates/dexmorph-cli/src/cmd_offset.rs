@@ -1,0 +1,265 @@
+//! `dexmorph offset`: dilate, erode, open and close a solid by a zonotope.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::ArgMatches;
+use dexmorph::offset::{offset, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
+use dexmorph::zonotope::{Fit, Zonotope};
+use serde_json::{json, Value};
+
+use crate::cmd_dexelize::{check_length, parse_direction, stats_json};
+use crate::model;
+use crate::output::{write_atomically, Timer, Ui};
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct Args {
+    /// The mesh (.stl, .obj, .ply or .3mf).
+    pub model: PathBuf,
+    /// Ray spacing of the result, in the model's units.
+    #[arg(long, short)]
+    pub resolution: f64,
+    /// The zonotope: a ball approximation, a family, or generators `g:X,Y,Z;X,Y,Z;...` of the
+    /// tool at radius 1 (scaled by each radius).
+    #[arg(long, default_value = "ball")]
+    pub shape: String,
+    /// How a ball approximation is scaled: Z inside the ball, the ball inside Z, or the
+    /// smallest Hausdorff distance.
+    #[arg(long, default_value = "best", value_parser = ["inside", "outside", "best"])]
+    pub fit: String,
+    /// Largest Hausdorff distance from the ball for `--shape ball` [default: radius / 10].
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// Intermediate frames use resolution / K.
+    #[arg(long, value_name = "K", default_value_t = 1.0)]
+    pub oversample: f64,
+    /// Output ray direction: x, y, z or X,Y,Z.
+    #[arg(long, short, default_value = "z", allow_hyphen_values = true)]
+    pub direction: String,
+    /// Resample for every generator, even those on the output lattice.
+    #[arg(long)]
+    pub no_lattice_shortcut: bool,
+    /// Dilate by the zonotope of radius R (repeatable; operations run in the order given).
+    #[arg(long, value_name = "R")]
+    pub dilate: Vec<f64>,
+    /// Erode by the zonotope of radius R.
+    #[arg(long, value_name = "R")]
+    pub erode: Vec<f64>,
+    /// Open (erode, then dilate) by the zonotope of radius R.
+    #[arg(long, value_name = "R")]
+    pub open: Vec<f64>,
+    /// Close (dilate, then erode) by the zonotope of radius R.
+    #[arg(long, value_name = "R")]
+    pub close: Vec<f64>,
+    /// Drop the intervals of rays that end unbalanced instead of failing.
+    #[arg(long)]
+    pub allow_unbalanced: bool,
+    /// Write a depth map of the result's first hits (8-bit gray PNG).
+    #[arg(long, value_name = "FILE.png")]
+    pub depth_map: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The operations in command-line order.
+fn operations(args: &Args, matches: &ArgMatches) -> Result<Vec<Operation>> {
+    let mut ops: Vec<(usize, Operation)> = Vec::new();
+    type Named<'a> = (&'a str, &'a Vec<f64>, fn(f64) -> Operation);
+    let lists: [Named; 4] = [
+        ("dilate", &args.dilate, Operation::Dilate),
+        ("erode", &args.erode, Operation::Erode),
+        ("open", &args.open, Operation::Open),
+        ("close", &args.close, Operation::Close),
+    ];
+    for (name, values, make) in lists {
+        for &r in values {
+            check_length(name, r, false)?;
+        }
+        let at: Vec<usize> = matches.indices_of(name).map(|i| i.collect()).unwrap_or_default();
+        ops.extend(at.into_iter().zip(values).map(|(i, &r)| (i, make(r))));
+    }
+    if ops.is_empty() {
+        bail!("give at least one of --dilate, --erode, --open, --close");
+    }
+    ops.sort_by_key(|(i, _)| *i);
+    Ok(ops.into_iter().map(|(_, op)| op).collect())
+}
+
+fn parse_fit(s: &str) -> Fit {
+    match s {
+        "inside" => Fit::Inside,
+        "outside" => Fit::Outside,
+        _ => Fit::Best,
+    }
+}
+
+/// Parses `g:X,Y,Z;X,Y,Z;...` into generators.
+fn parse_generators(spec: &str) -> Result<Vec<[f64; 3]>> {
+    let body = spec.strip_prefix("g:").unwrap_or(spec);
+    body.split(';')
+        .filter(|s| !s.trim().is_empty())
+        .map(|g| {
+            let c: Vec<f64> = g
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .with_context(|| format!("generator '{g}' is not X,Y,Z"))?;
+            if c.len() != 3 {
+                bail!("generator '{g}' is not X,Y,Z");
+            }
+            Ok([c[0], c[1], c[2]])
+        })
+        .collect()
+}
+
+/// The zonotope of radius `r` for the options.
+pub type ShapeFn = Box<dyn Fn(f64) -> dexmorph::Result<Zonotope>>;
+
+fn shape_of(args: &Args) -> Result<(ShapeFn, &'static str)> {
+    let fit = parse_fit(&args.fit);
+    if let Some(t) = args.tolerance {
+        check_length("tolerance", t, true)?;
+    }
+    let tolerance = args.tolerance;
+    Ok(match args.shape.as_str() {
+        "cube" => (Box::new(move |r| Zonotope::cube(r, fit)), "cube"),
+        "rhombic-dodecahedron" => {
+            (Box::new(move |r| Zonotope::rhombic_dodecahedron(r, fit)), "rhombic-dodecahedron")
+        }
+        "truncated-octahedron" => {
+            (Box::new(move |r| Zonotope::truncated_octahedron(r, fit)), "truncated-octahedron")
+        }
+        "truncated-cuboctahedron" => (
+            Box::new(move |r| Zonotope::truncated_cuboctahedron(r, fit)),
+            "truncated-cuboctahedron",
+        ),
+        "ball" => {
+            (Box::new(move |r| Zonotope::ball(r, tolerance.unwrap_or(r / 10.0), fit)), "ball")
+        }
+        s if s.starts_with("g:") => {
+            let unit = Zonotope::from_generators(parse_generators(s)?)?;
+            let scaled = move |r: f64| {
+                Zonotope::from_generators(
+                    unit.generators().iter().map(|g| g.map(|c| c * r)).collect(),
+                )
+            };
+            (Box::new(scaled), "generators")
+        }
+        s => bail!(
+            "unknown shape '{s}' (expected cube, rhombic-dodecahedron, truncated-octahedron, \
+             truncated-cuboctahedron, ball or g:X,Y,Z;...)"
+        ),
+    })
+}
+
+fn op_json(op: Operation, z: Option<&Zonotope>) -> Value {
+    let (name, r) = match op {
+        Operation::Dilate(r) => ("dilate", r),
+        Operation::Erode(r) => ("erode", r),
+        Operation::Open(r) => ("open", r),
+        Operation::Close(r) => ("close", r),
+    };
+    match z {
+        Some(z) => json!({
+            "op": name, "radius": r, "generators": z.generators(),
+            "hausdorff_to_ball": z.hausdorff_to_ball(r),
+        }),
+        None => json!({"op": name, "radius": r, "generators": [], "hausdorff_to_ball": 0.0}),
+    }
+}
+
+fn method_name(m: SegmentMethod) -> &'static str {
+    match m {
+        SegmentMethod::AlongRays => "along-rays",
+        SegmentMethod::Lattice => "lattice",
+        SegmentMethod::Resampled => "resampled",
+    }
+}
+
+pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
+    check_length("resolution", args.resolution, true)?;
+    if !(args.oversample >= 1.0 && args.oversample.is_finite()) {
+        bail!("--oversample {} must be a finite number >= 1", args.oversample);
+    }
+    let ops = operations(args, matches)?;
+    let (shape, shape_name) = shape_of(args)?;
+    let zonotopes: Vec<Option<Zonotope>> = ops
+        .iter()
+        .map(|op| (op.radius() > 0.0).then(|| shape(op.radius())).transpose())
+        .collect::<dexmorph::Result<_>>()?;
+    let mut options = OffsetOptions::new(args.resolution);
+    options.direction = parse_direction(&args.direction)?;
+    options.oversample = args.oversample;
+    options.lattice_shortcut = !args.no_lattice_shortcut;
+    options.dexelize.allow_unbalanced = args.allow_unbalanced;
+
+    let mut timer = Timer::start();
+    let model = model::load(&args.model)?;
+    timer.lap("load");
+    let result = offset(Solid::Mesh(&model.mesh), &ops, &*shape, &options, ui.progress());
+    ui.clear();
+    let Offset { grid, chain, resamplings, unbalanced_rays, seconds } =
+        result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
+    let mut phases = serde_json::Map::new();
+    for (name, s) in &seconds {
+        phases.insert((*name).into(), json!(s));
+    }
+    if let Some(path) = &args.depth_map {
+        let (nu, nw) = (grid.frame().nu() as u32, grid.frame().nw() as u32);
+        let pixels = dexmorph::depth_map::depth_map(&grid);
+        write_atomically(path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))?;
+        timer.lap("write");
+    }
+    let mut out = stats_json(&grid, unbalanced_rays);
+    out.insert("model".into(), json!(args.model.display().to_string()));
+    out.insert("shape".into(), json!(shape_name));
+    out.insert("fit".into(), json!(args.fit));
+    out.insert(
+        "operations".into(),
+        Value::Array(ops.iter().zip(&zonotopes).map(|(&o, z)| op_json(o, z.as_ref())).collect()),
+    );
+    out.insert("resamplings".into(), json!(resamplings));
+    out.insert(
+        "chain".into(),
+        Value::Array(
+            chain
+                .iter()
+                .map(|s| {
+                    json!({"op": if s.dilate { "dilate" } else { "erode" },
+                           "generator": s.generator, "method": method_name(s.method)})
+                })
+                .collect(),
+        ),
+    );
+    let mut secs = timer.to_json();
+    if let Value::Object(m) = &mut secs {
+        for (k, v) in phases {
+            m.insert(k, v);
+        }
+    }
+    out.insert("seconds".into(), secs);
+    if args.json {
+        println!("{}", Value::Object(out));
+    } else {
+        let s = dexmorph::GridStats::of(&grid);
+        println!("{}: offset by {shape_name} ({} fit)", args.model.display(), args.fit);
+        for (op, z) in ops.iter().zip(&zonotopes) {
+            let v = op_json(*op, z.as_ref());
+            println!(
+                "  {:<7} r = {}  ({} generators, {:.4} from the ball)",
+                v["op"].as_str().unwrap_or(""),
+                op.radius(),
+                z.as_ref().map_or(0, |z| z.generators().len()),
+                v["hausdorff_to_ball"].as_f64().unwrap_or(0.0)
+            );
+        }
+        println!(
+            "  result      {} intervals, {} fragments, volume {:.6}",
+            s.intervals, s.fragments, s.volume
+        );
+        println!("  resamplings {resamplings}");
+    }
+    Ok(())
+}

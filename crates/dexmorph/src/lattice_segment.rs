@@ -1,0 +1,293 @@
+//! Dilation by a segment along a lattice direction of the grid, without resampling.
+//!
+//! A generator `g` whose lateral part in the frame is a whole number `m` of steps
+//! `(pu, pw) delta` with `pu, pw` in `{-1, 0, 1}` (the axes and the face diagonals of the
+//! lattice, which carry every generator of the zonotope families) moves the solid across
+//! whole columns. Sampled at the ray centres, `P(R) (+) [-g, g]` is the union over
+//! `s in [-m, m]` of the grid shifted by `s (pu, pw)` columns and `s pv` in depth
+//! (`pv = g.v / m`): for `s` in `(k - 1/2, k + 1/2]` the centre of column `(i, j)` falls in
+//! source column `(i - k pu, j - k pw)` (cells are half-open), so copy `k` is the source
+//! shifted by `k` steps and swept in depth over `[(k - 1/2) pv, (k + 1/2) pv]` (a quarter
+//! step at each end copy, `k = -m, m`). For horizontal generators (`pv = 0`) this is the
+//! exact dilation of `P(R)` at the ray centres; the only approximation is rounding the
+//! lateral length to whole steps. The `2m + 1` shifted copies are united by doubling in
+//! `O(log m)` passes over the fragments.
+
+use crate::dexel_grid::{build_rays, DexelGrid};
+use crate::error::Result;
+use crate::frame::Frame;
+use crate::geometry::{dot, Vec3};
+use crate::ray_set_ops::{combine, SetOp};
+use crate::segment_morphology::{dilate_along, erode_along};
+
+/// A generator expressed on the lattice of a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatticeStep {
+    /// Column step along `u` per step: -1, 0 or 1.
+    pub du: i64,
+    /// Column step along `w` per step: -1, 0 or 1.
+    pub dw: i64,
+    /// Depth change per step.
+    pub dv: f64,
+    /// Number of whole steps from the centre to each end of the segment (0: purely along the rays).
+    pub steps: usize,
+}
+
+impl LatticeStep {
+    /// The generator `g` on `frame`'s lattice, if its lateral part points along an axis or a
+    /// diagonal of the lattice (to a relative 1e-9). `None` for any other direction.
+    pub fn of(frame: &Frame, g: Vec3) -> Option<LatticeStep> {
+        let (a, b, v) = (dot(g, frame.u()), dot(g, frame.w()), dot(g, frame.direction()));
+        let scale = a.abs().max(b.abs()).max(v.abs());
+        let zero = |x: f64| x.abs() <= 1e-9 * scale;
+        let lateral = a.abs().max(b.abs());
+        if !(zero(a) || zero(b) || zero(a.abs() - b.abs())) {
+            return None;
+        }
+        let steps = (lateral / frame.delta()).round() as usize;
+        if steps == 0 {
+            return Some(LatticeStep { du: 0, dw: 0, dv: v, steps: 0 });
+        }
+        let sign = |x: f64| {
+            if zero(x) {
+                0
+            } else if x > 0.0 {
+                1
+            } else {
+                -1
+            }
+        };
+        Some(LatticeStep { du: sign(a), dw: sign(b), dv: v / steps as f64, steps })
+    }
+
+    /// The lateral length lost or gained by rounding to whole steps, as a fraction of `delta`.
+    pub fn rounding(&self, frame: &Frame, g: Vec3) -> f64 {
+        let lateral = dot(g, frame.u()).abs().max(dot(g, frame.w()).abs());
+        (lateral / frame.delta() - self.steps as f64).abs()
+    }
+}
+
+/// The grid moved by `(di, dj)` columns and `dz` in depth; columns moved off the frame are lost.
+pub fn translate(grid: &DexelGrid, di: i64, dj: i64, dz: f64) -> Result<DexelGrid> {
+    let f = grid.frame();
+    let (nu, nw) = (f.nu() as i64, f.nw() as i64);
+    let dz32 = dz as f32;
+    let [lo, hi] = grid.domain();
+    build_rays(*f, [lo + dz32.min(0.0), hi + dz32.max(0.0)], |r, out| {
+        let (i, j) = ((r as i64 % nu) - di, (r as i64 / nu) - dj);
+        if (0..nu).contains(&i) && (0..nw).contains(&j) {
+            let src = grid.ray((j * nu + i) as usize);
+            if dz32 == 0.0 {
+                out.extend_from_slice(src);
+            } else {
+                shifted(src, dz32, out);
+            }
+        }
+    })
+}
+
+/// Appends `ray + dz`, merging intervals that come to touch after rounding.
+fn shifted(ray: &[f32], dz: f32, out: &mut Vec<f32>) {
+    let start = out.len();
+    for p in ray.chunks_exact(2) {
+        let (a, b) = (p[0] + dz, p[1] + dz);
+        if a >= b {
+            continue;
+        }
+        if out.len() > start && a <= out[out.len() - 1] {
+            let last = out.len() - 1;
+            out[last] = b;
+        } else {
+            out.push(a);
+            out.push(b);
+        }
+    }
+}
+
+/// `op` (union or intersection) of the copies of `grid` moved by `k` times `unit` for every
+/// `k` in `[-half, half]`, by doubling: the accumulated copies `[-a, a]` together with
+/// themselves moved by `+b` and `-b` cover `[-(a + b), a + b]` when `b <= 2a + 1`. Every
+/// intermediate grid lies within the final one's reach, so a frame that covers the result
+/// loses no copy on the way; columns moved off the frame are empty, which is right for an
+/// intersection whatever the frame.
+fn combine_copies(
+    grid: &DexelGrid,
+    (di, dj, dz): (i64, i64, f64),
+    half: usize,
+    op: SetOp,
+) -> Result<DexelGrid> {
+    let mut acc = grid.clone();
+    let mut a = 0usize;
+    while a < half {
+        let b = (2 * a + 1).min(half - a) as i64;
+        let plus = translate(&acc, b * di, b * dj, b as f64 * dz)?;
+        let minus = translate(&acc, -b * di, -b * dj, -(b as f64) * dz)?;
+        acc = combine(op, &combine(op, &acc, &plus)?, &minus)?;
+        a += b as usize;
+    }
+    Ok(acc)
+}
+
+/// `grid (+) [-g, g]` for the generator described by `step` (see the module documentation).
+pub fn dilate_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> {
+    let LatticeStep { du, dw, dv, steps: m } = *step;
+    if m == 0 {
+        return dilate_along(grid, dv.abs());
+    }
+    let unit = (du, dw, dv);
+    if dv == 0.0 {
+        return combine_copies(grid, unit, m, SetOp::Union);
+    }
+    // Copy k sweeps [(k - 1/2) dv, (k + 1/2) dv] in depth; the end copies a quarter step.
+    let inner = dilate_along(&combine_copies(grid, unit, m - 1, SetOp::Union)?, 0.5 * dv.abs())?;
+    let end = |k: i64| -> Result<DexelGrid> {
+        let centre = (k as f64 - 0.25 * k.signum() as f64) * dv;
+        dilate_along(&translate(grid, k * du, k * dw, centre)?, 0.25 * dv.abs())
+    };
+    let mi = m as i64;
+    combine(SetOp::Union, &combine(SetOp::Union, &inner, &end(mi)?)?, &end(-mi)?)
+}
+
+/// `grid (-) [-g, g]` for the generator described by `step`: a point stays if every point of
+/// the segment around it is in the solid, so copy `k` (the source `k` steps away, swept over
+/// the depths of `s` in `[k - 1/2, k + 1/2)`) is eroded in depth instead of dilated, and the
+/// copies are intersected.
+pub fn erode_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> {
+    let LatticeStep { du, dw, dv, steps: m } = *step;
+    if m == 0 {
+        return erode_along(grid, dv.abs());
+    }
+    let unit = (du, dw, dv);
+    if dv == 0.0 {
+        return combine_copies(grid, unit, m, SetOp::Intersection);
+    }
+    let swept = erode_along(grid, 0.5 * dv.abs())?;
+    let inner = combine_copies(&swept, unit, m - 1, SetOp::Intersection)?;
+    let end = |k: i64| -> Result<DexelGrid> {
+        let centre = (k as f64 - 0.25 * k.signum() as f64) * dv;
+        erode_along(&translate(grid, -k * du, -k * dw, -centre)?, 0.25 * dv.abs())
+    };
+    let mi = m as i64;
+    combine(SetOp::Intersection, &combine(SetOp::Intersection, &inner, &end(mi)?)?, &end(-mi)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dexelize_mesh::{dexelize, DexelizeOptions};
+    use crate::frame::Axis;
+    use crate::geometry::Aabb;
+    use crate::mesh::Mesh;
+    use crate::primitives::cuboid;
+    use crate::progress::Progress;
+    use crate::stats::GridStats;
+
+    fn boxed(min: Vec3, max: Vec3, pad: f64, delta: f64) -> DexelGrid {
+        let mesh = Mesh::new(cuboid(min, max)).unwrap();
+        let b = Aabb { min: min.map(|c| c - pad), max: max.map(|c| c + pad) };
+        let frame = Frame::axis_covering(&b, Axis::Z, delta, 0.0).unwrap();
+        dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid
+    }
+
+    #[test]
+    fn classifies_lattice_directions() {
+        let f = boxed([0.0; 3], [1.0; 3], 0.0, 0.25).frame().to_owned();
+        assert_eq!(
+            LatticeStep::of(&f, [0.5, 0.0, 0.0]),
+            Some(LatticeStep { du: 1, dw: 0, dv: 0.0, steps: 2 })
+        );
+        assert_eq!(
+            LatticeStep::of(&f, [-0.5, 0.5, 1.0]),
+            Some(LatticeStep { du: -1, dw: 1, dv: 0.5, steps: 2 })
+        );
+        assert_eq!(LatticeStep::of(&f, [0.0, 0.0, 0.3]).unwrap().steps, 0);
+        assert_eq!(LatticeStep::of(&f, [0.5, 0.2, 0.0]), None);
+    }
+
+    #[test]
+    fn box_dilated_along_axes_is_the_grown_box() {
+        // A box whose faces sit on cell boundaries, grown by 3 steps along x and 2 along y.
+        let g = boxed([0.0; 3], [1.0, 1.0, 1.0], 1.0, 0.125);
+        let step_x = LatticeStep::of(g.frame(), [0.375, 0.0, 0.0]).unwrap();
+        let step_y = LatticeStep::of(g.frame(), [0.0, 0.25, 0.0]).unwrap();
+        let d = dilate_lattice(&dilate_lattice(&g, &step_x).unwrap(), &step_y).unwrap();
+        let grown = Mesh::new(cuboid([-0.375, -0.25, 0.0], [1.375, 1.25, 1.0])).unwrap();
+        let opts = DexelizeOptions::default();
+        let expect = dexelize(&grown, g.frame(), &opts, &Progress::new()).unwrap().grid;
+        for r in 0..d.rays() {
+            assert_eq!(d.ray(r), expect.ray(r), "ray {r}");
+        }
+        assert_eq!(GridStats::of(&d).volume, 1.75 * 1.5);
+    }
+
+    #[test]
+    fn erosion_by_a_diagonal_generator_matches_pointwise_membership() {
+        // p stays iff p + s g lies in P(R) for every s in [-1, 1].
+        let delta = 0.125;
+        let g = boxed([0.0; 3], [1.5, 1.25, 1.0], 0.25, delta);
+        let gen = [-2.0 * delta, 2.0 * delta, 0.2];
+        let step = LatticeStep::of(g.frame(), gen).unwrap();
+        let e = erode_lattice(&g, &step).unwrap();
+        let f = *g.frame();
+        let inside = |x: f64, y: f64, z: f64| {
+            (0.0..1.5).contains(&x) && (0.0..1.25).contains(&y) && (0.0..=1.0).contains(&z)
+        };
+        let mut kept = 0;
+        for r in 0..f.rays() {
+            let (i, j) = (r % f.nu(), r / f.nu());
+            for k in 0..30 {
+                let t = -0.1 + 0.04 * k as f64 + 0.0123;
+                let p = f.point(i, j, t);
+                let expected = (0..=2000).all(|q| {
+                    let s = -1.0 + q as f64 / 1000.0;
+                    inside(p[0] + s * gen[0], p[1] + s * gen[1], p[2] + s * gen[2])
+                });
+                let got = e.ray(r).chunks_exact(2).any(|w| w[0] <= t as f32 && t as f32 <= w[1]);
+                assert_eq!(got, expected, "ray ({i}, {j}) depth {t}");
+                kept += usize::from(got);
+            }
+        }
+        assert!(kept > 100);
+    }
+
+    #[test]
+    fn growth_up_to_the_frame_edge_is_not_clipped() {
+        // The frame leaves exactly the growth as margin: no copy may fall off it on the way.
+        let g = boxed([0.0; 3], [1.0; 3], 0.5, 0.125);
+        let step = LatticeStep::of(g.frame(), [0.5, 0.0, 0.0]).unwrap();
+        let d = dilate_lattice(&g, &step).unwrap();
+        assert_eq!(GridStats::of(&d).volume, 2.0);
+        assert_eq!(GridStats::of(&d).bbox.min[0], -0.5);
+        assert_eq!(GridStats::of(&d).bbox.max[0], 1.5);
+    }
+
+    #[test]
+    fn diagonal_generator_with_depth_matches_pointwise_membership() {
+        // Box dilated by [-g, g] with g = (2 delta, 2 delta, 0.3): a centre point p is inside
+        // iff p - s g lies in P(R) for some s in [-1, 1]; probe finely in s.
+        let delta = 0.125;
+        let g = boxed([0.0; 3], [0.5, 0.75, 0.5], 0.5, delta);
+        let gen = [2.0 * delta, 2.0 * delta, 0.3];
+        let step = LatticeStep::of(g.frame(), gen).unwrap();
+        let d = dilate_lattice(&g, &step).unwrap();
+        let f = *g.frame();
+        let inside = |x: f64, y: f64, z: f64| {
+            (0.0..0.5).contains(&x) && (0.0..0.75).contains(&y) && (0.0..=0.5).contains(&z)
+        };
+        for r in 0..f.rays() {
+            let (i, j) = (r % f.nu(), r / f.nu());
+            for k in 0..40 {
+                let t = -0.6 + 0.04 * k as f64 + 0.013;
+                let p = f.point(i, j, t);
+                // P(R) of a lattice box is the box itself with half-open lateral faces.
+                let expected = (0..=2000).any(|q| {
+                    let s = -1.0 + q as f64 / 1000.0;
+                    inside(p[0] - s * gen[0], p[1] - s * gen[1], p[2] - s * gen[2])
+                });
+                let depth = t as f32;
+                let got = d.ray(r).chunks_exact(2).any(|w| w[0] <= depth && depth <= w[1]);
+                assert_eq!(got, expected, "ray ({i}, {j}) depth {t}");
+            }
+        }
+    }
+}
