@@ -209,6 +209,26 @@ fn bin_triangles(
     Binned { starts, triangles }
 }
 
+/// `x.floor()` without a library call for the magnitudes of ray coordinates (the baseline
+/// x86-64 target has no rounding instruction, and this runs several times per row).
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4.5e15 {
+        let t = x as i64 as f64;
+        if t > x {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x.floor()
+    }
+}
+
+/// `x.ceil()`, as [`floor`].
+fn ceil(x: f64) -> f64 {
+    -floor(-x)
+}
+
 /// Whether the ray centre `pt`, perturbed by `(eps, eps^2)`, lies strictly left of `p -> q`.
 fn left_of(p: Coord<f64>, q: Coord<f64>, pt: Coord<f64>) -> bool {
     let o = orient2d(p, q, pt);
@@ -296,8 +316,8 @@ fn rasterize_triangle(
                 xr = xr.max(x1);
             }
         }
-        let lo = (xl.ceil() - 1.0).max(xmin);
-        let hi = (xr.floor() + 1.0).min(xmax);
+        let lo = (ceil(xl) - 1.0).max(xmin);
+        let hi = (floor(xr) + 1.0).min(xmax);
         if lo > hi {
             continue;
         }
@@ -306,15 +326,15 @@ fn rasterize_triangle(
         // true ones, so only a crossing near a centre needs the exact test.
         let on_vertex = a[1] == y || b[1] == y || cc[1] == y;
         let tol = 1e-9 * (1.0 + xl.abs().max(xr.abs()));
-        let near = |x: f64| (x - x.round()).abs() <= tol;
+        let near = |x: f64| (x - floor(x + 0.5)).abs() <= tol;
         let (lo, hi) = (lo as i64, hi as i64);
-        let mut l = if on_vertex || near(xl) { lo } else { (xl.ceil() as i64).max(lo) };
+        let mut l = if on_vertex || near(xl) { lo } else { (ceil(xl) as i64).max(lo) };
         if on_vertex || near(xl) {
             while l <= hi && !inside(l as f64, y) {
                 l += 1;
             }
         }
-        let mut r = if on_vertex || near(xr) { hi } else { (xr.floor() as i64).min(hi) };
+        let mut r = if on_vertex || near(xr) { hi } else { (floor(xr) as i64).min(hi) };
         if on_vertex || near(xr) {
             while r >= l && !inside(r as f64, y) {
                 r -= 1;
@@ -439,6 +459,14 @@ mod tests {
             [0, 3, 5],
         ];
         MeshBuffer { vertices, triangles }
+    }
+
+    #[test]
+    fn fast_floor_and_ceil_match_the_library() {
+        for x in [-3.5, -3.0, -0.0, 0.0, 1e-300, 0.49, 2.0, 2.5, 7.999_999_999, 1e16, -1e17] {
+            assert_eq!(floor(x), x.floor(), "{x}");
+            assert_eq!(ceil(x), x.ceil(), "{x}");
+        }
     }
 
     #[test]
