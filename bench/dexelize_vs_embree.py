@@ -1,8 +1,9 @@
 """Dexelization throughput against trimesh's embree ray casting of the same rays.
 
 Each organic model is scaled to 64 mm (largest extent) and dexelized along z at 0.05 mm by
-the `dexmorph` binary with 1 and 2 threads; then trimesh (with embreex) casts the same rays
-with all hits. Every run is a separate process, so its peak resident memory is its own.
+the `dexmorph` binary with 1 and 2 threads (best of 5); then trimesh (with embreex) casts the
+same rays with all hits. Every run is a separate process, so its peak resident memory (GNU
+time's maximum RSS, the whole process with the loaded mesh) is its own.
 Prints one table and writes bench-out/dexelize.json.
 """
 
@@ -10,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -39,14 +39,13 @@ def scaled_copy(name: str) -> tuple[Path, trimesh.Trimesh]:
 def run_dexmorph(path: Path, threads: int) -> dict:
     """One dexelization in a child process; returns its JSON stats plus peak memory."""
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     out = subprocess.run(
-        [str(BIN), "dexelize", str(path), "-r", str(DELTA), "--json", "--quiet"],
+        ["/usr/bin/time", "-f", "%M", str(BIN), "dexelize", str(path), "-r", str(DELTA),
+         "--json", "--quiet"],
         check=True, capture_output=True, env=env, text=True,
     )
     stats = json.loads(out.stdout)
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    stats["peak_kib"] = max(peak, before)
+    stats["peak_kib"] = int(out.stderr.strip().splitlines()[-1])
     return stats
 
 
@@ -83,7 +82,7 @@ def main() -> None:
     rows = []
     for name in ("rocker-arm.obj", "fandisk.obj"):
         path, _ = scaled_copy(name)
-        runs = {t: min((run_dexmorph(path, t) for _ in range(3)),
+        runs = {t: min((run_dexmorph(path, t) for _ in range(5)),
                        key=lambda s: s["seconds"]["dexelize"]) for t in (1, 2)}
         embree = run_embree(path, runs[1]["frame"])
         frags = runs[1]["fragments"]

@@ -117,11 +117,14 @@ fn closed_models_dexelize_balanced_with_their_volume() {
             if err > tolerance {
                 failures.push(format!("{name} along {v:?}: {volume} vs {exact}"));
             }
-            if err / exact > worst.0 {
+            if lattice == 0.0 && err / exact > worst.0 {
                 worst = (err / exact, format!("{name} along {v:?}"));
             }
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
-    eprintln!("largest relative volume error: {:.3e} ({})", worst.0, worst.1);
+    eprintln!(
+        "largest relative volume error without faces parallel to the rays: {:.3e} ({})",
+        worst.0, worst.1
+    );
 }
