@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 CARGO ?= cargo
 PYCRATE := crates/dexmorph-py
 
-.PHONY: all build demo test test-rust test-python lint setup develop bench fuzz clean
+.PHONY: all build demo test test-rust test-python lint setup develop bench bench-accuracy fuzz clean
 
 all: build
 
@@ -43,9 +43,16 @@ test-python: develop
 	cd $(PYCRATE) && $(PY) -m mypy.stubtest dexmorph._dexmorph --allowlist stubtest-allowlist.txt
 	$(PY) -m pytest -q $(PYCRATE)/tests
 
+# Speed against the peers, side by side (figures in bench-out/).
 bench: setup build develop
+	$(PY) -m pip install --quiet -r bench/requirements.txt
 	$(CARGO) bench -p dexmorph
 	$(PY) bench/dexelize_vs_embree.py
+	$(PY) bench/offset_vs_peers.py
+
+# The slow accuracy sweeps (all models, all families) against the exact oracles.
+bench-accuracy: setup develop
+	$(PY) -m pytest -q -m slow $(PYCRATE)/tests
 
 fuzz:
 	bash fuzz/run.sh $(FUZZ_SECONDS)

@@ -8,7 +8,8 @@
 //! surface too). A 64 mm sphere at 0.05 mm gives the throughput of both methods.
 //!
 //! Before the criterion runs, a summary prints the thick / thin time ratios and the
-//! throughputs (output fragments per second).
+//! throughputs (output fragments per second of wall time, the fastest of five runs); the
+//! ratios use CPU time, which a shared machine disturbs less than the wall clock.
 
 use std::time::Instant;
 
@@ -54,17 +55,32 @@ fn dexel(mesh: &Mesh, frame: &Frame) -> DexelGrid {
     dexelize(mesh, frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid
 }
 
-/// The median of three timed runs, and the last result.
-fn timed(f: impl Fn() -> Resampled) -> (f64, Resampled) {
-    let mut times = Vec::new();
+/// On-CPU nanoseconds of all threads of this process so far (Linux), if available.
+fn cpu_ns() -> Option<u64> {
+    let mut total = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        total += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
+}
+
+/// The fastest wall time of five runs, the mean CPU time per run (all threads; on a shared
+/// machine it measures the work better than the wall clock), and the last result.
+fn timed(f: impl Fn() -> Resampled) -> (f64, f64, Resampled) {
+    let mut best = f64::INFINITY;
     let mut last = None;
-    for _ in 0..3 {
+    let before = cpu_ns();
+    for _ in 0..5 {
         let t = Instant::now();
         last = Some(f());
-        times.push(t.elapsed().as_secs_f64());
+        best = best.min(t.elapsed().as_secs_f64());
     }
-    times.sort_by(f64::total_cmp);
-    (times[1], last.unwrap())
+    let cpu = match (before, cpu_ns()) {
+        (Some(a), Some(b)) => (b - a) as f64 * 1e-9 / 5.0,
+        _ => f64::NAN,
+    };
+    (best, cpu, last.unwrap())
 }
 
 struct Case {
@@ -115,29 +131,34 @@ fn run(case: &Case) -> Resampled {
 }
 
 fn summary(cases: &[Case]) {
-    let mut seconds = std::collections::HashMap::new();
+    let mut cpu = std::collections::HashMap::new();
     eprintln!(
-        "{:<28} {:>10} {:>10} {:>10} {:>9} {:>12}",
-        "case", "in frags", "rays", "out frags", "seconds", "frags/s"
+        "{:<28} {:>10} {:>10} {:>10} {:>9} {:>9} {:>11} {:>12}",
+        "case", "in frags", "rays", "out frags", "wall s", "cpu s", "frags/s", "cpu ns/frag"
     );
     for case in cases {
-        let (s, r) = timed(|| run(case));
+        let (wall, seconds, r) = timed(|| run(case));
         let frags = r.grid.fragments();
         eprintln!(
-            "{:<28} {:>10} {:>10} {:>10} {:>9.4} {:>12.3e}",
+            "{:<28} {:>10} {:>10} {:>10} {:>9.4} {:>9.4} {:>11.3e} {:>12.1}",
             case.name,
             case.grid.fragments(),
             r.grid.rays(),
             frags,
-            s,
-            frags as f64 / s
+            wall,
+            seconds,
+            frags as f64 / wall,
+            seconds * 1e9 / frags as f64
         );
-        seconds.insert(case.name.clone(), s);
+        cpu.insert(case.name.clone(), seconds);
     }
+    // Surface (in cells^2) of the slabs: the sides of the thick one add to its two faces;
+    // its volume is 100 times the thin one's.
+    let area = |t: f64| 2.0 * SIDE * SIDE + 4.0 * SIDE * t;
+    eprintln!("slab 1000 / 10 cells thick: surface ratio {:.2}", area(1000.0) / area(10.0));
     for what in ["core oblique", "full oblique", "axis x"] {
-        let (thin, thick) =
-            (seconds[&format!("slab-10/{what}")], seconds[&format!("slab-1000/{what}")]);
-        eprintln!("slab 1000 / 10 cells thick, {what}: time ratio {:.2}", thick / thin);
+        let (thin, thick) = (cpu[&format!("slab-10/{what}")], cpu[&format!("slab-1000/{what}")]);
+        eprintln!("slab 1000 / 10 cells thick, {what}: cpu time ratio {:.2}", thick / thin);
     }
 }
 

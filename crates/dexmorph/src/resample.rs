@@ -948,6 +948,57 @@ mod tests {
     }
 
     #[test]
+    fn ties_follow_closed_intervals_and_half_open_cells() {
+        // Dyadic spacing: an interval ending exactly at lattice centres. Rays through those
+        // centres are inside (closed intervals), by both methods.
+        let progress = Progress::new();
+        let b = Aabb { min: [0.0; 3], max: [1.0; 3] };
+        let fz = Frame::axis_covering(&b, Axis::Z, 0.25, 0.0).unwrap();
+        let (n, column) = (fz.nu(), 5);
+        let mut offsets = vec![0u32];
+        let mut depths = Vec::new();
+        for r in 0..fz.rays() {
+            if r == column {
+                depths.extend([0.125f32, 0.375]);
+            }
+            offsets.push(depths.len() as u32);
+        }
+        let g = DexelGrid::from_parts(fz, [0.0, 1.0], offsets, depths).unwrap();
+        let fx = Frame::axis_covering(&b, Axis::X, 0.25, 0.0).unwrap();
+        for r in [resample_axis(&g, &fx, &progress), resample_oblique(&g, &fx, &progress)] {
+            let r = r.unwrap();
+            // x rays: u = y, w = z; the column is at (x, y) = (1, 1); levels z = 0, 1.
+            let (x, y) = (column % n, column / n);
+            for k in 0..fx.nw() {
+                let ray = r.grid.ray(k * fx.nu() + y);
+                if k <= 1 {
+                    assert_eq!(ray, [x as f32 * 0.25, (x + 1) as f32 * 0.25], "{:?}", r.method);
+                } else {
+                    assert!(ray.is_empty());
+                }
+            }
+            assert_eq!(r.grid.intervals(), 2);
+        }
+        // A ray exactly on the boundary between two columns, parallel to them, belongs to
+        // the column with the larger index.
+        for (full, expect) in [(0usize, 0usize), (1, 2)] {
+            let f =
+                Frame::new([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0; 3], 1.0, 2, 1)
+                    .unwrap();
+            let mut offsets = vec![0u32, 0, 0];
+            offsets[full + 1] = 2;
+            if full == 0 {
+                offsets[2] = 2;
+            }
+            let g = DexelGrid::from_parts(f, [0.0, 1.0], offsets, vec![0.0, 1.0]).unwrap();
+            let on = Frame::new(f.direction(), f.u(), f.w(), [0.5, 0.0, 0.0], 1.0, 1, 1).unwrap();
+            let r = resample(&g, &on, &progress).unwrap();
+            assert_eq!(r.method, ResampleMethod::Oblique);
+            assert_eq!(r.grid.fragments(), expect, "column {full} full");
+        }
+    }
+
+    #[test]
     fn empty_grids_and_cancellation() {
         let progress = Progress::new();
         let b = Aabb { min: [0.0; 3], max: [1.0; 3] };

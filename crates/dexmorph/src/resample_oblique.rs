@@ -6,8 +6,8 @@
 //! The point `p(t)` is in `P(R)` iff the column `(floor x, floor y)` (half-open cells: a
 //! point on a boundary belongs to the larger index) has an interval `[a, b]` with
 //! `a <= s(t) <= b`. Each geometric plane has one parameter, computed by one expression
-//! wherever it is needed: the column boundary `x = n` at `(n - x0) / dx`, likewise for `y`,
-//! and the depth plane `s = a` at `(a - s0) / ds`. The inside set of a ray is therefore a
+//! wherever it is needed: the column boundary `x = n` at `(n - x0) (1 / dx)`, likewise for
+//! `y`, and the depth plane `s = a` at `(a - s0) (1 / ds)`. The inside set of a ray is a
 //! union of closed pieces whose shared ends are bitwise equal, so boxes that touch along
 //! the ray merge and nothing leaks: every ray gets sorted, disjoint intervals by
 //! construction.
@@ -318,8 +318,6 @@ pub(crate) struct Scratch {
     pub(crate) pieces: Vec<(f64, f64)>,
     stack: Vec<Visit>,
     undecided: Vec<(f64, f64)>,
-    #[cfg(test)]
-    pub(crate) visits: [u64; 24],
 }
 
 /// The `(full, any)` lists of node `(x, y)` of level `l` (level 0: both are the ray).
@@ -529,12 +527,8 @@ impl<'a> Hierarchy<'a> {
     /// One node: pieces where the ray is surely inside, descent where undecided.
     fn visit(&self, v: Visit, line: &Line, sc: &mut Scratch) {
         let Visit { level, x, y, ta, tb } = v;
-        #[cfg(test)]
-        {
-            sc.visits[level as usize] += 1;
-        }
         let (full, any) = self.node(level as usize, x as usize, y as usize);
-        let Scratch { pieces, stack, undecided, .. } = sc;
+        let Scratch { pieces, stack, undecided } = sc;
         undecided.clear();
         if line.flat() {
             if contains(full, line.s0) {
@@ -801,45 +795,21 @@ mod tests {
     }
 
     #[test]
-    #[ignore]
-    fn profile_visits() {
-        let delta = 0.05;
-        let sphere = icosphere([32.0, 32.0, 32.0], 32.0, 6);
-        let bbox = Mesh::new(sphere.clone()).unwrap().bbox();
-        let source = Frame::axis_covering(&bbox, Axis::Z, delta, delta).unwrap();
-        let grid = dexel(&sphere, &source);
-        let target = Frame::covering(&bbox, [0.3, -0.5, 0.81], delta, delta).unwrap();
-        let t = std::time::Instant::now();
-        let h = Hierarchy::build(&grid, &Progress::new()).unwrap();
-        println!("build {:.3}s, levels {}", t.elapsed().as_secs_f64(), h.levels.len());
-        for (l, lv) in h.levels.iter().enumerate() {
-            println!(
-                "level {}: {} nodes, full {} any {}",
-                l + 1,
-                lv.full_offsets.len() - 1,
-                lv.full.len(),
-                lv.any.len()
-            );
-        }
-        let rays = Rays::new(grid.frame(), &target);
-        let mut sc = Scratch::default();
-        let t = std::time::Instant::now();
-        let mut pieces = 0;
-        for r in 0..target.rays() {
-            h.trace(&rays.line(r), &mut sc);
-            pieces += sc.pieces.len();
-        }
-        println!(
-            "trace {:.3}s one thread, {} rays, {} pieces",
-            t.elapsed().as_secs_f64(),
-            target.rays(),
-            pieces
-        );
-        println!(
-            "visits per level {:?}, total {}",
-            &sc.visits[..h.levels.len() + 1],
-            sc.visits.iter().sum::<u64>()
-        );
+    fn finishing_merges_touching_pieces_across_rounding() {
+        // Two pieces meeting at the midpoint between two f32 values, one f64 ulp apart: the
+        // ends round to different f32 values, so only the tolerance merges them.
+        let mid = 1.0 + f64::from(f32::EPSILON) / 2.0;
+        let (lo, hi) = (mid.next_down(), mid.next_up());
+        assert_ne!(lo as f32, hi as f32);
+        let mut out = Vec::new();
+        let mut pieces = vec![(hi, 2.0), (0.0, lo), (2.0, 2.0), (3.0, 3.0 + 1e-12)];
+        finish(&mut pieces, tolerance([0.0, 4.0], 0.1), [0.0, 4.0], &mut out);
+        assert_eq!(out, [0.0, 2.0], "touching pieces merge, slivers are dropped");
+        // Pieces rounding onto one f32 value merge or vanish; all ends land in the domain.
+        out.clear();
+        let mut pieces = vec![(-1.0, 0.5), (0.5 + 1e-9, 0.5 + 2e-9), (1.0, 1.0 + 1e-9), (4.5, 5.0)];
+        finish(&mut pieces, 1e-12, [0.0, 4.0], &mut out);
+        assert_eq!(out, [0.0, 0.5]);
     }
 
     #[test]
@@ -872,32 +842,39 @@ mod tests {
 
     #[test]
     fn lines_through_corners_merge() {
-        // Unit cells on the diagonal of an 8 x 8 grid, touching edge to edge at their
-        // corners, and a ray along the diagonal through those corners: there its x and y
-        // crossings agree only in exact arithmetic, yet the pieces must merge into one.
+        // Cells (i, 2i) and (i, 2i + 1) stacked into a staircase that touches itself only at
+        // the corners (i, 2i), and a ray along (1, 2, 0) through those corners: there the x
+        // and y crossings agree in exact arithmetic only, yet the pieces must merge into one
+        // interval. Origins and spacings vary so that the rounding varies.
         let progress = Progress::new();
-        let b = Aabb { min: [0.0; 3], max: [8.0, 8.0, 1.0] };
-        let f = Frame::axis_covering(&b, Axis::Z, 1.0, 0.0).unwrap();
-        let n = f.nu();
-        let mut offsets = vec![0u32];
-        let mut depths = Vec::new();
-        for r in 0..f.rays() {
-            if r % n == r / n {
-                depths.extend([0.0f32, 1.0]);
+        let n = 12usize;
+        let mut split = 0;
+        for k in 0..40 {
+            let delta = 0.1 + 0.0037 * k as f64;
+            let origin = [0.7 + 0.013 * k as f64, -0.3 - 0.029 * k as f64, 0.0];
+            let (u, w, v) = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
+            let f = Frame::new(v, u, w, origin, delta, n, 2 * n).unwrap();
+            let mut offsets = vec![0u32];
+            let mut depths = Vec::new();
+            for r in 0..f.rays() {
+                if (r / n) / 2 == r % n {
+                    depths.extend([0.0f32, 1.0]);
+                }
+                offsets.push(depths.len() as u32);
             }
-            offsets.push(depths.len() as u32);
-        }
-        let grid = DexelGrid::from_parts(f, [0.0, 1.0], offsets, depths).unwrap();
-        let d = [0.6f64.cos(), 0.6f64.cos(), 0.0];
-        let d = d.map(|c| c / (2.0 * d[0] * d[0]).sqrt());
-        let (u, w) = basis_for(d);
-        for start in [[0.0, 0.0, 0.5], [-1.0, -1.0, 0.25], [0.0, 0.0, 1.0]] {
-            let origin = [0, 1, 2].map(|k| start[k] - 0.5 * (u[k] + w[k]));
-            let through = Frame::new(d, u, w, origin, 1.0, 1, 1).unwrap();
+            let grid = DexelGrid::from_parts(f, [0.0, 1.0], offsets, depths).unwrap();
+            let d = [1.0 / 5f64.sqrt(), 2.0 / 5f64.sqrt(), 0.0];
+            let (tu, tw) = basis_for(d);
+            let h = 0.1 + 0.02 * k as f64;
+            let back = [0, 1, 2]
+                .map(|m| [origin[0], origin[1], h][m] - 3.0 * d[m] - 0.5 * 0.01 * (tu[m] + tw[m]));
+            let through = Frame::new(d, tu, tw, back, 0.01, 1, 1).unwrap();
             let r = resample_oblique(&grid, &through, &progress).unwrap();
-            assert_eq!(r.grid.intervals(), 1, "{start:?}: {:?}", r.grid.depths());
-            let len = f64::from(r.grid.depths()[1] - r.grid.depths()[0]);
-            assert!((len - 8.0 * 2f64.sqrt()).abs() < 1e-5, "{len}");
+            split += usize::from(r.grid.intervals() != 1);
+            let len: f64 = r.grid.depths().chunks_exact(2).map(|q| f64::from(q[1] - q[0])).sum();
+            let chord = n as f64 * delta * 5f64.sqrt();
+            assert!((len - chord).abs() < 1e-5, "{k}: {len} vs {chord}");
         }
+        assert_eq!(split, 0, "rays through corners split into several intervals");
     }
 }
