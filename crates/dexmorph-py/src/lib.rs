@@ -16,6 +16,8 @@ mod convert;
 mod py_frame;
 mod py_grid;
 mod py_mesh;
+mod py_offset;
+mod py_zonotope;
 mod work;
 
 pyo3::create_exception!(
@@ -38,6 +40,8 @@ fn _dexmorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<py_mesh::PyMesh>()?;
     m.add_class::<py_frame::PyFrame>()?;
     m.add_class::<py_grid::PyDexelGrid>()?;
+    m.add_class::<py_zonotope::PyZonotope>()?;
     m.add_function(wrap_pyfunction!(py_mesh::load_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(py_offset::offset, m)?)?;
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `dexmorph.DexelGrid`: per ray, the sorted intervals inside a solid.
 
 use dexmorph::ray_set_ops::{combine, complement, SetOp};
+use dexmorph::resample::resample;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
 use dexmorph::{DexelGrid, Dexelization, GridStats};
 use numpy::ndarray::ArrayView1;
@@ -12,7 +13,7 @@ use pyo3::types::PyDict;
 use crate::convert::{bbox_value, elements, integer_array, number_array, readonly_view};
 use crate::core_error;
 use crate::py_frame::PyFrame;
-use crate::work::detached;
+use crate::work::{cancellable, detached};
 
 /// A frame and, per ray, the sorted, disjoint closed intervals [a, b] (depths along the ray)
 /// inside the solid.
@@ -22,10 +23,12 @@ use crate::work::detached;
 /// a new grid. Two grids are equal when their frames, domains and intervals are.
 #[pyclass(name = "DexelGrid", module = "dexmorph._dexmorph", frozen)]
 pub struct PyDexelGrid {
-    grid: DexelGrid,
+    pub(crate) grid: DexelGrid,
     unbalanced_rays: u64,
     negative_winding_rays: u64,
     clipped_triangles: u64,
+    clipped_intervals: u64,
+    resample_method: Option<&'static str>,
 }
 
 impl PyDexelGrid {
@@ -36,12 +39,26 @@ impl PyDexelGrid {
             unbalanced_rays: d.unbalanced_rays,
             negative_winding_rays: d.negative_winding_rays,
             clipped_triangles: d.clipped_triangles,
+            clipped_intervals: 0,
+            resample_method: None,
         }
+    }
+
+    /// The grid of an offset: its first dexelization dropped `unbalanced_rays` rays.
+    pub(crate) fn from_offset(grid: DexelGrid, unbalanced_rays: u64) -> Self {
+        Self { unbalanced_rays, ..Self::derived(grid) }
     }
 
     /// A grid computed from other grids or arrays: nothing was left out of it.
     fn derived(grid: DexelGrid) -> Self {
-        Self { grid, unbalanced_rays: 0, negative_winding_rays: 0, clipped_triangles: 0 }
+        Self {
+            grid,
+            unbalanced_rays: 0,
+            negative_winding_rays: 0,
+            clipped_triangles: 0,
+            clipped_intervals: 0,
+            resample_method: None,
+        }
     }
 
     fn set_op(&self, py: Python<'_>, op: SetOp, other: &Self) -> PyResult<Self> {
@@ -133,6 +150,39 @@ impl PyDexelGrid {
         self.clipped_triangles
     }
 
+    /// For a grid made by `resample`: the source intervals whose box reached outside the
+    /// target frame's cells, so that part of the solid is missing (0 for grids made otherwise).
+    #[getter]
+    fn clipped_intervals(&self) -> u64 {
+        self.clipped_intervals
+    }
+
+    /// For a grid made by `resample`: the method that ran, 'axis' (exact lattice copy or
+    /// transposition between axis frames of one lattice) or 'oblique' (hierarchical exact
+    /// membership along arbitrary rays); None for grids made otherwise.
+    #[getter]
+    fn resample_method(&self) -> Option<&'static str> {
+        self.resample_method
+    }
+
+    /// The dexel volume (the union of the boxes cell x [a, b]) sampled along the rays of
+    /// `frame`: on every new ray, exactly the closed stretches inside it. The depth domain
+    /// spans the volume's extent along the new direction. Parts outside the frame's cells are
+    /// not sampled; the source intervals reaching there are counted in the result's
+    /// `clipped_intervals` (0 when `frame` covers the grid's bbox), and `resample_method`
+    /// says which method ran.
+    ///
+    /// Runs without the GIL; Ctrl-C cancels it.
+    fn resample(&self, py: Python<'_>, frame: &PyFrame) -> PyResult<Self> {
+        let target = frame.frame;
+        let r = cancellable(py, |progress| resample(&self.grid, &target, progress))?;
+        Ok(Self {
+            clipped_intervals: r.clipped_intervals,
+            resample_method: Some(r.method.name()),
+            ..Self::derived(r.grid)
+        })
+    }
+
     /// The endpoints a0 b0 a1 b1 ... of ray (i, j), or of ray index i when j is omitted: a
     /// read-only float32 view into `depths`.
     #[pyo3(signature = (i, j = None))]
@@ -203,6 +253,20 @@ impl PyDexelGrid {
     /// Regularized difference with a grid of the same frame; the domain is the hull of both.
     fn difference(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
         self.set_op(py, SetOp::Difference, other)
+    }
+
+    /// The same solid with depth domain (lo, hi), clipped to it: intervals are cut at its
+    /// ends and those left without length dropped. Use a wider domain before `complement` to
+    /// take the complement in a larger region.
+    fn with_domain(&self, py: Python<'_>, domain: (f32, f32)) -> PyResult<Self> {
+        let (lo, hi) = domain;
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(core_error(dexmorph::Error::InvalidParameter(format!(
+                "domain ({lo}, {hi}) must be a finite range lo <= hi"
+            ))));
+        }
+        let grid = py.detach(|| self.grid.with_domain([lo, hi]));
+        Ok(Self::derived(grid))
     }
 
     /// The complement within the depth domain, ray by ray.

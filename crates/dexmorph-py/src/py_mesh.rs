@@ -22,7 +22,14 @@ use crate::DexmorphError;
 /// corners at one position; failures raise DexmorphError with the core's message.
 #[pyclass(name = "Mesh", module = "dexmorph._dexmorph", frozen)]
 pub struct PyMesh {
-    mesh: Mesh,
+    pub(crate) mesh: Mesh,
+}
+
+impl PyMesh {
+    /// Wraps a validated core mesh.
+    pub(crate) fn from_mesh(mesh: Mesh) -> Self {
+        Self { mesh }
+    }
 }
 
 #[pymethods]

@@ -15,7 +15,7 @@ import shapes
 
 #: A dexelization that takes a good fraction of a second: about 9 million rays through a
 #: torus of 320 000 triangles.
-BIG_RESOLUTION = 0.0017
+BIG_RESOLUTION = 0.001
 
 
 @pytest.fixture(scope="module")

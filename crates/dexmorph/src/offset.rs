@@ -136,15 +136,26 @@ pub enum Solid<'a> {
     Grid(&'a DexelGrid),
 }
 
-/// Componentwise extent `sum_k |g_k|` of a list of generators: how far they can grow a box.
-fn reach(generators: &[Vec3]) -> Vec3 {
+/// How far a list of generators can grow a box, componentwise: `sum_k |g_k|`, plus for each
+/// generator the slack of its sampling, `2 delta` (a lattice step rounds a length by at most
+/// `delta / 2`; a resampling enlarges `P(R)` by at most a cell diagonal, Lemma 1).
+fn reach(generators: &[Vec3], delta: f64) -> Vec3 {
     let mut e = [0.0; 3];
     for g in generators {
         for k in 0..3 {
-            e[k] += g[k].abs();
+            e[k] += g[k].abs() + 2.0 * delta;
         }
     }
     e
+}
+
+/// Whether any interval lies on the outermost rays of the frame: growth that reached the
+/// border may have been cut there.
+fn touches_border(grid: &DexelGrid) -> bool {
+    let f = grid.frame();
+    let (nu, nw) = (f.nu(), f.nw());
+    (0..nu).any(|i| !grid.ray(i).is_empty() || !grid.ray((nw - 1) * nu + i).is_empty())
+        || (0..nw).any(|j| !grid.ray(j * nu).is_empty() || !grid.ray(j * nu + nu - 1).is_empty())
 }
 
 fn grow(b: &Aabb, e: Vec3) -> Aabb {
@@ -251,7 +262,8 @@ pub fn offset(
     // The output frame covers the input grown by every dilation of the sequence.
     let total: Vec<Vec3> =
         steps.iter().filter(|s| s.0).flat_map(|s| s.1.generators().to_vec()).collect();
-    let out_box = grow(&start_box, reach(&total));
+    let fine = options.resolution / options.oversample;
+    let out_box = grow(&start_box, reach(&total, options.resolution));
     let output =
         Frame::covering(&out_box, options.direction, options.resolution, options.resolution)?;
     let mut chain = Chain {
@@ -265,12 +277,11 @@ pub fn offset(
     };
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
-    let fine = options.resolution / options.oversample;
     for (s, (dilate, z)) in steps.iter().enumerate() {
         // What the rest of the sequence can still add: this step's and later dilations.
         let later: Vec<Vec3> =
             steps[s..].iter().filter(|t| t.0).flat_map(|t| t.1.generators().to_vec()).collect();
-        let pad = reach(&later);
+        let pad = reach(&later, options.resolution);
         // Generators off the output lattice first (chained frame to frame), lattice ones last.
         let mut order: Vec<(Vec3, Option<LatticeStep>)> = z
             .generators()
@@ -313,7 +324,7 @@ pub fn offset(
             };
             chain.chain.push(ChainStep { dilate: *dilate, generator: g, method });
             if *dilate {
-                bbox = grow(&bbox, g.map(f64::abs));
+                bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
             }
             current = Some(next);
         }
@@ -321,6 +332,11 @@ pub fn offset(
     }
     let output = chain.output;
     let grid = chain.grid_in(&mut current, mesh, &output)?;
+    if touches_border(&grid) {
+        return Err(Error::ResourceLimit(
+            "the result reaches the edge of the output frame and may be clipped there".into(),
+        ));
+    }
     Ok(Offset {
         grid,
         chain: chain.chain,

@@ -3,36 +3,72 @@
 A :class:`Mesh` (validated, welded triangles; from arrays or :func:`load_mesh`) is sampled
 along the rays of a :class:`Frame` into a :class:`DexelGrid`: per ray, the sorted closed
 intervals of depth inside the solid. Grids dilate and erode by a segment along their rays
-(:meth:`DexelGrid.dilate_along`, :meth:`DexelGrid.erode_along`) and combine ray by ray with
-grids of the same frame (``|``, ``&``, ``-``, ``~``).
+(:meth:`DexelGrid.dilate_along`, :meth:`DexelGrid.erode_along`), combine ray by ray with
+grids of the same frame (``|``, ``&``, ``-``, ``~``) and resample exactly into any other frame
+(:meth:`DexelGrid.resample`).
+
+:func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
+Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated
+cuboctahedron families, a ball approximation within a tolerance, or any generators), as the
+chain of segment operations of Martinez et al. (2015), and says how each step ran.
 
 Every failure of the core raises :class:`DexmorphError`, a :class:`ValueError` whose message
-is the core's one line. Long operations release the GIL; dexelization stops on Ctrl-C.
+is the core's one line. Long operations release the GIL; dexelization, resampling and offsets
+stop on Ctrl-C.
+
+Example::
+
+    import dexmorph
+
+    mesh = dexmorph.load_mesh("part.stl")
+    grid, report = dexmorph.offset(
+        mesh, [("close", 1.0), ("erode", 0.5)], resolution=0.1, shape="ball", report=True
+    )
+    print(grid.stats()["volume"], report["resamplings"])
 """
 
 from __future__ import annotations
-
-from collections.abc import Iterable
-from typing import Literal, Union
 
 from dexmorph._dexmorph import (
     DexelGrid,
     DexmorphError,
     Frame,
     Mesh,
+    Zonotope,
     __version__,
     load_mesh,
+    offset,
+)
+from dexmorph._types import (
+    ChainStep,
+    Direction,
+    Fit,
+    OffsetReport,
+    OffsetSeconds,
+    OperationName,
+    OperationReport,
+    ResampleMethod,
+    SegmentMethod,
+    ShapeName,
 )
 
-#: A ray direction as the API takes it: an axis name, or three numbers (normalized by the core).
-Direction = Union[Literal["x", "y", "z"], Iterable[float]]
-
 __all__ = [
+    "ChainStep",
     "DexelGrid",
     "DexmorphError",
     "Direction",
+    "Fit",
     "Frame",
     "Mesh",
+    "OffsetReport",
+    "OffsetSeconds",
+    "OperationName",
+    "OperationReport",
+    "ResampleMethod",
+    "SegmentMethod",
+    "ShapeName",
+    "Zonotope",
     "__version__",
     "load_mesh",
+    "offset",
 ]

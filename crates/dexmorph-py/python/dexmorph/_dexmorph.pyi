@@ -1,18 +1,30 @@
 """Type stub of the extension module behind :mod:`dexmorph` (checked by ``mypy.stubtest``)."""
 
 import os
-from collections.abc import Iterable
-from typing import Literal, final
+from collections.abc import Callable, Iterable, Sequence
+from typing import Literal, final, overload
 
 import numpy as np
 import numpy.typing as npt
 from typing_extensions import TypeAlias
 
+from dexmorph._types import Fit, OffsetReport, OperationName, ResampleMethod, ShapeName
+
 _Vec3: TypeAlias = tuple[float, float, float]
 _Direction: TypeAlias = Literal["x", "y", "z"] | Iterable[float]
 _BBox: TypeAlias = list[list[float]]
+_Shape: TypeAlias = ShapeName | Zonotope | Callable[[float], Zonotope] | npt.ArrayLike
 
-__all__ = ["DexelGrid", "DexmorphError", "Frame", "Mesh", "__version__", "load_mesh"]
+__all__ = [
+    "DexelGrid",
+    "DexmorphError",
+    "Frame",
+    "Mesh",
+    "Zonotope",
+    "__version__",
+    "load_mesh",
+    "offset",
+]
 __version__: str
 
 class DexmorphError(ValueError):
@@ -185,6 +197,20 @@ class DexelGrid:
         """Regularized intersection with a grid of the same frame."""
     def difference(self, other: DexelGrid) -> DexelGrid:
         """Regularized difference with a grid of the same frame."""
+    @property
+    def clipped_intervals(self) -> int:
+        """Source intervals left partly outside the frame by `resample` (0 otherwise)."""
+    @property
+    def resample_method(self) -> ResampleMethod | None:
+        """The method `resample` ran ('axis' or 'oblique'); None for grids made otherwise."""
+    def resample(self, frame: Frame) -> DexelGrid:
+        """Sample the dexel volume along the rays of `frame`, exactly.
+
+        Sets the result's `clipped_intervals` and `resample_method`. Runs without the GIL;
+        Ctrl-C cancels it.
+        """
+    def with_domain(self, domain: tuple[float, float]) -> DexelGrid:
+        """Return the same solid with depth domain (lo, hi), clipped to it."""
     def complement(self) -> DexelGrid:
         """Return the complement within the depth domain."""
     def __or__(self, other: DexelGrid, /) -> DexelGrid: ...
@@ -193,3 +219,102 @@ class DexelGrid:
     def __invert__(self) -> DexelGrid: ...
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
+
+@final
+class Zonotope:
+    """A Minkowski sum of centred segments [-g, +g], one per generator g.
+
+    Built by the static constructors: the four families and the ball approximation (scaled to
+    `fit` the ball of radius r), or any generators. Immutable; equal when the generators are.
+    """
+
+    @staticmethod
+    def cube(r: float, fit: Fit = "best") -> Zonotope:
+        """Return the cube (3 axis generators) fitting the ball of radius `r`."""
+    @staticmethod
+    def rhombic_dodecahedron(r: float, fit: Fit = "best") -> Zonotope:
+        """Return the rhombic dodecahedron (4 body diagonals) fitting the ball of radius `r`."""
+    @staticmethod
+    def truncated_octahedron(r: float, fit: Fit = "best") -> Zonotope:
+        """Return the truncated octahedron (6 face diagonals) fitting the ball of radius `r`."""
+    @staticmethod
+    def truncated_cuboctahedron(r: float, fit: Fit = "best") -> Zonotope:
+        """Return the truncated cuboctahedron (axes and face diagonals) fitting the ball."""
+    @staticmethod
+    def ball(r: float, tolerance: float, fit: Fit = "best") -> Zonotope:
+        """Return a zonotope within `tolerance` of the ball of radius `r`, few generators."""
+    @staticmethod
+    def from_generators(generators: npt.ArrayLike) -> Zonotope:
+        """Return the zonotope of the generators, an array-like of shape (k, 3)."""
+    @property
+    def generators(self) -> npt.NDArray[np.float64]:
+        """The generators as given, (k, 3) float64: a read-only view."""
+    @property
+    def construction(self) -> str | None:
+        """The family or ball construction that built it; None for other zonotopes."""
+    def support(self, n: Iterable[float]) -> float:
+        """Return the support function h(n) = sum |g . n|."""
+    def hausdorff_to_ball(self, r: float) -> float:
+        """Return the exact Hausdorff distance to the ball of radius `r` at the origin."""
+    def max_vertex_norm(self) -> float:
+        """Return the circumradius (largest vertex norm)."""
+    def min_facet_distance(self) -> float:
+        """Return the inradius about the origin (smallest facet offset; 0 when flat)."""
+    def vertices(self) -> npt.NDArray[np.float64]:
+        """Return the vertices, each once, as an (n, 3) float64 array."""
+    def mesh(self) -> Mesh:
+        """Return a closed, outward-oriented triangulation of the boundary."""
+    def reflected(self) -> Zonotope:
+        """Return -Z (every generator negated)."""
+    def scaled(self, s: float) -> Zonotope:
+        """Return s Z (every generator times s, finite and non-zero)."""
+    def volume(self) -> float:
+        """Return the volume, in closed form."""
+    def __len__(self) -> int:
+        """Return the number of generators."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+
+@overload
+def offset(
+    solid: Mesh | DexelGrid,
+    ops: Sequence[tuple[OperationName, float]],
+    resolution: float,
+    shape: _Shape = "ball",
+    fit: Fit = "best",
+    tolerance: float | None = None,
+    oversample: float = 1.0,
+    direction: _Direction = "z",
+    lattice_shortcut: bool = True,
+    allow_unbalanced: bool = False,
+    report: Literal[False] = False,
+) -> DexelGrid: ...
+@overload
+def offset(
+    solid: Mesh | DexelGrid,
+    ops: Sequence[tuple[OperationName, float]],
+    resolution: float,
+    shape: _Shape = "ball",
+    fit: Fit = "best",
+    tolerance: float | None = None,
+    oversample: float = 1.0,
+    direction: _Direction = "z",
+    lattice_shortcut: bool = True,
+    allow_unbalanced: bool = False,
+    *,
+    report: Literal[True],
+) -> tuple[DexelGrid, OffsetReport]: ...
+@overload
+def offset(
+    solid: Mesh | DexelGrid,
+    ops: Sequence[tuple[OperationName, float]],
+    resolution: float,
+    shape: _Shape = "ball",
+    fit: Fit = "best",
+    tolerance: float | None = None,
+    oversample: float = 1.0,
+    direction: _Direction = "z",
+    lattice_shortcut: bool = True,
+    allow_unbalanced: bool = False,
+    report: bool = False,
+) -> DexelGrid | tuple[DexelGrid, OffsetReport]: ...

@@ -1,0 +1,295 @@
+//! `dexmorph.offset`: any sequence of dilations, erosions, openings and closings of a solid by a
+//! zonotope, as the chain of segment operations of the core's [`dexmorph::offset`] module.
+
+use std::time::Instant;
+
+use dexmorph::lattice_segment::LatticeStep;
+use dexmorph::offset::{offset as core_offset, OffsetOptions, Operation, SegmentMethod, Solid};
+use dexmorph::zonotope::Zonotope;
+use dexmorph::{Error, Fit};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString};
+
+use crate::convert::{number_array, rows3, Direction};
+use crate::core_error;
+use crate::py_grid::PyDexelGrid;
+use crate::py_mesh::PyMesh;
+use crate::py_zonotope::{points_array, FitArg, PyZonotope};
+use crate::work::cancellable;
+
+/// The shape names of `dexmorph offset --shape`, in the order error messages list them.
+const SHAPE_NAMES: [&str; 5] =
+    ["cube", "rhombic-dodecahedron", "truncated-octahedron", "truncated-cuboctahedron", "ball"];
+
+/// The zonotope of each radius.
+enum Shape {
+    /// A family or the ball approximation of the core, with the fit and the ball tolerance.
+    Named(&'static str, Fit, Option<f64>),
+    /// The tool at radius 1, scaled by each radius.
+    Unit(Zonotope),
+    /// What a Python factory returned for each radius of the sequence.
+    Given(Vec<(f64, Zonotope)>),
+}
+
+impl Shape {
+    fn make(&self, r: f64) -> dexmorph::Result<Zonotope> {
+        match self {
+            Shape::Named(name, fit, tolerance) => match *name {
+                "cube" => Zonotope::cube(r, *fit),
+                "rhombic-dodecahedron" => Zonotope::rhombic_dodecahedron(r, *fit),
+                "truncated-octahedron" => Zonotope::truncated_octahedron(r, *fit),
+                "truncated-cuboctahedron" => Zonotope::truncated_cuboctahedron(r, *fit),
+                _ => Zonotope::ball(r, tolerance.unwrap_or(r / 10.0), *fit),
+            },
+            Shape::Unit(z) => {
+                let in_range = r.is_finite()
+                    && r > 0.0
+                    && z.generators().iter().all(|g| {
+                        let l = g.iter().map(|c| (c * r) * (c * r)).sum::<f64>().sqrt();
+                        l.is_finite() && l > 0.0
+                    });
+                if !in_range {
+                    return Err(Error::InvalidParameter(format!(
+                        "radius {r} scales the tool's generators out of range"
+                    )));
+                }
+                Ok(z.scaled(r))
+            }
+            Shape::Given(list) => list
+                .iter()
+                .find(|(x, _)| x.to_bits() == r.to_bits())
+                .map(|(_, z)| z.clone())
+                .ok_or_else(|| Error::InvalidParameter(format!("no zonotope for radius {r}"))),
+        }
+    }
+
+    /// The `shape` key of the report.
+    fn name(&self) -> &'static str {
+        match self {
+            Shape::Named(name, _, _) => name,
+            Shape::Unit(_) => "generators",
+            Shape::Given(_) => "factory",
+        }
+    }
+}
+
+/// Parses the `shape` argument: a name, a Zonotope (at radius 1), a callable `r -> Zonotope`
+/// (called here, with the GIL, once per radius) or an array-like (k, 3) of generators.
+fn parse_shape(
+    shape: &Bound<'_, PyAny>,
+    fit: Fit,
+    tolerance: Option<f64>,
+    ops: &[Operation],
+) -> PyResult<Shape> {
+    if let Ok(name) = shape.cast::<PyString>() {
+        let name = name.to_cow()?;
+        return match SHAPE_NAMES.iter().find(|n| **n == name.as_ref()) {
+            Some(n) => Ok(Shape::Named(n, fit, tolerance)),
+            None => Err(core_error(Error::InvalidParameter(format!(
+                "unknown shape '{name}' (expected cube, rhombic-dodecahedron, \
+                 truncated-octahedron, truncated-cuboctahedron, ball, a Zonotope, a callable \
+                 returning one, or generators of shape (k, 3))"
+            )))),
+        };
+    }
+    if let Ok(z) = shape.cast::<PyZonotope>() {
+        return Ok(Shape::Unit(z.get().zonotope.clone()));
+    }
+    if shape.is_callable() {
+        let mut given: Vec<(f64, Zonotope)> = Vec::new();
+        for r in ops.iter().map(|op| op.radius()).filter(|&r| r > 0.0) {
+            if given.iter().any(|(x, _)| x.to_bits() == r.to_bits()) {
+                continue;
+            }
+            let z = shape.call1((r,))?;
+            let z = z.cast::<PyZonotope>().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "shape({r}) must return a Zonotope, got {}",
+                    z.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                ))
+            })?;
+            given.push((r, z.get().zonotope.clone()));
+        }
+        return Ok(Shape::Given(given));
+    }
+    let generators = rows3(&number_array::<f64>(shape)?, "generators")?;
+    Ok(Shape::Unit(Zonotope::from_generators(generators).map_err(core_error)?))
+}
+
+/// Parses `ops`: a sequence of (name, radius) pairs.
+fn parse_ops(ops: &Bound<'_, PyAny>) -> PyResult<Vec<Operation>> {
+    let mut out = Vec::new();
+    for item in ops.try_iter()? {
+        let (name, r): (String, f64) = item?.extract()?;
+        let make = match name.as_str() {
+            "dilate" => Operation::Dilate,
+            "erode" => Operation::Erode,
+            "open" => Operation::Open,
+            "close" => Operation::Close,
+            other => {
+                return Err(core_error(Error::InvalidParameter(format!(
+                    "operation '{other}' must be 'dilate', 'erode', 'open' or 'close'"
+                ))))
+            }
+        };
+        out.push(make(r));
+    }
+    Ok(out)
+}
+
+fn op_name(op: Operation) -> &'static str {
+    match op {
+        Operation::Dilate(_) => "dilate",
+        Operation::Erode(_) => "erode",
+        Operation::Open(_) => "open",
+        Operation::Close(_) => "close",
+    }
+}
+
+fn fit_name(fit: Fit) -> &'static str {
+    match fit {
+        Fit::Inside => "inside",
+        Fit::Outside => "outside",
+        Fit::Best => "best",
+    }
+}
+
+fn method_name(m: SegmentMethod) -> &'static str {
+    match m {
+        SegmentMethod::AlongRays => "along-rays",
+        SegmentMethod::Lattice => "lattice",
+        SegmentMethod::Resampled => "resampled",
+    }
+}
+
+/// Applies `ops` in order to `solid` (a Mesh or a DexelGrid) by the zonotope `shape` scaled to
+/// each radius; the result is a DexelGrid whose rays along `direction` are `resolution` apart,
+/// covering the input grown by every dilation. With `report`, also returns the chain report.
+///
+/// Runs without the GIL; Ctrl-C cancels it.
+#[pyfunction]
+#[pyo3(
+    signature = (
+        solid, ops, resolution, shape = None, fit = FitArg::BEST, tolerance = None,
+        oversample = 1.0, direction = Direction::Z, lattice_shortcut = true,
+        allow_unbalanced = false, report = false,
+    ),
+    text_signature = "(solid, ops, resolution, shape='ball', fit='best', tolerance=None, \
+                      oversample=1.0, direction='z', lattice_shortcut=True, \
+                      allow_unbalanced=False, report=False)"
+)]
+#[allow(clippy::too_many_arguments)]
+pub fn offset<'py>(
+    py: Python<'py>,
+    solid: &Bound<'py, PyAny>,
+    ops: &Bound<'py, PyAny>,
+    resolution: f64,
+    shape: Option<&Bound<'py, PyAny>>,
+    fit: FitArg,
+    tolerance: Option<f64>,
+    oversample: f64,
+    direction: Direction,
+    lattice_shortcut: bool,
+    allow_unbalanced: bool,
+    report: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let start = Instant::now();
+    let ops = parse_ops(ops)?;
+    if let Some(t) = tolerance {
+        if !(t > 0.0 && t.is_finite()) {
+            return Err(core_error(Error::InvalidParameter(format!(
+                "tolerance {t} must be positive and finite"
+            ))));
+        }
+    }
+    let shape = match shape {
+        Some(s) => parse_shape(s, fit.0, tolerance, &ops)?,
+        None => Shape::Named("ball", fit.0, tolerance),
+    };
+    let mesh = solid.cast::<PyMesh>().ok();
+    let grid = solid.cast::<PyDexelGrid>().ok();
+    let solid = match (&mesh, &grid) {
+        (Some(m), _) => Solid::Mesh(&m.get().mesh),
+        (None, Some(g)) => Solid::Grid(&g.get().grid),
+        (None, None) => {
+            return Err(PyTypeError::new_err(format!(
+                "solid must be a Mesh or a DexelGrid, got {}",
+                solid.get_type().name()?
+            )))
+        }
+    };
+    let mut options = OffsetOptions::new(resolution);
+    options.direction = direction.0;
+    options.oversample = oversample;
+    options.lattice_shortcut = lattice_shortcut;
+    options.dexelize.allow_unbalanced = allow_unbalanced;
+
+    let (zonotopes, result) = cancellable(py, |progress| {
+        let zonotopes = ops
+            .iter()
+            .map(|op| (op.radius() > 0.0).then(|| shape.make(op.radius())).transpose())
+            .collect::<dexmorph::Result<Vec<Option<Zonotope>>>>()?;
+        let lookup = |r: f64| {
+            ops.iter()
+                .zip(&zonotopes)
+                .find(|(op, z)| op.radius().to_bits() == r.to_bits() && z.is_some())
+                .and_then(|(_, z)| z.clone())
+                .map_or_else(|| shape.make(r), Ok)
+        };
+        let result = core_offset(solid, &ops, &lookup, &options, progress)?;
+        Ok((zonotopes, result))
+    })?;
+    let total = start.elapsed().as_secs_f64();
+    let grid = PyDexelGrid::from_offset(result.grid, result.unbalanced_rays);
+    if !report {
+        return Ok(Bound::new(py, grid)?.into_any());
+    }
+
+    let d = PyDict::new(py);
+    d.set_item("shape", shape.name())?;
+    d.set_item("fit", fit_name(fit.0))?;
+    let operations = PyList::empty(py);
+    for (op, z) in ops.iter().zip(&zonotopes) {
+        let o = PyDict::new(py);
+        o.set_item("op", op_name(*op))?;
+        o.set_item("radius", op.radius())?;
+        match z {
+            Some(z) => {
+                o.set_item("generators", points_array(py, z.generators()))?;
+                o.set_item("hausdorff_to_ball", z.hausdorff_to_ball(op.radius()))?;
+            }
+            None => {
+                o.set_item("generators", points_array(py, &[]))?;
+                o.set_item("hausdorff_to_ball", 0.0)?;
+            }
+        }
+        operations.append(o)?;
+    }
+    d.set_item("operations", operations)?;
+    let output = *grid.grid.frame();
+    let chain = PyList::empty(py);
+    for step in &result.chain {
+        let s = PyDict::new(py);
+        s.set_item("op", if step.dilate { "dilate" } else { "erode" })?;
+        s.set_item("generator", (step.generator[0], step.generator[1], step.generator[2]))?;
+        s.set_item("method", method_name(step.method))?;
+        let rounding = match step.method {
+            SegmentMethod::Lattice => LatticeStep::of(&output, step.generator)
+                .map_or(0.0, |l| l.rounding(&output, step.generator)),
+            _ => 0.0,
+        };
+        s.set_item("rounding", rounding)?;
+        chain.append(s)?;
+    }
+    d.set_item("chain", chain)?;
+    d.set_item("resamplings", result.resamplings)?;
+    d.set_item("unbalanced_rays", result.unbalanced_rays)?;
+    let seconds = PyDict::new(py);
+    for (name, s) in &result.seconds {
+        seconds.set_item(*name, s)?;
+    }
+    seconds.set_item("total", total)?;
+    d.set_item("seconds", seconds)?;
+    Ok((grid, d).into_pyobject(py)?.into_any())
+}
