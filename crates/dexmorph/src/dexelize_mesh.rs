@@ -297,6 +297,8 @@ fn rasterize_triangle(
         return;
     }
     let (zlo, zhi) = (a[2].min(b[2]).min(cc[2]), a[2].max(b[2]).max(cc[2]));
+    // dx/dy of each non-horizontal edge, so a row's crossings cost no division.
+    let slopes = edges.map(|(p, q)| if p[1] == q[1] { 0.0 } else { (q[0] - p[0]) / (q[1] - p[1]) });
     let inside = |x: f64, y: f64| {
         let pt = Coord { x, y };
         edges.iter().all(|(p, q)| left_of(c(p), c(q), pt))
@@ -304,12 +306,13 @@ fn rasterize_triangle(
     for j in ja..=jb {
         let y = j as f64;
         let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (p, q) in &edges {
+        for ((p, q), slope) in edges.iter().zip(slopes) {
             if (p[1] <= y && y <= q[1]) || (q[1] <= y && y <= p[1]) {
                 let (x0, x1) = if p[1] == q[1] {
                     (p[0].min(q[0]), p[0].max(q[0]))
                 } else {
-                    let x = p[0] + (y - p[1]) / (q[1] - p[1]) * (q[0] - p[0]);
+                    // Clamped to the edge's own extent, which the exact value respects.
+                    let x = (p[0] + (y - p[1]) * slope).clamp(p[0].min(q[0]), p[0].max(q[0]));
                     (x, x)
                 };
                 xl = xl.min(x0);
@@ -345,8 +348,14 @@ fn rasterize_triangle(
         }
         let (l, r) = (l as usize, r as usize);
         let row = ((j - rows.start) * nu) as u64;
+        // The depth is linear along the row: exact (robust) values at both ends, and
+        // interpolation between them.
+        let zl = interpolate_depth(&a, &b, &cc, l as f64, y).clamp(zlo, zhi);
+        let zr =
+            if r > l { interpolate_depth(&a, &b, &cc, r as f64, y).clamp(zlo, zhi) } else { zl };
+        let step = if r > l { (zr - zl) / (r - l) as f64 } else { 0.0 };
         for i in l..=r {
-            let depth = interpolate_depth(&a, &b, &cc, i as f64, y).clamp(zlo, zhi);
+            let depth = if i == r { zr } else { zl + (i - l) as f64 * step };
             out.push(((row + i as u64) << 33) | sort_key(depth as f32, entry));
         }
     }
