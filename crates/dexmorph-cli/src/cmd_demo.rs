@@ -44,9 +44,7 @@ pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
     let mut files = Vec::new();
     for (label, g) in &steps {
         let path = dir.join(format!("depth-{label}.png"));
-        let (nu, nw) = (g.frame().nu() as u32, g.frame().nw() as u32);
-        let pixels = dexmorph::depth_map::depth_map(g);
-        write_atomically(&path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))?;
+        crate::cmd_dexelize::write_depth_map(&path, g)?;
         files.push(path.display().to_string());
     }
     timer.lap("write");

@@ -31,15 +31,29 @@ pub struct Args {
     /// Erode by a segment of this half-length along the rays (repeatable; in order given).
     #[arg(long, value_name = "R")]
     pub segment_erode: Vec<f64>,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// Options every command that samples a model shares.
+#[derive(clap::Args)]
+pub struct Common {
     /// Drop the intervals of rays that end unbalanced instead of failing.
     #[arg(long)]
     pub allow_unbalanced: bool,
-    /// Write a depth map of the first hits (8-bit gray PNG, one pixel per ray).
+    /// Write a depth map of the result's first hits (8-bit gray PNG, one pixel per ray).
     #[arg(long, value_name = "FILE.png")]
     pub depth_map: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Writes the depth map of `grid` to `path` (atomically).
+pub fn write_depth_map(path: &Path, grid: &DexelGrid) -> Result<()> {
+    let (nu, nw) = (grid.frame().nu() as u32, grid.frame().nw() as u32);
+    let pixels = dexmorph::depth_map::depth_map(grid);
+    write_atomically(path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))
 }
 
 /// A segment operation along the ray direction.
@@ -206,7 +220,13 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let model = model::load(&args.model)?;
     timer.lap("load");
     let frame = Frame::covering(&model.mesh.bbox(), direction, args.resolution, margin)?;
-    let d = dexelize_model(&args.model, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
+    let d = dexelize_model(
+        &args.model,
+        &model.mesh,
+        &frame,
+        args.common.allow_unbalanced,
+        ui.progress(),
+    );
     ui.clear();
     let d = d?;
     timer.lap("dexelize");
@@ -218,10 +238,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     if !ops.is_empty() {
         timer.lap("morphology");
     }
-    if let Some(path) = &args.depth_map {
-        let (nu, nw) = (grid.frame().nu() as u32, grid.frame().nw() as u32);
-        let pixels = dexmorph::depth_map::depth_map(&grid);
-        write_atomically(path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))?;
+    if let Some(path) = &args.common.depth_map {
+        write_depth_map(path, &grid)?;
         timer.lap("write");
     }
 
@@ -232,7 +250,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     out.insert("dropped_triangles".into(), json!(model.mesh.dropped_triangles()));
     out.insert("operations".into(), Value::Array(ops.iter().map(|o| o.to_json()).collect()));
     out.insert("seconds".into(), timer.to_json());
-    if args.json {
+    if args.common.json {
         println!("{}", Value::Object(out));
     } else {
         let s = GridStats::of(&grid);

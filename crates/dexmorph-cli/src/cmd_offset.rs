@@ -8,9 +8,9 @@ use dexmorph::offset::{offset, Offset, OffsetOptions, Operation, SegmentMethod, 
 use dexmorph::zonotope::{Fit, Zonotope};
 use serde_json::{json, Value};
 
-use crate::cmd_dexelize::{check_length, parse_direction, stats_json};
+use crate::cmd_dexelize::{check_length, parse_direction, stats_json, write_depth_map, Common};
 use crate::model;
-use crate::output::{write_atomically, Timer, Ui};
+use crate::output::{Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -52,15 +52,8 @@ pub struct Args {
     /// Close (dilate, then erode) by the zonotope of radius R.
     #[arg(long, value_name = "R")]
     pub close: Vec<f64>,
-    /// Drop the intervals of rays that end unbalanced instead of failing.
-    #[arg(long)]
-    pub allow_unbalanced: bool,
-    /// Write a depth map of the result's first hits (8-bit gray PNG).
-    #[arg(long, value_name = "FILE.png")]
-    pub depth_map: Option<PathBuf>,
-    /// Print one JSON object.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub common: Common,
 }
 
 /// The operations in command-line order.
@@ -193,7 +186,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     options.direction = parse_direction(&args.direction)?;
     options.oversample = args.oversample;
     options.lattice_shortcut = !args.no_lattice_shortcut;
-    options.dexelize.allow_unbalanced = args.allow_unbalanced;
+    options.dexelize.allow_unbalanced = args.common.allow_unbalanced;
 
     let mut timer = Timer::start();
     let model = model::load(&args.model)?;
@@ -206,10 +199,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     for (name, s) in &seconds {
         phases.insert((*name).into(), json!(s));
     }
-    if let Some(path) = &args.depth_map {
-        let (nu, nw) = (grid.frame().nu() as u32, grid.frame().nw() as u32);
-        let pixels = dexmorph::depth_map::depth_map(&grid);
-        write_atomically(path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))?;
+    if let Some(path) = &args.common.depth_map {
+        write_depth_map(path, &grid)?;
         timer.lap("write");
     }
     let mut out = stats_json(&grid, unbalanced_rays);
@@ -240,7 +231,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         }
     }
     out.insert("seconds".into(), secs);
-    if args.json {
+    if args.common.json {
         println!("{}", Value::Object(out));
     } else {
         let s = dexmorph::GridStats::of(&grid);

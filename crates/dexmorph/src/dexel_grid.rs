@@ -149,6 +149,18 @@ impl DexelGrid {
     }
 }
 
+/// The `f32` range `[a, b]` enclosing the `f64` range `[lo, hi]` (rounded outward).
+pub(crate) fn enclosing_domain(lo: f64, hi: f64) -> [f32; 2] {
+    let (mut a, mut b) = (lo as f32, hi as f32);
+    if f64::from(a) > lo {
+        a = a.next_down();
+    }
+    if f64::from(b) < hi {
+        b = b.next_up();
+    }
+    [a, b]
+}
+
 /// Builds a grid ray by ray in parallel: `per_ray(r, out)` appends ray `r`'s endpoints to
 /// `out`. Rays are processed in chunks whose results are concatenated in order.
 pub(crate) fn build_rays<F>(frame: Frame, domain: [f32; 2], per_ray: F) -> Result<DexelGrid>

@@ -23,7 +23,7 @@
 use rayon::prelude::*;
 use robust::{orient2d, Coord};
 
-use crate::dexel_grid::{assemble, DexelGrid};
+use crate::dexel_grid::{assemble, enclosing_domain, DexelGrid};
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 #[cfg(test)]
@@ -151,14 +151,7 @@ fn depth_domain(projected: &[Projected]) -> [f32; 2] {
     let (lo, hi) = projected
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[2]), hi.max(p[2])));
-    let (mut a, mut b) = (lo as f32, hi as f32);
-    if f64::from(a) > lo {
-        a = a.next_down();
-    }
-    if f64::from(b) < hi {
-        b = b.next_up();
-    }
-    [a, b]
+    enclosing_domain(lo, hi)
 }
 
 /// Triangle indices listed per band of rows they may cover, as one CSR array.

@@ -149,15 +149,7 @@ pub(crate) fn target_domain(grid: &DexelGrid, target: &Frame) -> [f32; 2] {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| (lo.min(d), hi.max(d)));
     let [a, b] = grid.domain();
     let slack = 4.0 * f64::from(f32::EPSILON) * f64::from(a.abs().max(b.abs()));
-    let (lo, hi) = (lo - slack, hi + slack);
-    let (mut a, mut b) = (lo as f32, hi as f32);
-    if f64::from(a) > lo {
-        a = a.next_down();
-    }
-    if f64::from(b) < hi {
-        b = b.next_up();
-    }
-    [a, b]
+    crate::dexel_grid::enclosing_domain(lo - slack, hi + slack)
 }
 
 /// A depth rounded to `f32` and clamped into the domain (the endpoints lie in it up to the
