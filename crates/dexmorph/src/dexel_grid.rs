@@ -6,6 +6,8 @@
 //! overlap nor touch. Depths are `f32` measured along the ray from the frame's origin plane;
 //! see ARCHITECTURE.md for why single precision is enough.
 
+use rayon::prelude::*;
+
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 
@@ -167,7 +169,6 @@ pub(crate) fn build_rays<F>(frame: Frame, domain: [f32; 2], per_ray: F) -> Resul
 where
     F: Fn(usize, &mut Vec<f32>) + Sync,
 {
-    use rayon::prelude::*;
     const CHUNK: usize = 4096;
     let rays = frame.rays();
     let chunks: Vec<(Vec<u32>, Vec<f32>)> = (0..rays.div_ceil(CHUNK))
@@ -200,16 +201,24 @@ pub(crate) fn assemble(
         )));
     }
     let mut offsets = Vec::with_capacity(frame.rays() + 1);
-    let mut depths = Vec::with_capacity(total);
     offsets.push(0u32);
-    for (counts, d) in chunks {
-        let mut at = depths.len() as u32;
-        for n in counts {
+    let mut at = 0u32;
+    for (counts, _) in &chunks {
+        for &n in counts {
             at += n;
             offsets.push(at);
         }
-        depths.extend_from_slice(&d);
     }
+    // The copy runs in parallel: the fresh pages of the result are touched by every thread.
+    let mut depths = vec![0f32; total];
+    let mut slices = Vec::with_capacity(chunks.len());
+    let mut rest = depths.as_mut_slice();
+    for (_, d) in &chunks {
+        let (head, tail) = rest.split_at_mut(d.len());
+        slices.push((head, d));
+        rest = tail;
+    }
+    slices.into_par_iter().for_each(|(dst, src)| dst.copy_from_slice(src));
     Ok(DexelGrid::from_valid_parts(frame, domain, offsets, depths))
 }
 
