@@ -219,7 +219,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
                 .iter()
                 .map(|s| {
                     json!({"op": if s.dilate { "dilate" } else { "erode" },
-                           "generator": s.generator, "method": method_name(s.method)})
+                           "generator": s.generator, "method": method_name(s.method),
+                           "rounding": s.rounding})
                 })
                 .collect(),
         ),

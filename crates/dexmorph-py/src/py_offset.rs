@@ -3,7 +3,6 @@
 
 use std::time::Instant;
 
-use dexmorph::lattice_segment::LatticeStep;
 use dexmorph::offset::{offset as core_offset, OffsetOptions, Operation, SegmentMethod, Solid};
 use dexmorph::zonotope::Zonotope;
 use dexmorph::{Error, Fit};
@@ -267,19 +266,13 @@ pub fn offset<'py>(
         operations.append(o)?;
     }
     d.set_item("operations", operations)?;
-    let output = *grid.grid.frame();
     let chain = PyList::empty(py);
     for step in &result.chain {
         let s = PyDict::new(py);
         s.set_item("op", if step.dilate { "dilate" } else { "erode" })?;
         s.set_item("generator", (step.generator[0], step.generator[1], step.generator[2]))?;
         s.set_item("method", method_name(step.method))?;
-        let rounding = match step.method {
-            SegmentMethod::Lattice => LatticeStep::of(&output, step.generator)
-                .map_or(0.0, |l| l.rounding(&output, step.generator)),
-            _ => 0.0,
-        };
-        s.set_item("rounding", rounding)?;
+        s.set_item("rounding", step.rounding)?;
         chain.append(s)?;
     }
     d.set_item("chain", chain)?;

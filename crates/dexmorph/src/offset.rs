@@ -111,6 +111,9 @@ pub struct ChainStep {
     pub generator: Vec3,
     /// How it ran.
     pub method: SegmentMethod,
+    /// For [`SegmentMethod::Lattice`]: how far the lateral length was rounded to whole steps,
+    /// in cells (at most 1/2); 0 otherwise.
+    pub rounding: f64,
 }
 
 /// The result of [`offset`].
@@ -300,9 +303,11 @@ pub fn offset(
                 let frame = Frame::covering(&grow(&bbox, pad), v, fine, fine)?;
                 chain.grid_in(&mut current, mesh, &frame)?
             };
+            let mut rounding = 0.0;
             let (method, next) = match lattice {
                 Some(step) if !along_output => {
                     let r = chain.timed(2, || segment_lattice(&grid, &step, *dilate))?;
+                    rounding = step.rounding(grid.frame(), g);
                     (SegmentMethod::Lattice, r)
                 }
                 _ => {
@@ -322,7 +327,7 @@ pub fn offset(
                     (m, r)
                 }
             };
-            chain.chain.push(ChainStep { dilate: *dilate, generator: g, method });
+            chain.chain.push(ChainStep { dilate: *dilate, generator: g, method, rounding });
             if *dilate {
                 bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
             }

@@ -270,6 +270,8 @@ fn offset_by_a_tool_grows_the_box_exactly_and_reports_the_chain() {
     assert_eq!(v["bbox"], serde_json::json!([[-0.25, -0.25, -0.25], [1.25, 1.25, 1.25]]));
     assert_eq!(v["resamplings"], 0);
     assert_eq!(v["chain"].as_array().unwrap().len(), 3);
+    // Whole steps: nothing rounded. The cube family's best fit at 0.3 is not whole steps.
+    assert!(v["chain"].as_array().unwrap().iter().all(|s| s["rounding"] == 0.0));
     assert_eq!(v["operations"][0]["generators"].as_array().unwrap().len(), 3);
     for phase in ["load", "dexelize", "morphology", "total"] {
         assert!(v["seconds"][phase].as_f64().is_some(), "{phase}: {v}");
@@ -283,6 +285,10 @@ fn offset_by_a_tool_grows_the_box_exactly_and_reports_the_chain() {
     let ops: Vec<&str> =
         oc["operations"].as_array().unwrap().iter().map(|o| o["op"].as_str().unwrap()).collect();
     assert_eq!(ops, ["open", "close"]);
+    let lateral = oc["chain"].as_array().unwrap().iter().filter(|s| s["method"] == "lattice");
+    assert!(lateral.clone().count() >= 2);
+    assert!(lateral.clone().all(|s| (0.0..=0.5).contains(&s["rounding"].as_f64().unwrap())));
+    assert!(lateral.clone().any(|s| s["rounding"].as_f64().unwrap() > 0.0));
     let h = oc["operations"][0]["hausdorff_to_ball"].as_f64().unwrap();
     assert!((h - 0.3 * (3f64.sqrt() - 1.0) / (3f64.sqrt() + 1.0)).abs() < 1e-9, "{h}");
 }
