@@ -31,7 +31,8 @@ pub struct Args {
     /// Largest Hausdorff distance from the ball for `--shape ball` [default: radius / 10].
     #[arg(long)]
     pub tolerance: Option<f64>,
-    /// Intermediate frames use resolution / K.
+    /// Trade time for accuracy: intermediate frames use resolution / K, and lattice
+    /// generators run on the output lattice refined by the smallest odd integer >= K.
     #[arg(long, value_name = "K", default_value_t = 1.0)]
     pub oversample: f64,
     /// Output ray direction: x, y, z or X,Y,Z.

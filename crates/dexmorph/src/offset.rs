@@ -81,7 +81,10 @@ pub struct OffsetOptions {
     pub resolution: f64,
     /// Direction of the output rays (z up by default).
     pub direction: Vec3,
-    /// Intermediate (generator-aligned) frames use `resolution / oversample`.
+    /// Intermediate (generator-aligned) frames use `resolution / oversample`, and lattice
+    /// generators run on the output lattice refined `k` times, `k` the smallest odd integer at
+    /// least `oversample` (each coarse ray centre is a fine one, so the result is read off
+    /// exactly): lengths then round to `delta / (2k)` instead of `delta / 2`.
     pub oversample: f64,
     /// Use shifted unions for lattice generators of the output frame (otherwise resample).
     pub lattice_shortcut: bool,
@@ -267,8 +270,22 @@ pub fn offset(
         steps.iter().filter(|s| s.0).flat_map(|s| s.1.generators().to_vec()).collect();
     let fine = options.resolution / options.oversample;
     let out_box = grow(&start_box, reach(&total, options.resolution));
-    let output =
+    let coarse =
         Frame::covering(&out_box, options.direction, options.resolution, options.resolution)?;
+    let k = refinement(options.oversample);
+    let output = if k == 1 {
+        coarse
+    } else {
+        Frame::new(
+            coarse.direction(),
+            coarse.u(),
+            coarse.w(),
+            coarse.origin(),
+            coarse.delta() / k as f64,
+            coarse.nu() * k,
+            coarse.nw() * k,
+        )?
+    };
     let mut chain = Chain {
         options,
         progress,
@@ -337,6 +354,7 @@ pub fn offset(
     }
     let output = chain.output;
     let grid = chain.grid_in(&mut current, mesh, &output)?;
+    let grid = if k == 1 { grid } else { coarse_centres(&grid, &coarse, k)? };
     if touches_border(&grid) {
         return Err(Error::ResourceLimit(
             "the result reaches the edge of the output frame and may be clipped there".into(),
@@ -352,6 +370,22 @@ pub fn offset(
             ("resample", chain.seconds[1]),
             ("morphology", chain.seconds[2]),
         ],
+    })
+}
+
+/// The odd refinement of the output lattice for an oversampling factor.
+fn refinement(oversample: f64) -> usize {
+    let k = oversample.ceil().max(1.0) as usize;
+    k | 1
+}
+
+/// The rays of `coarse` read off a grid on its lattice refined `k` times (odd `k`): coarse ray
+/// `(i, j)` is fine ray `(k i + (k - 1) / 2, k j + (k - 1) / 2)`, through the same centre.
+fn coarse_centres(fine: &DexelGrid, coarse: &Frame, k: usize) -> Result<DexelGrid> {
+    let (nu, nuf, half) = (coarse.nu(), fine.frame().nu(), (k - 1) / 2);
+    crate::dexel_grid::build_rays(*coarse, fine.domain(), |r, out| {
+        let (i, j) = (r % nu, r / nu);
+        out.extend_from_slice(fine.ray((k * j + half) * nuf + k * i + half));
     })
 }
 
@@ -451,6 +485,31 @@ mod tests {
         eprintln!("duality {:e} {:e}", longest(&eroded, &dual), longest(&dual, &eroded));
         assert!(longest(&eroded, &dual) <= 1e-6 && longest(&dual, &eroded) <= 1e-6);
         assert!(GridStats::of(&eroded).volume > 0.5);
+    }
+
+    #[test]
+    fn oversampling_refines_the_lattice_rounding() {
+        // Whole coarse steps are the exact dilation of the coarse P(R); refining the lattice
+        // samples the solid itself finer. A box [0.03, 2.03] grown by 0.18 along x reaches
+        // [-0.15, 2.21], which holds the coarse centres -0.0625 .. 2.1875 (19 cells); on the
+        // coarse lattice the box is the cells [0, 2) grown by one step: 18 cells.
+        let mesh = Mesh::new(cuboid([0.03, 0.0, 0.0], [2.03, 1.5, 1.0])).unwrap();
+        let tool = |r: f64| Zonotope::from_generators(vec![[r, 0.0, 0.0]]);
+        let p = Progress::new();
+        let mut options = OffsetOptions::new(0.125);
+        let width = |o: &OffsetOptions| {
+            let d = offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.18)], &tool, o, &p).unwrap();
+            let b = GridStats::of(&d.grid).bbox;
+            assert_eq!(d.grid.frame().delta(), 0.125);
+            (b.max[0] - b.min[0], d.chain[0].rounding)
+        };
+        let (w, rounding) = width(&options);
+        assert_eq!(w, 18.0 * 0.125);
+        assert!((rounding - 0.44).abs() < 1e-9, "{rounding}");
+        options.oversample = 2.5;
+        let (w, rounding) = width(&options);
+        assert_eq!(w, 19.0 * 0.125);
+        assert!((rounding - 0.32).abs() < 1e-9, "{rounding}");
     }
 
     #[test]
