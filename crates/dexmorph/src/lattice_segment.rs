@@ -120,12 +120,97 @@ fn combine_copies(
     let mut a = 0usize;
     while a < half {
         let b = (2 * a + 1).min(half - a) as i64;
-        let plus = translate(&acc, b * di, b * dj, b as f64 * dz)?;
-        let minus = translate(&acc, -b * di, -b * dj, -(b as f64) * dz)?;
-        acc = combine(op, &combine(op, &acc, &plus)?, &minus)?;
+        acc = with_shifted(&acc, (b * di, b * dj, b as f64 * dz), op)?;
         a += b as usize;
     }
     Ok(acc)
+}
+
+/// `op(A, A moved by s, A moved by -s)` in one pass over the rays, merging the three sorted
+/// lists in place of materializing the two moved grids.
+fn with_shifted(grid: &DexelGrid, (di, dj, dz): (i64, i64, f64), op: SetOp) -> Result<DexelGrid> {
+    let f = grid.frame();
+    let (nu, nw) = (f.nu() as i64, f.nw() as i64);
+    let dz32 = dz as f32;
+    let [lo, hi] = grid.domain();
+    let domain = [lo - dz32.abs(), hi + dz32.abs()];
+    let source = |i: i64, j: i64| -> &[f32] {
+        if (0..nu).contains(&i) && (0..nw).contains(&j) {
+            grid.ray((j * nu + i) as usize)
+        } else {
+            &[]
+        }
+    };
+    build_rays(*f, domain, |r, out| {
+        let (i, j) = (r as i64 % nu, r as i64 / nu);
+        let rays =
+            [(source(i, j), 0.0), (source(i - di, j - dj), dz32), (source(i + di, j + dj), -dz32)];
+        match op {
+            SetOp::Intersection => intersect3(rays, out),
+            _ => union3(rays, out),
+        }
+    })
+}
+
+/// The `k`-th interval of a moved ray, or `None` past its end (or when rounding emptied it).
+fn moved(ray: &[f32], shift: f32, k: usize) -> Option<(f32, f32)> {
+    ray.get(2 * k..2 * k + 2).map(|p| (p[0] + shift, p[1] + shift))
+}
+
+/// Appends the union of three moved rays (touching intervals merge).
+fn union3(rays: [(&[f32], f32); 3], out: &mut Vec<f32>) {
+    let mut at = [0usize; 3];
+    let mut current: Option<(f32, f32)> = None;
+    loop {
+        let next = (0..3)
+            .filter_map(|s| moved(rays[s].0, rays[s].1, at[s]).map(|iv| (iv, s)))
+            .min_by(|x, y| x.0 .0.total_cmp(&y.0 .0));
+        let Some(((a, b), s)) = next else { break };
+        at[s] += 1;
+        if a >= b {
+            continue;
+        }
+        current = match current {
+            Some((ca, cb)) if a <= cb => Some((ca, cb.max(b))),
+            Some((ca, cb)) => {
+                out.extend_from_slice(&[ca, cb]);
+                Some((a, b))
+            }
+            None => Some((a, b)),
+        };
+    }
+    if let Some((ca, cb)) = current {
+        out.extend_from_slice(&[ca, cb]);
+    }
+}
+
+/// Appends the intersection of three moved rays (intervals of positive length only).
+fn intersect3(rays: [(&[f32], f32); 3], out: &mut Vec<f32>) {
+    let start = out.len();
+    let mut at = [0usize; 3];
+    loop {
+        let mut iv = [(0f32, 0f32); 3];
+        for s in 0..3 {
+            match moved(rays[s].0, rays[s].1, at[s]) {
+                Some(x) => iv[s] = x,
+                None => return,
+            }
+        }
+        let a = iv[0].0.max(iv[1].0).max(iv[2].0);
+        let (b, s) =
+            (0..3)
+                .map(|s| (iv[s].1, s))
+                .fold((f32::INFINITY, 0), |m, x| if x.0 < m.0 { x } else { m });
+        if a < b {
+            if out.len() > start && a <= out[out.len() - 1] {
+                let last = out.len() - 1;
+                out[last] = b;
+            } else {
+                out.extend_from_slice(&[a, b]);
+            }
+        }
+        at[s] += 1;
+    }
 }
 
 /// `grid (+) [-g, g]` for the generator described by `step` (see the module documentation).
@@ -248,6 +333,24 @@ mod tests {
             }
         }
         assert!(kept > 100);
+    }
+
+    #[test]
+    fn one_pass_three_way_merge_equals_moving_and_combining() {
+        let mesh = Mesh::new(crate::primitives::icosphere([0.0; 3], 1.0, 3)).unwrap();
+        let b = Aabb { min: [-1.5; 3], max: [1.5; 3] };
+        let frame = Frame::axis_covering(&b, Axis::Z, 0.1, 0.0).unwrap();
+        let g =
+            dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid;
+        for (shift, op) in [((2, -2, 0.3), SetOp::Union), ((3, 0, -0.2), SetOp::Intersection)] {
+            let (di, dj, dz) = shift;
+            let plus = translate(&g, di, dj, dz).unwrap();
+            let minus = translate(&g, -di, -dj, -dz).unwrap();
+            let slow = combine(op, &combine(op, &g, &plus).unwrap(), &minus).unwrap();
+            let fast = with_shifted(&g, shift, op).unwrap();
+            assert!(fast.fragments() > 100);
+            assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{op:?}");
+        }
     }
 
     #[test]
