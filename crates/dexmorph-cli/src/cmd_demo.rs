@@ -49,7 +49,9 @@ pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
     }
     timer.lap("write");
 
-    let mut summary = stats_json(&grid, d.unbalanced_rays);
+    let stats: Vec<GridStats> = steps.iter().map(|(_, g)| GridStats::of(g)).collect();
+    let last = stats.last().expect("the demo has steps");
+    let mut summary = stats_json(&grid, last, d.unbalanced_rays);
     summary.insert("model".into(), json!("20mm-xyz-cube.stl (built in)"));
     summary.insert("mesh_volume".into(), json!(info.volume));
     summary.insert(
@@ -57,8 +59,8 @@ pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
         Value::Array(
             steps
                 .iter()
-                .map(|(label, g)| {
-                    let s = GridStats::of(g);
+                .zip(&stats)
+                .map(|((label, _), s)| {
                     json!({"step": label, "intervals": s.intervals, "fragments": s.fragments, "volume": s.volume})
                 })
                 .collect(),
@@ -77,8 +79,7 @@ pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
         println!("{summary}");
     } else {
         println!("demo: 20 mm XYZ cube dexelized at {resolution} mm along z");
-        for (label, g) in &steps {
-            let s = GridStats::of(g);
+        for ((label, _), s) in steps.iter().zip(&stats) {
             println!("  {label:<10} {:>9} intervals  volume {:>10.3} mm^3", s.intervals, s.volume);
         }
         println!(

@@ -158,9 +158,13 @@ pub fn explain(path: &Path, e: Error) -> anyhow::Error {
     }
 }
 
-/// The stats keys shared by every command, from a grid and the count of its unbalanced rays.
-pub fn stats_json(grid: &DexelGrid, unbalanced: u64) -> serde_json::Map<String, Value> {
-    let s = GridStats::of(grid);
+/// The stats keys shared by every command, from a grid, its statistics and the count of its
+/// unbalanced rays.
+pub fn stats_json(
+    grid: &DexelGrid,
+    s: &GridStats,
+    unbalanced: u64,
+) -> serde_json::Map<String, Value> {
     let f = grid.frame();
     let mut m = serde_json::Map::new();
     m.insert("rays".into(), json!(s.rays));
@@ -243,7 +247,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         timer.lap("write");
     }
 
-    let mut out = stats_json(&grid, d.unbalanced_rays);
+    let s = GridStats::of(&grid);
+    let mut out = stats_json(&grid, &s, d.unbalanced_rays);
     out.insert("model".into(), json!(args.model.display().to_string()));
     out.insert("clipped_triangles".into(), json!(d.clipped_triangles));
     out.insert("negative_winding_rays".into(), json!(d.negative_winding_rays));
@@ -253,7 +258,6 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     if args.common.json {
         println!("{}", Value::Object(out));
     } else {
-        let s = GridStats::of(&grid);
         println!(
             "{}: {} x {} rays at {} along {:?}",
             args.model.display(),

@@ -204,7 +204,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         write_depth_map(path, &grid)?;
         timer.lap("write");
     }
-    let mut out = stats_json(&grid, unbalanced_rays);
+    let s = dexmorph::GridStats::of(&grid);
+    let mut out = stats_json(&grid, &s, unbalanced_rays);
     out.insert("model".into(), json!(args.model.display().to_string()));
     out.insert("shape".into(), json!(shape_name));
     out.insert("fit".into(), json!(args.fit));
@@ -236,7 +237,6 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     if args.common.json {
         println!("{}", Value::Object(out));
     } else {
-        let s = dexmorph::GridStats::of(&grid);
         println!("{}: offset by {shape_name} ({} fit)", args.model.display(), args.fit);
         for (op, z) in ops.iter().zip(&zonotopes) {
             let v = op_json(*op, z.as_ref());
