@@ -71,6 +71,13 @@ fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    // A closed stdout (`dexmorph ... | head`) ends the process quietly, as for other Unix
+    // tools, instead of making the next print panic.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let matches = Cli::command().get_matches();
     let cli = match Cli::from_arg_matches(&matches) {
         Ok(cli) => cli,

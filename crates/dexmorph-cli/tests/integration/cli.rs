@@ -313,3 +313,19 @@ fn offset_rejects_bad_shapes_and_radii() {
         assert_bad_input(&dexmorph(&args), needle);
     }
 }
+
+#[test]
+fn a_closed_stdout_is_not_a_panic() {
+    // Regression: `dexmorph demo | head -3` panicked on the broken pipe.
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_dexmorph"))
+        .args(["demo", "-o", dir.path().join("out").to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_ne!(out.status.code(), Some(101));
+}
