@@ -1,6 +1,8 @@
 //! Resampling: surface, not volume.
 //!
-//! A slab of fixed lateral size, 10 and 1000 cells thick, tilted 20 degrees from z, is
+//! A slab of fixed lateral size (4000 cells: a plate four times wider than its thickest
+//! version, so its sides add half as much surface as its faces), 10 and 1000 cells thick,
+//! tilted 20 degrees from z, is
 //! dexelized along z and resampled along an oblique direction 15 degrees from its normal,
 //! by the oblique method and (into the x frame) by the axis transposition. `core` targets
 //! only the rays that cross the two large faces (the same rays for both thicknesses: the
@@ -21,7 +23,7 @@ use dexmorph::{dexelize, Aabb, Axis, DexelGrid, DexelizeOptions, Frame, Mesh, Pr
 
 const DELTA: f64 = 0.05;
 /// Lateral size of the slab, in cells.
-const SIDE: f64 = 1200.0;
+const SIDE: f64 = 4000.0;
 
 fn unit(v: [f64; 3]) -> [f64; 3] {
     let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -167,7 +169,8 @@ fn bench(c: &mut Criterion) {
     summary(&cases);
     let mut group = c.benchmark_group("resample");
     group.sample_size(10);
-    for case in &cases {
+    // The slabs (tens of millions of fragments) are timed by the summary only.
+    for case in cases.iter().filter(|c| c.name.starts_with("sphere")) {
         let out = run(case).grid.fragments();
         group.throughput(Throughput::Elements(out as u64));
         group.bench_function(case.name.as_str(), |b| b.iter(|| run(case)));

@@ -17,7 +17,7 @@ use crate::dexel_grid::{build_rays, DexelGrid};
 use crate::error::Result;
 use crate::frame::Frame;
 use crate::geometry::{dot, Vec3};
-use crate::ray_set_ops::{combine, SetOp};
+use crate::ray_set_ops::SetOp;
 use crate::segment_morphology::{dilate_along, erode_along};
 
 /// A generator expressed on the lattice of a frame.
@@ -129,22 +129,61 @@ fn combine_copies(
 /// `op(A, A moved by s, A moved by -s)` in one pass over the rays, merging the three sorted
 /// lists in place of materializing the two moved grids.
 fn with_shifted(grid: &DexelGrid, (di, dj, dz): (i64, i64, f64), op: SetOp) -> Result<DexelGrid> {
-    let f = grid.frame();
-    let (nu, nw) = (f.nu() as i64, f.nw() as i64);
-    let dz32 = dz as f32;
-    let [lo, hi] = grid.domain();
-    let domain = [lo - dz32.abs(), hi + dz32.abs()];
-    let source = |i: i64, j: i64| -> &[f32] {
-        if (0..nu).contains(&i) && (0..nw).contains(&j) {
-            grid.ray((j * nu + i) as usize)
+    let dz = dz as f32;
+    merge3(
+        [
+            Moved { grid, di: 0, dj: 0, dz: 0.0, grow: 0.0 },
+            Moved { grid, di, dj, dz, grow: 0.0 },
+            Moved { grid, di: -di, dj: -dj, dz: -dz, grow: 0.0 },
+        ],
+        op,
+    )
+}
+
+/// One input of [`merge3`]: `grid` moved by `(di, dj)` columns and `dz` in depth, each of its
+/// intervals `[a, b]` read as `[a + dz - grow, b + dz + grow]` (a negative `grow` shrinks them:
+/// erosion along the rays, which distributes over intersections as dilation does over unions).
+#[derive(Clone, Copy)]
+struct Moved<'a> {
+    grid: &'a DexelGrid,
+    di: i64,
+    dj: i64,
+    dz: f32,
+    grow: f32,
+}
+
+impl<'a> Moved<'a> {
+    /// The moved ray arriving at column `(i, j)`.
+    fn ray(&self, i: i64, j: i64) -> &'a [f32] {
+        let f = self.grid.frame();
+        let (i, j) = (i - self.di, j - self.dj);
+        if (0..f.nu() as i64).contains(&i) && (0..f.nw() as i64).contains(&j) {
+            self.grid.ray((j * f.nu() as i64 + i) as usize)
         } else {
             &[]
         }
-    };
-    build_rays(*f, domain, |r, out| {
+    }
+
+    /// The `k`-th interval of the moved ray, or `None` past its end; empty (`a >= b`) when
+    /// shrinking removed it.
+    fn interval(&self, ray: &[f32], k: usize) -> Option<(f32, f32)> {
+        ray.get(2 * k..2 * k + 2).map(|p| (p[0] + self.dz - self.grow, p[1] + self.dz + self.grow))
+    }
+}
+
+/// `op` (union or intersection) of three moved grids of one frame, in one pass over the rays.
+fn merge3(sources: [Moved<'_>; 3], op: SetOp) -> Result<DexelGrid> {
+    let f = *sources[0].grid.frame();
+    let nu = f.nu() as i64;
+    let mut domain = [f32::INFINITY, f32::NEG_INFINITY];
+    for s in &sources {
+        let [lo, hi] = s.grid.domain();
+        let g = s.grow.max(0.0);
+        domain = [domain[0].min(lo + s.dz - g), domain[1].max(hi + s.dz + g)];
+    }
+    build_rays(f, domain, |r, out| {
         let (i, j) = (r as i64 % nu, r as i64 / nu);
-        let rays =
-            [(source(i, j), 0.0), (source(i - di, j - dj), dz32), (source(i + di, j + dj), -dz32)];
+        let rays = sources.map(|s| (s, s.ray(i, j)));
         match op {
             SetOp::Intersection => intersect3(rays, out),
             _ => union3(rays, out),
@@ -152,21 +191,51 @@ fn with_shifted(grid: &DexelGrid, (di, dj, dz): (i64, i64, f64), op: SetOp) -> R
     })
 }
 
-/// The `k`-th interval of a moved ray, or `None` past its end (or when rounding emptied it).
-fn moved(ray: &[f32], shift: f32, k: usize) -> Option<(f32, f32)> {
-    ray.get(2 * k..2 * k + 2).map(|p| (p[0] + shift, p[1] + shift))
+/// The three moved rays being merged, each with its next interval (`a = +inf` once exhausted).
+struct Heads<'a> {
+    rays: [(Moved<'a>, &'a [f32]); 3],
+    at: [usize; 3],
+    head: [(f32, f32); 3],
+}
+
+impl<'a> Heads<'a> {
+    fn new(rays: [(Moved<'a>, &'a [f32]); 3]) -> Heads<'a> {
+        let head = [0, 1, 2].map(|s| Self::read(&rays[s], 0));
+        Heads { rays, at: [0; 3], head }
+    }
+
+    fn read((m, ray): &(Moved<'a>, &'a [f32]), k: usize) -> (f32, f32) {
+        m.interval(ray, k).unwrap_or((f32::INFINITY, f32::INFINITY))
+    }
+
+    fn advance(&mut self, s: usize) {
+        self.at[s] += 1;
+        self.head[s] = Self::read(&self.rays[s], self.at[s]);
+    }
 }
 
 /// Appends the union of three moved rays (touching intervals merge).
-fn union3(rays: [(&[f32], f32); 3], out: &mut Vec<f32>) {
-    let mut at = [0usize; 3];
+fn union3(rays: [(Moved<'_>, &[f32]); 3], out: &mut Vec<f32>) {
+    let mut h = Heads::new(rays);
     let mut current: Option<(f32, f32)> = None;
     loop {
-        let next = (0..3)
-            .filter_map(|s| moved(rays[s].0, rays[s].1, at[s]).map(|iv| (iv, s)))
-            .min_by(|x, y| x.0 .0.total_cmp(&y.0 .0));
-        let Some(((a, b), s)) = next else { break };
-        at[s] += 1;
+        let [x, y, z] = [h.head[0].0, h.head[1].0, h.head[2].0];
+        let s = if x <= y {
+            if x <= z {
+                0
+            } else {
+                2
+            }
+        } else if y <= z {
+            1
+        } else {
+            2
+        };
+        let (a, b) = h.head[s];
+        if a == f32::INFINITY {
+            break;
+        }
+        h.advance(s);
         if a >= b {
             continue;
         }
@@ -184,23 +253,29 @@ fn union3(rays: [(&[f32], f32); 3], out: &mut Vec<f32>) {
     }
 }
 
-/// Appends the intersection of three moved rays (intervals of positive length only).
-fn intersect3(rays: [(&[f32], f32); 3], out: &mut Vec<f32>) {
+/// Appends the intersection of three moved rays (intervals of positive length only; an
+/// emptied interval ends before the latest start, so it yields nothing and is passed over).
+fn intersect3(rays: [(Moved<'_>, &[f32]); 3], out: &mut Vec<f32>) {
     let start = out.len();
-    let mut at = [0usize; 3];
+    let mut h = Heads::new(rays);
     loop {
-        let mut iv = [(0f32, 0f32); 3];
-        for s in 0..3 {
-            match moved(rays[s].0, rays[s].1, at[s]) {
-                Some(x) => iv[s] = x,
-                None => return,
-            }
+        let [p, q, r] = h.head;
+        if p.0 == f32::INFINITY || q.0 == f32::INFINITY || r.0 == f32::INFINITY {
+            return;
         }
-        let a = iv[0].0.max(iv[1].0).max(iv[2].0);
-        let (b, s) =
-            (0..3)
-                .map(|s| (iv[s].1, s))
-                .fold((f32::INFINITY, 0), |m, x| if x.0 < m.0 { x } else { m });
+        let a = p.0.max(q.0).max(r.0);
+        let s = if p.1 <= q.1 {
+            if p.1 <= r.1 {
+                0
+            } else {
+                2
+            }
+        } else if q.1 <= r.1 {
+            1
+        } else {
+            2
+        };
+        let b = h.head[s].1;
         if a < b {
             if out.len() > start && a <= out[out.len() - 1] {
                 let last = out.len() - 1;
@@ -209,7 +284,7 @@ fn intersect3(rays: [(&[f32], f32); 3], out: &mut Vec<f32>) {
                 out.extend_from_slice(&[a, b]);
             }
         }
-        at[s] += 1;
+        h.advance(s);
     }
 }
 
@@ -223,20 +298,26 @@ pub fn dilate_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid>
     if dv == 0.0 {
         return combine_copies(grid, unit, m, SetOp::Union);
     }
-    // Copy k sweeps [(k - 1/2) dv, (k + 1/2) dv] in depth; the end copies a quarter step.
-    let inner = dilate_along(&combine_copies(grid, unit, m - 1, SetOp::Union)?, 0.5 * dv.abs())?;
-    let end = |k: i64| -> Result<DexelGrid> {
-        let centre = (k as f64 - 0.25 * k.signum() as f64) * dv;
-        dilate_along(&translate(grid, k * du, k * dw, centre)?, 0.25 * dv.abs())
-    };
-    let mi = m as i64;
-    combine(SetOp::Union, &combine(SetOp::Union, &inner, &end(mi)?)?, &end(-mi)?)
+    // Copies 1 - m .. m - 1 sweep [(k - 1/2) dv, (k + 1/2) dv] in depth, the end copies a
+    // quarter step beyond their centre: the inner union grown by dv / 2 and the two end copies
+    // grown by dv / 4, united in one pass.
+    let inner = combine_copies(grid, unit, m - 1, SetOp::Union)?;
+    let (mi, q) = (m as i64, (0.25 * dv.abs()) as f32);
+    let centre = ((m as f64 - 0.25) * dv) as f32;
+    merge3(
+        [
+            Moved { grid: &inner, di: 0, dj: 0, dz: 0.0, grow: 2.0 * q },
+            Moved { grid, di: mi * du, dj: mi * dw, dz: centre, grow: q },
+            Moved { grid, di: -mi * du, dj: -mi * dw, dz: -centre, grow: q },
+        ],
+        SetOp::Union,
+    )
 }
 
 /// `grid (-) [-g, g]` for the generator described by `step`: a point stays if every point of
 /// the segment around it is in the solid, so copy `k` (the source `k` steps away, swept over
 /// the depths of `s` in `[k - 1/2, k + 1/2)`) is eroded in depth instead of dilated, and the
-/// copies are intersected.
+/// copies are intersected (the inner ones eroded by dv / 2 together, the end ones by dv / 4).
 pub fn erode_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> {
     let LatticeStep { du, dw, dv, steps: m } = *step;
     if m == 0 {
@@ -246,14 +327,17 @@ pub fn erode_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> 
     if dv == 0.0 {
         return combine_copies(grid, unit, m, SetOp::Intersection);
     }
-    let swept = erode_along(grid, 0.5 * dv.abs())?;
-    let inner = combine_copies(&swept, unit, m - 1, SetOp::Intersection)?;
-    let end = |k: i64| -> Result<DexelGrid> {
-        let centre = (k as f64 - 0.25 * k.signum() as f64) * dv;
-        erode_along(&translate(grid, -k * du, -k * dw, -centre)?, 0.25 * dv.abs())
-    };
-    let mi = m as i64;
-    combine(SetOp::Intersection, &combine(SetOp::Intersection, &inner, &end(mi)?)?, &end(-mi)?)
+    let inner = combine_copies(grid, unit, m - 1, SetOp::Intersection)?;
+    let (mi, q) = (m as i64, (0.25 * dv.abs()) as f32);
+    let centre = ((m as f64 - 0.25) * dv) as f32;
+    merge3(
+        [
+            Moved { grid: &inner, di: 0, dj: 0, dz: 0.0, grow: -2.0 * q },
+            Moved { grid, di: -mi * du, dj: -mi * dw, dz: -centre, grow: -q },
+            Moved { grid, di: mi * du, dj: mi * dw, dz: centre, grow: -q },
+        ],
+        SetOp::Intersection,
+    )
 }
 
 #[cfg(test)]
@@ -265,6 +349,7 @@ mod tests {
     use crate::mesh::Mesh;
     use crate::primitives::cuboid;
     use crate::progress::Progress;
+    use crate::ray_set_ops::combine;
     use crate::stats::GridStats;
 
     fn boxed(min: Vec3, max: Vec3, pad: f64, delta: f64) -> DexelGrid {
@@ -350,6 +435,41 @@ mod tests {
             let fast = with_shifted(&g, shift, op).unwrap();
             assert!(fast.fragments() > 100);
             assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{op:?}");
+        }
+    }
+
+    #[test]
+    fn fused_end_copies_equal_moving_sweeping_and_combining() {
+        // The one-pass merge of the inner union and the two end copies against the steps
+        // written out: translate, sweep along the rays, combine.
+        let mesh = Mesh::new(crate::primitives::icosphere([0.0; 3], 1.0, 3)).unwrap();
+        let b = Aabb { min: [-2.0; 3], max: [2.0; 3] };
+        let frame = Frame::axis_covering(&b, Axis::Z, 0.1, 0.0).unwrap();
+        let g =
+            dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid;
+        for gen in [[0.3, 0.3, 0.27], [-0.5, 0.0, -0.4], [0.1, -0.1, 0.05]] {
+            let step = LatticeStep::of(&frame, gen).unwrap();
+            let LatticeStep { du, dw, dv, steps: m } = step;
+            let (mi, q) = (m as i64, 0.25 * dv.abs());
+            let centre = (m as f64 - 0.25) * dv;
+            let unit = (du, dw, dv);
+            let union = |a: &DexelGrid, b: &DexelGrid| combine(SetOp::Union, a, b).unwrap();
+            let inter = |a: &DexelGrid, b: &DexelGrid| combine(SetOp::Intersection, a, b).unwrap();
+            let inner = combine_copies(&g, unit, m - 1, SetOp::Union).unwrap();
+            let mut slow = dilate_along(&inner, 2.0 * q).unwrap();
+            for (di, dj, dz) in [(mi * du, mi * dw, centre), (-mi * du, -mi * dw, -centre)] {
+                slow = union(&slow, &dilate_along(&translate(&g, di, dj, dz).unwrap(), q).unwrap());
+            }
+            let fast = dilate_lattice(&g, &step).unwrap();
+            assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{gen:?}");
+            let eroded = erode_along(&g, 2.0 * q).unwrap();
+            let mut slow = combine_copies(&eroded, unit, m - 1, SetOp::Intersection).unwrap();
+            for (di, dj, dz) in [(-mi * du, -mi * dw, -centre), (mi * du, mi * dw, centre)] {
+                slow = inter(&slow, &erode_along(&translate(&g, di, dj, dz).unwrap(), q).unwrap());
+            }
+            let fast = erode_lattice(&g, &step).unwrap();
+            assert!(fast.fragments() > 50);
+            assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{gen:?}");
         }
     }
 
