@@ -9,7 +9,7 @@ with a timeout:
 
 * manifold3d: ``minkowski_sum`` / ``minkowski_difference`` of the model by the convex hull of
   the vertices of dexmorph's zonotope (all sign combinations of its generators). Exact; its
-  volume is the reference of the accuracy columns. Timed: the Minkowski call only.
+  result is the reference of the accuracy columns. Timed: the Minkowski call only.
 * meshlib: ``offsetMesh`` by +-r with a 0.05 mm voxel size, i.e. offsetting by the *ball*
   (not the zonotope). Timed: the ``offsetMesh`` call only. Its accuracy column is the volume
   of its mesh over dexmorph's volume for ``--shape ball`` at the same radius (ball rows).
@@ -19,7 +19,11 @@ with a timeout:
   logarithmic doubling; a short calibration against ``scipy.ndimage`` line footprints picks the
   faster engine. Timed: the morphology only; the voxelization time is reported apart.
 
-Every peer time excludes loading and setup, which favours the peers. Prints one table and
+Accuracy: the volume of the symmetric difference with manifold3d's exact result, which is
+dexelized exactly on the rays of each representation (dexmorph's output frame; the voxel
+columns, a voxel being the cube around its centre), over the exact volume. Unlike the signed
+volume error, it cannot cancel. Every peer time excludes loading and setup, which favours the
+peers. Prints one table and
 writes bench-out/offset_vs_peers.json (every measurement).
 """
 
@@ -42,6 +46,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT.parent / "shared" / "models" / "organic"
 BIN = ROOT / "target" / "release" / "dexmorph"
 OUT = ROOT / "bench-out"
+EXACT = OUT / "exact"
 SIZE_MM = 64.0
 DELTA = 0.05
 THREADS = 2
@@ -105,6 +110,17 @@ def run_dexmorph(path: Path, shape: str, op: str, radius: float) -> Json:
     }
 
 
+def dexmorph_xor(path: Path, case: Json, exact: str) -> float:
+    """The symmetric difference of dexmorph's result (recomputed through the Python package,
+    the same core) and the exact result dexelized in its output frame, mm^3."""
+    import dexmorph
+
+    mesh = trimesh.load(path, force="mesh")
+    ours = dexmorph.offset(dexmorph.Mesh(mesh.vertices, mesh.faces),
+                           [(case["op"], case["radius"])], resolution=DELTA, shape=case["shape"])
+    return xor_volume(ours, exact_grid(exact, ours.frame))
+
+
 def best_dexmorph(path: Path, shape: str, op: str, radius: float, reps: int) -> Json:
     """Best of `reps` runs by total seconds; all totals kept."""
     runs = [run_dexmorph(path, shape, op, radius) for _ in range(reps)]
@@ -125,8 +141,9 @@ def zonotope_vertices(generators: list[list[float]]) -> np.ndarray:
     return signs @ g
 
 
-def child_manifold(path: str, op: str, generators: list[list[float]]) -> None:
-    """manifold3d's exact Minkowski sum / difference by the zonotope's convex hull."""
+def child_manifold(path: str, op: str, generators: list[list[float]], save_to: str) -> None:
+    """manifold3d's exact Minkowski sum / difference by the zonotope's convex hull; the result
+    mesh is saved to `save_to` (.npz) for the accuracy columns."""
     from manifold3d import Manifold, Mesh
 
     mesh = trimesh.load(path, force="mesh")
@@ -136,6 +153,9 @@ def child_manifold(path: str, op: str, generators: list[list[float]]) -> None:
     start = time.perf_counter()
     result = model.minkowski_sum(tool) if op == "dilate" else model.minkowski_difference(tool)
     seconds = time.perf_counter() - start
+    out = result.to_mesh64()
+    np.savez(save_to, vertices=np.asarray(out.vert_properties, dtype=np.float64)[:, :3],
+             faces=np.asarray(out.tri_verts, dtype=np.int64))
     print(json.dumps({"seconds": seconds, "volume": result.volume(),
                       "status": str(result.status()), "triangles": result.num_tri(),
                       "input_status": str(model.status())}), flush=True)
@@ -349,9 +369,59 @@ def child_voxels(path: str, pad: float, cases: list[Json]) -> None:
                     dense = scipy_line(dense, step, n, dilate)
             count = int(dense.sum())
         seconds = time.perf_counter() - start
+        xor = None
+        if case.get("exact") and Path(case["exact"]).exists():
+            if calib["engine"] != "bits":  # pragma: no cover
+                result = np.packbits(dense, axis=2, bitorder="little").view("<u8")
+            ours = voxel_columns(BitGrid(result, grid.nz), origin)
+            xor = xor_volume(ours, exact_grid(case["exact"], ours.frame))
         print(json.dumps({"key": case["key"], "seconds": seconds, "voxels": count,
-                          "volume": count * DELTA**3,
+                          "volume": count * DELTA**3, "xor_volume": xor,
                           "lines": [[list(s), n] for s, n in lines]}), flush=True)
+
+
+def exact_grid(npz: str, frame: Any) -> Any:
+    """manifold3d's saved exact result dexelized (exactly) in `frame`."""
+    import dexmorph
+
+    data = np.load(npz)
+    return dexmorph.Mesh(data["vertices"], data["faces"]).dexelize_in(frame)
+
+
+def xor_volume(a: Any, b: Any) -> float:
+    """Volume of the symmetric difference of two grids of one frame, mm^3."""
+    return float((a - b).stats()["volume"]) + float((b - a).stats()["volume"])
+
+
+def voxel_columns(grid: BitGrid, origin: np.ndarray) -> Any:
+    """The voxel grid as dexels: each column's runs of voxels as closed intervals (a voxel is
+    the cube of side DELTA around its centre), on rays through the voxel centres."""
+    import dexmorph
+
+    nx, ny, _ = grid.bits.shape
+    lo = origin - 0.5 * DELTA
+    frame = dexmorph.Frame((0, 0, 1), (1, 0, 0), (0, 1, 0), tuple(lo), DELTA, nx, ny)
+    rays: list[np.ndarray] = []
+    starts: list[np.ndarray] = []
+    ends: list[np.ndarray] = []
+    for x0 in range(0, nx, 64):
+        sub = grid.bits[x0:x0 + 64]
+        dense = np.unpackbits(sub.view(np.uint8), axis=2, bitorder="little")[:, :, :grid.nz]
+        edges = np.diff(np.pad(dense, ((0, 0), (0, 0), (1, 1))).astype(np.int8), axis=2)
+        i, j, k0 = np.nonzero(edges == 1)
+        k1 = np.nonzero(edges == -1)[2]
+        rays.append(j * nx + (i + x0))
+        starts.append(k0)
+        ends.append(k1)
+    r, k0, k1 = (np.concatenate(x) for x in (rays, starts, ends))
+    order = np.argsort(r, kind="stable")
+    r, k0, k1 = r[order], k0[order], k1[order]
+    depths = np.empty(2 * len(r), dtype=np.float32)
+    depths[0::2] = k0 * DELTA
+    depths[1::2] = k1 * DELTA
+    offsets = np.zeros(nx * ny + 1, dtype=np.uint32)
+    offsets[1:] = np.cumsum(2 * np.bincount(r, minlength=nx * ny))
+    return dexmorph.DexelGrid.from_arrays(frame, (0.0, (grid.nz + 1) * DELTA), offsets, depths)
 
 
 def run_child(args: list[str], timeout: float) -> tuple[list[Json], str | None]:
@@ -413,6 +483,13 @@ def rel(volume: float | None, exact: float | None) -> str:
     return f"{100.0 * (volume / exact - 1.0):+.2f}%"
 
 
+def xor_rel(xor: float | None, exact: float | None) -> str:
+    """Symmetric difference relative to the exact volume, as a percentage."""
+    if xor is None or exact is None:
+        return "-"
+    return f"{100.0 * xor / exact:.2f}%"
+
+
 def main() -> None:
     """Runs the matrix, prints the table and writes the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -428,14 +505,14 @@ def main() -> None:
     if args.child:
         kind, *rest = args.child
         if kind == "manifold":
-            child_manifold(rest[0], rest[1], json.loads(rest[2]))
+            child_manifold(rest[0], rest[1], json.loads(rest[2]), rest[3])
         elif kind == "meshlib":
             child_meshlib(rest[0], rest[1], float(rest[2]))
         elif kind == "voxels":
             child_voxels(rest[0], float(rest[1]), json.loads(rest[2]))
         return
 
-    OUT.mkdir(exist_ok=True)
+    EXACT.mkdir(parents=True, exist_ok=True)
     report: Json = {
         "date": time.strftime("%Y-%m-%d %H:%M"), "delta_mm": DELTA, "size_mm": SIZE_MM,
         "threads": THREADS, "reps": args.reps, "timeout_s": args.timeout,
@@ -474,8 +551,13 @@ def main() -> None:
         for c in peer_cases:
             k = key_of(model, c["shape"], c["op"], c["radius"])
             gens = json.dumps(c["dexmorph"]["generators"])
-            lines, err = run_child(["manifold", path, c["op"], gens], args.timeout)
+            exact = EXACT / (k.replace("/", "_") + ".npz")
+            exact.unlink(missing_ok=True)
+            lines, err = run_child(["manifold", path, c["op"], gens, str(exact)], args.timeout)
             c["peers"]["manifold3d"] = {**(lines[-1] if lines else {}), "error": err}
+            if exact.exists():
+                c["exact_mesh"] = str(exact)
+                c["dexmorph"]["xor_volume"] = dexmorph_xor(paths[model], c, str(exact))
             print(f"manifold3d {k}: {lines[-1]['seconds'] if lines else err}", file=sys.stderr)
             save()
         for op, radius in OPS:
@@ -490,7 +572,8 @@ def main() -> None:
         support = max(float(np.abs(np.asarray(c["dexmorph"]["generators"])).sum(0).max())
                       for c in peer_cases)
         vcases = [{"key": key_of(model, c["shape"], c["op"], c["radius"]), "op": c["op"],
-                   "generators": c["dexmorph"]["generators"]} for c in peer_cases]
+                   "generators": c["dexmorph"]["generators"], "exact": c.get("exact_mesh")}
+                  for c in peer_cases]
         lines, err = run_child(["voxels", path, str(support + 4 * DELTA), json.dumps(vcases)],
                                args.timeout * (len(vcases) + 1))
         if lines:
@@ -511,7 +594,7 @@ def main() -> None:
 def print_table(report: Json) -> None:
     """The side-by-side table, the paper's times and the goals per case."""
     head = (f"{'model':<12}{'shape':<24}{'op':<11}{'dm s':>7}{'fragments':>10}{'dm vol':>9}"
-            f"{'mf3d s':>9}{'x':>7}{'vox s':>8}{'x':>7}{'vox vol':>9}"
+            f"{'dm xor':>8}{'mf3d s':>9}{'x':>7}{'vox s':>8}{'x':>7}{'vox vol':>9}{'vox xor':>9}"
             f"{'mlib s':>8}{'x':>7}{'mlib vol':>10}{'GPU ms':>8}{'<GPU':>6}{'>=10x':>7}")
     print(head)
     print("-" * len(head))
@@ -531,14 +614,14 @@ def print_table(report: Json) -> None:
         gpu = gpu_ms(c["op"], c["radius"], c["shape"])
         gpu_ok = "-" if gpu is None else ("yes" if 1000 * ours < gpu[1] else "NO")
         # The fastest peer at equal or better accuracy (manifold3d is exact; voxels count
-        # when their volume error is no larger than dexmorph's or unknown; meshlib, whose
-        # ball is another tool, always counts).
-        dm_err = abs(dm["volume"] / exact - 1.0) if exact else None
+        # when their symmetric difference with the exact result is no larger than dexmorph's,
+        # or either is unknown; meshlib, whose ball is another tool, always counts).
+        dm_err = dm.get("xor_volume")
         peers = []
         if mf.get("seconds") is not None:
             peers.append(mf["seconds"])
         if vx.get("seconds") is not None:
-            vx_err = abs(vx["volume"] / exact - 1.0) if exact else None
+            vx_err = vx.get("xor_volume")
             if dm_err is None or vx_err is None or vx_err <= dm_err:
                 peers.append(vx["seconds"])
         if ml.get("seconds") is not None:
@@ -554,9 +637,10 @@ def print_table(report: Json) -> None:
         c["goals"] = {"faster_than_gpu": gpu_ok, "gpu_ref": gpu, "ten_x_fastest_peer": goal10}
         print(f"{c['model']:<12}{c['shape']:<24}{c['op'] + ' ' + str(c['radius']):<11}"
               f"{ours:>7.3f}{dm['fragments']:>10}{rel(dm['volume'], exact):>9}"
+              f"{xor_rel(dm.get('xor_volume'), exact):>8}"
               f"{fmt_s(mf.get('seconds'), mf.get('error')):>9}{ratio(mf.get('seconds'), ours):>7}"
               f"{fmt_s(vx.get('seconds'), vx.get('error')):>8}{ratio(vx.get('seconds'), ours):>7}"
-              f"{rel(vx.get('volume'), exact):>9}"
+              f"{rel(vx.get('volume'), exact):>9}{xor_rel(vx.get('xor_volume'), exact):>9}"
               f"{fmt_s(ml.get('seconds'), ml.get('error')):>8}{ratio(ml.get('seconds'), ours):>7}"
               f"{ml_vol_s:>10}{(f'{gpu[1]:.0f}' if gpu else '-'):>8}{gpu_ok:>6}{goal10:>7}")
         if gpu_ok == "NO" or goal10.startswith("NO"):
@@ -564,6 +648,8 @@ def print_table(report: Json) -> None:
     print()
     print("dm s: dexmorph total seconds (load + dexelize + morphology), 2 threads, best of "
           f"{report['reps']}. Peers' seconds exclude loading/voxelization; x = peer / dexmorph.")
+    print("dm xor / vox xor: volume of the symmetric difference with manifold3d's exact result "
+          "(dexelized exactly on the same rays), over the exact volume: the accuracy that counts.")
     print("dm vol / vox vol: volume error relative to manifold3d's exact result. mlib: meshlib "
           "offsetMesh by the BALL (voxel 0.05); mlib vol in mm^3, or vs dexmorph's ball (b).")
     print("<GPU: dexmorph total below the paper's GPU time of the comparable case; >=10x: the "
