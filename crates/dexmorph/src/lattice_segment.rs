@@ -10,13 +10,14 @@
 //! shifted by `k` steps and swept in depth over `[(k - 1/2) pv, (k + 1/2) pv]` (a quarter
 //! step at each end copy, `k = -m, m`). For horizontal generators (`pv = 0`) this is the
 //! exact dilation of `P(R)` at the ray centres; the only approximation is rounding the
-//! lateral length to whole steps. The `2m + 1` shifted copies are united by doubling in
-//! `O(log m)` passes over the fragments.
+//! lateral length to whole steps. The `2m + 1` shifted copies are united along the lattice
+//! lines in three merges per column whatever `m` ([`crate::line_window`]).
 
 use crate::dexel_grid::{build_rays, DexelGrid};
 use crate::error::Result;
 use crate::frame::Frame;
 use crate::geometry::{dot, Vec3};
+use crate::line_window::window_along_lines;
 use crate::ray_set_ops::SetOp;
 use crate::segment_morphology::{dilate_along, erode_along};
 
@@ -105,25 +106,20 @@ fn shifted(ray: &[f32], dz: f32, out: &mut Vec<f32>) {
 }
 
 /// `op` (union or intersection) of the copies of `grid` moved by `k` times `unit` for every
-/// `k` in `[-half, half]`, by doubling: the accumulated copies `[-a, a]` together with
-/// themselves moved by `+b` and `-b` cover `[-(a + b), a + b]` when `b <= 2a + 1`. Every
-/// intermediate grid lies within the final one's reach, so a frame that covers the result
-/// loses no copy on the way; columns moved off the frame are empty, which is right for an
-/// intersection whatever the frame.
+/// `k` in `[-half, half]`: one three-way pass for `half = 1`, else the sliding window along
+/// the lattice lines ([`window_along_lines`]), whose cost does not grow with `half`. Columns
+/// moved off the frame are empty, which is right for an intersection whatever the frame.
 fn combine_copies(
     grid: &DexelGrid,
-    (di, dj, dz): (i64, i64, f64),
+    unit: (i64, i64, f64),
     half: usize,
     op: SetOp,
 ) -> Result<DexelGrid> {
-    let mut acc = grid.clone();
-    let mut a = 0usize;
-    while a < half {
-        let b = (2 * a + 1).min(half - a) as i64;
-        acc = with_shifted(&acc, (b * di, b * dj, b as f64 * dz), op)?;
-        a += b as usize;
+    match half {
+        0 => Ok(grid.clone()),
+        1 => with_shifted(grid, unit, op),
+        _ => window_along_lines(grid, unit, half, op),
     }
-    Ok(acc)
 }
 
 /// `op(A, A moved by s, A moved by -s)` in one pass over the rays, merging the three sorted

@@ -17,6 +17,7 @@ pub mod error;
 pub mod frame;
 pub mod geometry;
 pub mod lattice_segment;
+pub mod line_window;
 pub mod mesh;
 pub mod mesh_topology;
 pub mod offset;

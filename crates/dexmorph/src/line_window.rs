@@ -1,0 +1,345 @@
+//! Union or intersection of the copies of a grid moved by `k` lattice steps, for every `k` in
+//! `[-n, n]`, at a cost independent of `n`: the van Herk / Gil–Werman sliding window
+//! (M. van Herk, *Pattern Recognition Letters* 13, 1992; J. Gil and M. Werman, *IEEE PAMI* 15,
+//! 1993), on interval lists instead of numbers.
+//!
+//! A step moves by `(du, dw)` columns and `dv` in depth. Column `t` of a lattice line (the
+//! columns `p0 + t (du, dw)`) receives `out[t] = op over s in [t - n, t + n] of
+//! C[s] + (t - s) dv`. The line is cut into blocks of `W = 2n + 1` columns; within a block of
+//! first column `b`, with `E[s] = C[s] - (s - b) dv`, the suffixes `S[s] = E[s] op ... op
+//! E[end]` and prefixes `P[s] = E[b] op ... op E[s]` take one merge per column each, and the
+//! window of `t` is the suffix of one block and the prefix of the next:
+//! `out[t] = (S[t - n] + (t - b1) dv) op (P[t + n] + (t - b2) dv)`: three merges per column
+//! whatever `n`, where repeated doubling takes `log3 (2n + 1)` three-way passes.
+//!
+//! Columns off the frame are empty: a window reaching past the end of its line loses those
+//! columns in a union and empties an intersection, as shifted copies of the grid would.
+//! With `dv = 0` no depth is computed, so the result is exactly that of moving copies; with
+//! `dv != 0` each endpoint is rounded twice to `f32` (into the block's depths and back).
+
+use rayon::prelude::*;
+
+use crate::dexel_grid::{build_rays, DexelGrid};
+use crate::error::Result;
+use crate::ray_set_ops::{combine_rays, SetOp};
+
+/// The lattice lines of one direction over a `nu x nw` frame.
+#[derive(Debug, Clone, Copy)]
+struct Lines {
+    nu: usize,
+    nw: usize,
+    /// `(1, 0)`, `(0, 1)`, `(1, 1)` or `(1, -1)`.
+    d: (i64, i64),
+}
+
+impl Lines {
+    fn count(&self) -> usize {
+        match self.d {
+            (1, 0) => self.nw,
+            (0, 1) => self.nu,
+            _ => self.nu + self.nw - 1,
+        }
+    }
+
+    /// First column and length of line `k`.
+    fn line(&self, k: usize) -> ((usize, usize), usize) {
+        let (nu, nw) = (self.nu, self.nw);
+        match self.d {
+            (1, 0) => ((0, k), nu),
+            (0, 1) => ((k, 0), nw),
+            (1, 1) => {
+                // Key k = i - j + nw - 1.
+                let (i0, j0) = if k >= nw - 1 { (k + 1 - nw, 0) } else { (0, nw - 1 - k) };
+                ((i0, j0), (nu - i0).min(nw - j0))
+            }
+            _ => {
+                // Key k = i + j; the line runs towards smaller j.
+                let j0 = k.min(nw - 1);
+                let i0 = k - j0;
+                ((i0, j0), (nu - i0).min(j0 + 1))
+            }
+        }
+    }
+
+    /// Line and position of column `(i, j)`.
+    fn locate(&self, i: usize, j: usize) -> (usize, usize) {
+        match self.d {
+            (1, 0) => (j, i),
+            (0, 1) => (i, j),
+            (1, 1) => (i + self.nw - 1 - j, i.min(j)),
+            _ => {
+                let k = i + j;
+                (k, i - (k - k.min(self.nw - 1)))
+            }
+        }
+    }
+
+    fn column(&self, (i0, j0): (usize, usize), t: usize) -> usize {
+        let i = i0 + t;
+        let j = (j0 as i64 + self.d.1 * t as i64) as usize;
+        let i = if self.d.0 == 0 { i0 } else { i };
+        j * self.nu + i
+    }
+}
+
+/// The result columns of one line, CSR.
+#[derive(Default)]
+struct LineOut {
+    offsets: Vec<u32>,
+    depths: Vec<f32>,
+}
+
+/// Per-line scratch: block depths, suffixes and prefixes (CSR over the line's columns).
+#[derive(Default)]
+struct Scratch {
+    e_off: Vec<u32>,
+    e: Vec<f32>,
+    s_off: Vec<u32>,
+    s: Vec<f32>,
+    p_off: Vec<u32>,
+    p: Vec<f32>,
+    tmp: Vec<f32>,
+}
+
+fn slice<'a>(off: &[u32], data: &'a [f32], k: usize) -> &'a [f32] {
+    &data[off[k] as usize..off[k + 1] as usize]
+}
+
+/// Appends `list + dz` (intervals that touch after rounding merge, emptied ones go).
+fn push_shifted(list: &[f32], dz: f32, out: &mut Vec<f32>) {
+    if dz == 0.0 {
+        out.extend_from_slice(list);
+        return;
+    }
+    let start = out.len();
+    for p in list.chunks_exact(2) {
+        let (a, b) = (p[0] + dz, p[1] + dz);
+        if a >= b {
+            continue;
+        }
+        if out.len() > start && a <= out[out.len() - 1] {
+            let last = out.len() - 1;
+            out[last] = b;
+        } else {
+            out.extend_from_slice(&[a, b]);
+        }
+    }
+}
+
+/// Appends the regularized union or intersection of `a + da` and `b + db`.
+fn push_combined(op: SetOp, (a, da): (&[f32], f32), (b, db): (&[f32], f32), out: &mut Vec<f32>) {
+    let start = out.len();
+    let (mut i, mut j) = (0, 0);
+    let get = |l: &[f32], k: usize, d: f32| (l[k] + d, l[k + 1] + d);
+    if op == SetOp::Intersection {
+        while i < a.len() && j < b.len() {
+            let ((a0, a1), (b0, b1)) = (get(a, i, da), get(b, j, db));
+            let (lo, hi) = (a0.max(b0), a1.min(b1));
+            if lo < hi {
+                if out.len() > start && lo <= out[out.len() - 1] {
+                    let last = out.len() - 1;
+                    out[last] = hi;
+                } else {
+                    out.extend_from_slice(&[lo, hi]);
+                }
+            }
+            if a1 < b1 {
+                i += 2;
+            } else {
+                j += 2;
+            }
+        }
+        return;
+    }
+    while i < a.len() || j < b.len() {
+        let take_a = j >= b.len() || (i < a.len() && a[i] + da <= b[j] + db);
+        let (lo, hi) = if take_a { get(a, i, da) } else { get(b, j, db) };
+        if take_a {
+            i += 2;
+        } else {
+            j += 2;
+        }
+        if lo >= hi {
+            continue;
+        }
+        if out.len() > start && lo <= out[out.len() - 1] {
+            let last = out.len() - 1;
+            out[last] = out[last].max(hi);
+        } else {
+            out.extend_from_slice(&[lo, hi]);
+        }
+    }
+}
+
+/// `op` of the copies of `grid` moved by `k (du, dw)` columns and `k dv` in depth for `k` in
+/// `[-n, n]` (see the module documentation); `op` is a union or an intersection.
+pub fn window_along_lines(
+    grid: &DexelGrid,
+    (du, dw, dv): (i64, i64, f64),
+    n: usize,
+    op: SetOp,
+) -> Result<DexelGrid> {
+    // The window is symmetric: the opposite step with the opposite depth gives the same copies.
+    let (d, dv) = if du < 0 || (du == 0 && dw < 0) { ((-du, -dw), -dv) } else { ((du, dw), dv) };
+    let f = *grid.frame();
+    let lines = Lines { nu: f.nu(), nw: f.nw(), d };
+    let w = 2 * n + 1;
+    let outs: Vec<LineOut> = (0..lines.count())
+        .into_par_iter()
+        .map_init(Scratch::default, |sc, k| {
+            let (start, len) = lines.line(k);
+            let column = |t: usize| grid.ray(lines.column(start, t));
+            line_window(column, len, w, dv, op, sc)
+        })
+        .collect();
+    let [lo, hi] = grid.domain();
+    let reach = (n as f64 * dv.abs()) as f32;
+    let domain = if op == SetOp::Union { [lo - reach, hi + reach] } else { [lo, hi] };
+    build_rays(f, domain, |r, out| {
+        let (line, pos) = lines.locate(r % f.nu(), r / f.nu());
+        let o = &outs[line];
+        out.extend_from_slice(slice(&o.offsets, &o.depths, pos));
+    })
+}
+
+/// One line of `len` columns (`column(t)`), windows of `w = 2n + 1` columns.
+fn line_window<'a>(
+    column: impl Fn(usize) -> &'a [f32],
+    len: usize,
+    w: usize,
+    dv: f64,
+    op: SetOp,
+    sc: &mut Scratch,
+) -> LineOut {
+    let n = w / 2;
+    let base = |s: usize| s - s % w;
+    let dz = |steps: i64| (steps as f64 * dv) as f32;
+    let Scratch { e_off, e, s_off, s: suf, p_off, p: pre, tmp } = sc;
+    // E: each column in the depths of its block (the column itself when nothing moves).
+    e_off.clear();
+    e.clear();
+    if dv != 0.0 {
+        e_off.push(0);
+        for s in 0..len {
+            push_shifted(column(s), -dz((s - base(s)) as i64), e);
+            e_off.push(e.len() as u32);
+        }
+    }
+    let e_of = |s: usize| if dv == 0.0 { column(s) } else { slice(e_off, e, s) };
+    // Prefixes, forward within each block.
+    p_off.clear();
+    pre.clear();
+    p_off.push(0);
+    for s in 0..len {
+        if s == base(s) {
+            pre.extend_from_slice(e_of(s));
+        } else {
+            tmp.clear();
+            combine_rays(op, &pre[p_off[s - 1] as usize..], e_of(s), tmp);
+            pre.extend_from_slice(tmp);
+        }
+        p_off.push(pre.len() as u32);
+    }
+    // Suffixes, backward within each block, stored in reverse column order.
+    s_off.clear();
+    suf.clear();
+    s_off.push(0);
+    for s in (0..len).rev() {
+        if s + 1 == len || (s + 1) % w == 0 {
+            suf.extend_from_slice(e_of(s));
+        } else {
+            tmp.clear();
+            combine_rays(op, e_of(s), &suf[s_off[len - 2 - s] as usize..], tmp);
+            suf.extend_from_slice(tmp);
+        }
+        s_off.push(suf.len() as u32);
+    }
+    let suffix = |s: usize| slice(s_off, suf, len - 1 - s);
+    let prefix = |s: usize| slice(p_off, pre, s);
+    let mut out = LineOut { offsets: Vec::with_capacity(len + 1), depths: Vec::new() };
+    out.offsets.push(0);
+    for t in 0..len {
+        let (lo, hi) = (t as i64 - n as i64, t + n);
+        if op == SetOp::Intersection && (lo < 0 || hi >= len) {
+            out.offsets.push(out.depths.len() as u32);
+            continue;
+        }
+        let (lo, hi) = (lo.max(0) as usize, hi.min(len - 1));
+        let (b1, b2) = (base(lo), base(hi));
+        let here = |b: usize| dz(t as i64 - b as i64);
+        if b1 == b2 {
+            // The window is one block, or clipped at an end of the line to a prefix or suffix.
+            let list = if lo == b1 { prefix(hi) } else { suffix(lo) };
+            push_shifted(list, here(b1), &mut out.depths);
+        } else {
+            let (a, b) = ((suffix(lo), here(b1)), (prefix(hi), here(b2)));
+            push_combined(op, a, b, &mut out.depths);
+        }
+        out.offsets.push(out.depths.len() as u32);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dexelize_mesh::{dexelize, DexelizeOptions};
+    use crate::frame::{Axis, Frame};
+    use crate::geometry::Aabb;
+    use crate::lattice_segment::translate;
+    use crate::mesh::Mesh;
+    use crate::primitives::{icosphere, merge, torus};
+    use crate::progress::Progress;
+    use crate::ray_set_ops::combine;
+
+    fn solid() -> DexelGrid {
+        let mesh =
+            merge(&[icosphere([0.3, -0.2, 0.1], 1.0, 3), torus([0.0; 3], 1.6, 0.35, 32, 16)]);
+        let mesh = Mesh::new(mesh).unwrap();
+        let b = Aabb { min: [-2.6, -2.4, -1.5], max: [2.4, 2.6, 1.5] };
+        let frame = Frame::axis_covering(&b, Axis::Z, 0.1, 0.0).unwrap();
+        dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid
+    }
+
+    /// The copies moved one by one and combined.
+    fn slow(g: &DexelGrid, (du, dw, dv): (i64, i64, f64), n: usize, op: SetOp) -> DexelGrid {
+        let mut acc = g.clone();
+        for k in 1..=n as i64 {
+            for s in [k, -k] {
+                acc = combine(op, &acc, &translate(g, s * du, s * dw, s as f64 * dv).unwrap())
+                    .unwrap();
+            }
+        }
+        acc
+    }
+
+    #[test]
+    fn horizontal_windows_equal_the_moved_copies_exactly() {
+        let g = solid();
+        for d in [(1, 0), (0, 1), (1, 1), (1, -1), (-1, 1), (0, -1)] {
+            for (n, op) in [(1, SetOp::Union), (4, SetOp::Union), (3, SetOp::Intersection)] {
+                let fast = window_along_lines(&g, (d.0, d.1, 0.0), n, op).unwrap();
+                let slow = slow(&g, (d.0, d.1, 0.0), n, op);
+                assert!(fast.fragments() > 100, "{d:?} {n} {op:?}");
+                assert_eq!(fast.offsets(), slow.offsets(), "{d:?} {n} {op:?}");
+                assert_eq!(fast.depths(), slow.depths(), "{d:?} {n} {op:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn windows_with_depth_equal_the_moved_copies_to_rounding() {
+        let g = solid();
+        for (d, dv) in [((1, 1), 0.1), ((1, -1), -0.07), ((0, 1), 0.1), ((-1, 0), 0.05)] {
+            for (n, op) in [(5, SetOp::Union), (2, SetOp::Intersection)] {
+                let fast = window_along_lines(&g, (d.0, d.1, dv), n, op).unwrap();
+                let slow = slow(&g, (d.0, d.1, dv), n, op);
+                assert!(fast.fragments() > 100);
+                assert_eq!(fast.offsets(), slow.offsets(), "{d:?} {n} {op:?}");
+                for (a, b) in fast.depths().iter().zip(slow.depths()) {
+                    assert!((a - b).abs() <= 2e-6, "{d:?} {n} {op:?}: {a} vs {b}");
+                }
+            }
+        }
+    }
+}
