@@ -96,7 +96,42 @@ impl Frame {
         nu: usize,
         nw: usize,
     ) -> Result<Frame> {
-        let v = unit(direction)?;
+        Frame::checked(unit(direction)?, u, w, origin, delta, nu, nw)
+    }
+
+    /// A frame from the exact parts of another, as [`Frame::direction`], [`Frame::u`], ...
+    /// return them (for instance read back from a file): the checks of [`Frame::new`], but the
+    /// direction must already be unit (to 1e-9) and is kept bit for bit, so
+    /// `Frame::from_parts(f.direction(), f.u(), f.w(), f.origin(), f.delta(), f.nu(), f.nw())`
+    /// is `f` exactly.
+    pub fn from_parts(
+        direction: Vec3,
+        u: Vec3,
+        w: Vec3,
+        origin: Vec3,
+        delta: f64,
+        nu: usize,
+        nw: usize,
+    ) -> Result<Frame> {
+        let n = norm(direction);
+        if !(n.is_finite() && (n - 1.0).abs() <= 1e-9) {
+            return Err(Error::InvalidParameter(format!(
+                "direction {direction:?} must be a unit vector"
+            )));
+        }
+        Frame::checked(direction, u, w, origin, delta, nu, nw)
+    }
+
+    /// The checks of [`Frame::new`] for a unit direction `v`.
+    fn checked(
+        v: Vec3,
+        u: Vec3,
+        w: Vec3,
+        origin: Vec3,
+        delta: f64,
+        nu: usize,
+        nw: usize,
+    ) -> Result<Frame> {
         let finite = |p: Vec3| p.iter().all(|c| c.is_finite());
         if !finite(u) || !finite(w) || !finite(origin) {
             return Err(Error::InvalidParameter("frame vectors must be finite".into()));
@@ -276,6 +311,29 @@ mod tests {
         assert!((x - 3.0).abs() < 1e-9 && (y - 5.0).abs() < 1e-9 && (t - 0.25).abs() < 1e-12);
         let g = Frame::axis_covering(&b, Axis::X, 0.1, 0.05).unwrap();
         assert!((g.origin()[1] + 0.4).abs() < 1e-12 && (g.origin()[2] - 0.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn from_parts_keeps_every_bit() {
+        // Renormalizing a unit vector moves some directions by an ulp: `new` cannot rebuild
+        // every frame exactly, `from_parts` must.
+        let mut renormalized = 0;
+        for k in 0..1000 {
+            let t = f64::from(k);
+            let v = unit([(t * 0.37).sin(), (t * 1.91).cos(), (t * 0.73).sin() + 0.1]).unwrap();
+            let (u, w) = basis_for(v);
+            let f = Frame::new(v, u, w, [0.1 * t, -2.5, 1e-3], 0.05, 7, 3).unwrap();
+            let g = Frame::from_parts(f.direction(), f.u(), f.w(), f.origin(), 0.05, 7, 3);
+            assert_eq!(g.unwrap(), f);
+            renormalized +=
+                usize::from(Frame::new(f.direction(), u, w, f.origin(), 0.05, 7, 3) != Ok(f));
+        }
+        assert!(renormalized > 0);
+        let (x, y) = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        assert!(Frame::from_parts([0.0, 0.0, 2.0], x, y, [0.0; 3], 1.0, 1, 1).is_err());
+        assert!(Frame::from_parts([f64::NAN, 0.0, 1.0], x, y, [0.0; 3], 1.0, 1, 1).is_err());
+        assert!(Frame::from_parts([0.0, 0.0, 1.0], x, y, [0.0; 3], 0.0, 1, 1).is_err());
+        assert!(Frame::from_parts([0.0, 0.0, 1.0], y, x, [0.0; 3], 1.0, 1, 1).is_err());
     }
 
     #[test]
