@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-/// Why a mesh could not be read or an image could not be written.
+/// Why a mesh or a `.dex` file could not be read, or an image or a `.dex` file written.
 ///
 /// Every message is one line and names the format and, where it helps, the place in the file
 /// (line, element, object) and the numbers involved.
@@ -66,6 +66,37 @@ pub enum IoError {
     /// The image writer failed.
     #[error("cannot write PNG: {0}")]
     Write(std::io::Error),
+    /// A file read as `.dex` that does not start with the `.dex` signature.
+    #[error("not a .dex file (it does not start with the .dex signature)")]
+    NotDex,
+    /// A `.dex` file of a format version this reader does not know.
+    #[error(".dex format version {found} is not supported (this build reads version {supported})")]
+    DexVersion {
+        /// The version in the file.
+        found: u32,
+        /// The version this build reads and writes.
+        supported: u32,
+    },
+    /// A `.dex` file that ends before its last byte.
+    #[error("truncated .dex file: {0}")]
+    DexTruncated(String),
+    /// A `.dex` file whose bytes were changed: a checksum that does not match, a payload that
+    /// does not decompress, or data after its end.
+    #[error("corrupted .dex file: {0}")]
+    DexCorrupted(String),
+    /// A `.dex` file whose checksums match but whose contents break the rules of a frame or a
+    /// dexel grid.
+    #[error("invalid .dex file: {0}")]
+    DexInvalid(String),
+    /// Metadata that cannot be stored, or a metadata block that does not follow its schema.
+    #[error("invalid .dex metadata: {0}")]
+    DexMetadata(String),
+    /// Reading `.dex` data failed in the underlying reader.
+    #[error("cannot read .dex data: {0}")]
+    DexRead(std::io::Error),
+    /// Writing `.dex` data failed.
+    #[error("cannot write .dex: {0}")]
+    DexWrite(std::io::Error),
 }
 
 fn describe_extension(extension: &str) -> String {

@@ -1,7 +1,8 @@
 //! # dexmorph-io
 //!
 //! File formats at the edge of [`dexmorph`]: triangle meshes in (STL, OBJ, PLY, 3MF) as a plain
-//! [`MeshBuffer`], and 8-bit PNG images out (depth maps, renders).
+//! [`MeshBuffer`], 8-bit PNG images out (depth maps, renders), and dexel grids in and out as
+//! `.dex` files ([`write_dex`], [`read_dex`]).
 //!
 //! The readers check the format and nothing more: the buffer they return still goes through
 //! [`dexmorph::Mesh::new`], which validates coordinates and indices, welds vertices and drops
@@ -15,6 +16,8 @@ use std::path::Path;
 
 use dexmorph::MeshBuffer;
 
+mod dex_format;
+mod dex_metadata;
 mod error;
 mod read_3mf;
 mod read_obj;
@@ -22,6 +25,10 @@ mod read_ply;
 mod read_stl;
 mod write_png;
 
+pub use dex_format::{
+    is_dex, load_dex, read_dex, write_dex, DexFile, DEX_MAGIC, DEX_VERSION, SHUFFLE_BLOCK,
+};
+pub use dex_metadata::{DexMetadata, DexOperation};
 pub use error::IoError;
 pub use write_png::{write_png_gray8, write_png_rgba8};
 
