@@ -1,20 +1,23 @@
-//! `dexmorph dexelize`: sample a mesh along parallel rays, then dilate or erode along them.
+//! `dexmorph dexelize`: sample a mesh along parallel rays (or resample a `.dex` grid into
+//! them), then dilate or erode along them.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::ArgMatches;
+use dexmorph::resample::resample;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
 use dexmorph::{dexelize, DexelGrid, Dexelization, DexelizeOptions, Error, Frame, GridStats};
+use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
 
-use crate::model;
-use crate::output::{write_atomically, Timer, Ui};
+use crate::model::{self, Solid};
+use crate::output::{write_atomically, SolidOutput, Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The mesh (.stl, .obj, .ply or .3mf).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), or a dexel grid (.dex), resampled.
     pub model: PathBuf,
     /// Ray spacing, in the model's units.
     #[arg(long, short)]
@@ -44,6 +47,9 @@ pub struct Common {
     /// Write a depth map of the result's first hits (8-bit gray PNG, one pixel per ray).
     #[arg(long, value_name = "FILE.png")]
     pub depth_map: Option<PathBuf>,
+    /// Write the resulting grid with its history to a dexel file (.dex).
+    #[arg(long, short, value_name = "FILE.dex")]
+    pub output: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -76,6 +82,18 @@ impl SegmentOp {
             SegmentOp::Dilate(r) => json!({"op": "segment-dilate", "radius": r}),
             SegmentOp::Erode(r) => json!({"op": "segment-erode", "radius": r}),
         }
+    }
+
+    /// The operation for a `.dex` file's history: its one generator is the segment's half
+    /// along the rays of `frame` (none at radius 0).
+    pub fn to_record(self, frame: &Frame) -> DexOperation {
+        let (op, radius) = match self {
+            SegmentOp::Dilate(r) => ("segment-dilate", r),
+            SegmentOp::Erode(r) => ("segment-erode", r),
+        };
+        let v = frame.direction();
+        let generators = if radius > 0.0 { vec![v.map(|c| c * radius)] } else { Vec::new() };
+        DexOperation { op: op.into(), radius, generators }
     }
 }
 
@@ -207,6 +225,62 @@ pub fn warn_about(path: &Path, d: &Dexelization) {
     }
 }
 
+/// A solid in the frame asked for, with what sampling it reported.
+struct Sampled {
+    grid: DexelGrid,
+    /// For a mesh, what the dexelization left out or interpreted: unbalanced rays, clipped
+    /// triangles, negative-winding rays.
+    counts: Option<[u64; 3]>,
+    /// For a grid: the resampling method that ran.
+    resample_method: Option<&'static str>,
+}
+
+/// The solid at `path` along rays of `direction` spaced `resolution` apart, covering it plus
+/// `margin`: a mesh is dexelized (warning about what it left out); a grid is resampled exactly
+/// (an error if anything is clipped).
+fn sample(
+    path: &Path,
+    solid: &Solid,
+    direction: [f64; 3],
+    resolution: f64,
+    margin: f64,
+    allow_unbalanced: bool,
+    ui: &Ui,
+) -> Result<Sampled> {
+    match solid {
+        Solid::Mesh(model) => {
+            let frame = Frame::covering(&model.mesh.bbox(), direction, resolution, margin)?;
+            let d = dexelize_model(path, &model.mesh, &frame, allow_unbalanced, ui.progress());
+            ui.clear();
+            let d = d?;
+            warn_about(path, &d);
+            let counts = [d.unbalanced_rays, d.clipped_triangles, d.negative_winding_rays];
+            Ok(Sampled { grid: d.grid, counts: Some(counts), resample_method: None })
+        }
+        Solid::Grid(file) => {
+            let bbox = GridStats::of(&file.grid).bbox;
+            if bbox.is_empty() {
+                bail!(
+                    "{}: the grid holds no interval, there is nothing to resample",
+                    path.display()
+                );
+            }
+            let frame = Frame::covering(&bbox, direction, resolution, margin)?;
+            let r = resample(&file.grid, &frame, ui.progress());
+            ui.clear();
+            let r = r.map_err(|e| explain(path, e))?;
+            if r.clipped_intervals > 0 {
+                bail!(
+                    "{}: resampling clipped {} intervals at the edge of the frame",
+                    path.display(),
+                    r.clipped_intervals
+                );
+            }
+            Ok(Sampled { grid: r.grid, counts: None, resample_method: Some(r.method.name()) })
+        }
+    }
+}
+
 pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     check_length("resolution", args.resolution, true)?;
     let margin = args.margin.unwrap_or(args.resolution);
@@ -219,23 +293,16 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             SegmentOp::Erode(r) => check_length("segment-erode", r, false)?,
         }
     }
+    let output = args.common.output.as_deref().map(SolidOutput::new).transpose()?;
 
     let mut timer = Timer::start();
-    let model = model::load(&args.model)?;
+    let solid = model::load_solid(&args.model)?;
     timer.lap("load");
-    let frame = Frame::covering(&model.mesh.bbox(), direction, args.resolution, margin)?;
-    let d = dexelize_model(
-        &args.model,
-        &model.mesh,
-        &frame,
-        args.common.allow_unbalanced,
-        ui.progress(),
-    );
-    ui.clear();
-    let d = d?;
-    timer.lap("dexelize");
-    warn_about(&args.model, &d);
-    let mut grid = d.grid;
+    let allow_unbalanced = args.common.allow_unbalanced;
+    let Sampled { mut grid, counts, resample_method } =
+        sample(&args.model, &solid, direction, args.resolution, margin, allow_unbalanced, ui)?;
+    timer.lap(if counts.is_some() { "dexelize" } else { "resample" });
+    let frame = *grid.frame();
     for op in &ops {
         grid = op.apply(&grid)?;
     }
@@ -246,14 +313,36 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         write_depth_map(path, &grid)?;
         timer.lap("write");
     }
+    if let Some(output) = &output {
+        let mut metadata = model::metadata_of(&args.model, &solid);
+        metadata.operations.extend(ops.iter().map(|op| op.to_record(&frame)));
+        let parameters = json!({
+            "command": "dexelize", "input": model::file_name(&args.model),
+            "resolution": args.resolution, "direction": frame.direction(), "margin": margin,
+        });
+        metadata.parameters = parameters.as_object().cloned().unwrap_or_default();
+        output.write(&grid, &metadata)?;
+        timer.lap("write");
+    }
 
     let s = GridStats::of(&grid);
-    let mut out = stats_json(&grid, &s, d.unbalanced_rays);
+    let [unbalanced, clipped, negative] = counts.unwrap_or_default();
+    let dropped = match &solid {
+        Solid::Mesh(model) => model.mesh.dropped_triangles(),
+        Solid::Grid(_) => 0,
+    };
+    let mut out = stats_json(&grid, &s, unbalanced);
     out.insert("model".into(), json!(args.model.display().to_string()));
-    out.insert("clipped_triangles".into(), json!(d.clipped_triangles));
-    out.insert("negative_winding_rays".into(), json!(d.negative_winding_rays));
-    out.insert("dropped_triangles".into(), json!(model.mesh.dropped_triangles()));
+    out.insert("clipped_triangles".into(), json!(clipped));
+    out.insert("negative_winding_rays".into(), json!(negative));
+    out.insert("dropped_triangles".into(), json!(dropped));
+    if let Some(method) = resample_method {
+        out.insert("resample_method".into(), json!(method));
+    }
     out.insert("operations".into(), Value::Array(ops.iter().map(|o| o.to_json()).collect()));
+    if let Some(path) = &args.common.output {
+        out.insert("output".into(), json!(path.display().to_string()));
+    }
     out.insert("seconds".into(), timer.to_json());
     if args.common.json {
         println!("{}", Value::Object(out));
@@ -270,6 +359,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         println!("  volume      {:.6}", s.volume);
         for op in &ops {
             println!("  applied     {}", op.to_json());
+        }
+        if let Some(path) = &args.common.output {
+            println!("  wrote       {}", path.display());
         }
     }
     Ok(())

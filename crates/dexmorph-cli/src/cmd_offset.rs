@@ -6,16 +6,17 @@ use anyhow::{bail, Context, Result};
 use clap::ArgMatches;
 use dexmorph::offset::{offset, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
 use dexmorph::zonotope::{Fit, Zonotope};
+use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
 
 use crate::cmd_dexelize::{check_length, parse_direction, stats_json, write_depth_map, Common};
 use crate::model;
-use crate::output::{Timer, Ui};
+use crate::output::{SolidOutput, Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The mesh (.stl, .obj, .ply or .3mf).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf) or a dexel grid (.dex).
     pub model: PathBuf,
     /// Ray spacing of the result, in the model's units.
     #[arg(long, short)]
@@ -164,6 +165,18 @@ fn op_json(op: Operation, z: Option<&Zonotope>) -> Value {
     }
 }
 
+/// The operation for a `.dex` file's history.
+fn op_record(op: Operation, z: Option<&Zonotope>) -> DexOperation {
+    let name = match op {
+        Operation::Dilate(_) => "dilate",
+        Operation::Erode(_) => "erode",
+        Operation::Open(_) => "open",
+        Operation::Close(_) => "close",
+    };
+    let generators = z.map(|z| z.generators().to_vec()).unwrap_or_default();
+    DexOperation { op: name.into(), radius: op.radius(), generators }
+}
+
 fn method_name(m: SegmentMethod) -> &'static str {
     match m {
         SegmentMethod::AlongRays => "along-rays",
@@ -189,10 +202,16 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     options.lattice_shortcut = !args.no_lattice_shortcut;
     options.dexelize.allow_unbalanced = args.common.allow_unbalanced;
 
+    let output = args.common.output.as_deref().map(SolidOutput::new).transpose()?;
+
     let mut timer = Timer::start();
-    let model = model::load(&args.model)?;
+    let input = model::load_solid(&args.model)?;
     timer.lap("load");
-    let result = offset(Solid::Mesh(&model.mesh), &ops, &*shape, &options, ui.progress());
+    let solid = match &input {
+        model::Solid::Mesh(model) => Solid::Mesh(&model.mesh),
+        model::Solid::Grid(file) => Solid::Grid(&file.grid),
+    };
+    let result = offset(solid, &ops, &*shape, &options, ui.progress());
     ui.clear();
     let Offset { grid, chain, resamplings, unbalanced_rays, seconds } =
         result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
@@ -202,6 +221,21 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     }
     if let Some(path) = &args.common.depth_map {
         write_depth_map(path, &grid)?;
+        timer.lap("write");
+    }
+    if let Some(output) = &output {
+        let mut metadata = model::metadata_of(&args.model, &input);
+        metadata
+            .operations
+            .extend(ops.iter().zip(&zonotopes).map(|(&op, z)| op_record(op, z.as_ref())));
+        let parameters = json!({
+            "command": "offset", "input": model::file_name(&args.model),
+            "resolution": args.resolution, "direction": grid.frame().direction(),
+            "shape": args.shape, "fit": args.fit, "tolerance": args.tolerance,
+            "oversample": args.oversample, "lattice_shortcut": !args.no_lattice_shortcut,
+        });
+        metadata.parameters = parameters.as_object().cloned().unwrap_or_default();
+        output.write(&grid, &metadata)?;
         timer.lap("write");
     }
     let s = dexmorph::GridStats::of(&grid);
@@ -214,6 +248,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         Value::Array(ops.iter().zip(&zonotopes).map(|(&o, z)| op_json(o, z.as_ref())).collect()),
     );
     out.insert("resamplings".into(), json!(resamplings));
+    if let Some(path) = &args.common.output {
+        out.insert("output".into(), json!(path.display().to_string()));
+    }
     out.insert(
         "chain".into(),
         Value::Array(
@@ -253,6 +290,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             s.intervals, s.fragments, s.volume
         );
         println!("  resamplings {resamplings}");
+        if let Some(path) = &args.common.output {
+            println!("  wrote       {}", path.display());
+        }
     }
     Ok(())
 }

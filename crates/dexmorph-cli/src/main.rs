@@ -31,15 +31,17 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Describe a mesh: size, bounding box, closedness, orientation, volume.
+    /// Describe a mesh (size, bounding box, closedness, orientation, volume) or a dexel grid
+    /// (frame, intervals, volume, bounding box, metadata).
     Info {
-        /// The mesh (.stl, .obj, .ply or .3mf).
+        /// The mesh (.stl, .obj, .ply or .3mf) or dexel grid (.dex).
         model: PathBuf,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
     },
-    /// Sample a mesh along a grid of parallel rays; optionally dilate or erode along the rays.
+    /// Sample a mesh (or resample a dexel grid) along a grid of parallel rays; optionally dilate
+    /// or erode along the rays.
     Dexelize(cmd_dexelize::Args),
     /// Dilate, erode, open or close a solid by a zonotope (a ball approximation or a tool).
     Offset(cmd_offset::Args),

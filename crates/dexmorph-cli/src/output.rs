@@ -1,12 +1,13 @@
-//! Writing results: atomic files, JSON on stdout, progress bars on stderr.
+//! Writing results: atomic files, solids (`-o`), JSON on stdout, progress bars on stderr.
 
 use std::io::{IsTerminal, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
-use dexmorph::Progress;
+use anyhow::{bail, Context, Result};
+use dexmorph::{DexelGrid, Progress};
+use dexmorph_io::DexMetadata;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Map, Value};
 
@@ -122,6 +123,44 @@ impl Ui {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
             bar.reset();
+        }
+    }
+}
+
+/// Where `-o FILE` writes a resulting solid, in the format its extension names; made before
+/// any work is done, so that a name that cannot be written fails at once.
+pub enum SolidOutput {
+    /// A `.dex` file: the grid and its metadata.
+    Dex(PathBuf),
+}
+
+impl SolidOutput {
+    /// The output for `path`, by its extension (in any case): `.dex`. A mesh extension
+    /// (`.stl`, `.obj`, `.ply`, `.3mf`) is refused until mesh export is part of the build;
+    /// any other is an error listing the formats.
+    pub fn new(path: &Path) -> Result<SolidOutput> {
+        let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        match extension.as_deref() {
+            Some("dex") => Ok(SolidOutput::Dex(path.to_path_buf())),
+            Some(e) if dexmorph_io::Format::from_path(path).is_some() => bail!(
+                "{}: mesh output (.{e}) is not available in this build; write a .dex file",
+                path.display()
+            ),
+            e => bail!(
+                "{}: unknown output format {} (expected .dex)",
+                path.display(),
+                e.map_or("(no extension)".into(), |e| format!("'.{e}'"))
+            ),
+        }
+    }
+
+    /// Writes `grid` with `metadata`, atomically.
+    pub fn write(&self, grid: &DexelGrid, metadata: &DexMetadata) -> Result<()> {
+        match self {
+            SolidOutput::Dex(path) => write_atomically(path, |w| {
+                dexmorph_io::write_dex(w, grid, metadata)
+                    .with_context(|| path.display().to_string())
+            }),
         }
     }
 }
