@@ -47,6 +47,7 @@ test-python: develop
 bench: setup build develop
 	$(PY) -m pip install --quiet -r bench/requirements.txt
 	$(CARGO) bench -p dexmorph
+	$(CARGO) bench -p dexmorph-io --bench dex_format
 	$(PY) bench/dexelize_vs_embree.py
 	$(PY) bench/offset_vs_peers.py
 

@@ -13,6 +13,7 @@
 use pyo3::prelude::*;
 
 mod convert;
+mod py_dex_file;
 mod py_frame;
 mod py_grid;
 mod py_mesh;
@@ -43,5 +44,6 @@ fn _dexmorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<py_zonotope::PyZonotope>()?;
     m.add_function(wrap_pyfunction!(py_mesh::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(py_offset::offset, m)?)?;
+    m.add_function(wrap_pyfunction!(py_dex_file::load, m)?)?;
     Ok(())
 }

@@ -3,7 +3,10 @@
 use dexmorph::ray_set_ops::{combine, complement, SetOp};
 use dexmorph::resample::resample;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
+use std::path::PathBuf;
+
 use dexmorph::{DexelGrid, Dexelization, GridStats};
+use dexmorph_io::DexMetadata;
 use numpy::ndarray::ArrayView1;
 use numpy::PyArray1;
 use pyo3::exceptions::PyIndexError;
@@ -29,6 +32,7 @@ pub struct PyDexelGrid {
     clipped_triangles: u64,
     clipped_intervals: u64,
     resample_method: Option<&'static str>,
+    metadata: Option<DexMetadata>,
 }
 
 impl PyDexelGrid {
@@ -41,7 +45,13 @@ impl PyDexelGrid {
             clipped_triangles: d.clipped_triangles,
             clipped_intervals: 0,
             resample_method: None,
+            metadata: None,
         }
+    }
+
+    /// A grid read from a `.dex` file, with the file's metadata.
+    pub(crate) fn from_file(grid: DexelGrid, metadata: DexMetadata) -> Self {
+        Self { metadata: Some(metadata), ..Self::derived(grid) }
     }
 
     /// The grid of an offset: its first dexelization dropped `unbalanced_rays` rays.
@@ -58,6 +68,7 @@ impl PyDexelGrid {
             clipped_triangles: 0,
             clipped_intervals: 0,
             resample_method: None,
+            metadata: None,
         }
     }
 
@@ -181,6 +192,31 @@ impl PyDexelGrid {
             resample_method: Some(r.method.name()),
             ..Self::derived(r.grid)
         })
+    }
+
+    /// For a grid read by `dexmorph.load`: the file's metadata as a fresh dict with the keys
+    /// tool, source, units, operations (dicts with op, radius, generators) and parameters;
+    /// None for grids made otherwise.
+    #[getter]
+    fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.metadata.as_ref().map(|m| crate::py_dex_file::to_dict(py, m)).transpose()
+    }
+
+    /// Writes the grid to `path` as a `.dex` file, every array and the frame bit for bit,
+    /// atomically (a partial file never appears). `metadata` is a mapping with any of the keys
+    /// tool, source, units, operations and parameters, of JSON values; without it a loaded
+    /// grid keeps its own metadata. `tool` defaults to this library and version. Unknown keys
+    /// and values of the wrong type raise DexmorphError before anything is written.
+    ///
+    /// Runs without the GIL.
+    #[pyo3(signature = (path, metadata = None))]
+    fn save(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        metadata: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        crate::py_dex_file::save(py, &self.grid, self.metadata.as_ref(), &path, metadata)
     }
 
     /// The endpoints a0 b0 a1 b1 ... of ray (i, j), or of ray index i when j is omitted: a

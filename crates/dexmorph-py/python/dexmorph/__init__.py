@@ -5,7 +5,8 @@ along the rays of a :class:`Frame` into a :class:`DexelGrid`: per ray, the sorte
 intervals of depth inside the solid. Grids dilate and erode by a segment along their rays
 (:meth:`DexelGrid.dilate_along`, :meth:`DexelGrid.erode_along`), combine ray by ray with
 grids of the same frame (``|``, ``&``, ``-``, ``~``) and resample exactly into any other frame
-(:meth:`DexelGrid.resample`).
+(:meth:`DexelGrid.resample`). :meth:`DexelGrid.save` writes a grid to a ``.dex`` file, bit for
+bit, with metadata; :func:`load` reads it back.
 
 :func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
 Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated
@@ -36,6 +37,7 @@ from dexmorph._dexmorph import (
     Mesh,
     Zonotope,
     __version__,
+    load,
     load_mesh,
     offset,
 )
@@ -43,9 +45,11 @@ from dexmorph._types import (
     ChainStep,
     Direction,
     Fit,
+    GridMetadata,
     OffsetReport,
     OffsetSeconds,
     OperationName,
+    OperationRecord,
     OperationReport,
     ResampleMethod,
     SegmentMethod,
@@ -59,16 +63,19 @@ __all__ = [
     "Direction",
     "Fit",
     "Frame",
+    "GridMetadata",
     "Mesh",
     "OffsetReport",
     "OffsetSeconds",
     "OperationName",
+    "OperationRecord",
     "OperationReport",
     "ResampleMethod",
     "SegmentMethod",
     "ShapeName",
     "Zonotope",
     "__version__",
+    "load",
     "load_mesh",
     "offset",
 ]

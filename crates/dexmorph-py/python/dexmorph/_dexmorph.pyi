@@ -1,14 +1,21 @@
 """Type stub of the extension module behind :mod:`dexmorph` (checked by ``mypy.stubtest``)."""
 
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Literal, final, overload
 
 import numpy as np
 import numpy.typing as npt
 from typing_extensions import TypeAlias
 
-from dexmorph._types import Fit, OffsetReport, OperationName, ResampleMethod, ShapeName
+from dexmorph._types import (
+    Fit,
+    GridMetadata,
+    OffsetReport,
+    OperationName,
+    ResampleMethod,
+    ShapeName,
+)
 
 _Vec3: TypeAlias = tuple[float, float, float]
 _Direction: TypeAlias = Literal["x", "y", "z"] | Iterable[float]
@@ -22,6 +29,7 @@ __all__ = [
     "Mesh",
     "Zonotope",
     "__version__",
+    "load",
     "load_mesh",
     "offset",
 ]
@@ -35,6 +43,13 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
 
     Reader and validation errors raise DexmorphError with the message the command line
     prints. Runs without the GIL.
+    """
+
+def load(path: str | os.PathLike[str]) -> DexelGrid:
+    """Read a dexel grid from a .dex file, with its metadata (`DexelGrid.metadata`).
+
+    A truncated, corrupted, other-version or inconsistent file raises DexmorphError with the
+    message the command line prints. Runs without the GIL.
     """
 
 @final
@@ -208,6 +223,19 @@ class DexelGrid:
 
         Sets the result's `clipped_intervals` and `resample_method`. Runs without the GIL;
         Ctrl-C cancels it.
+        """
+    @property
+    def metadata(self) -> GridMetadata | None:
+        """The metadata of a grid read by `dexmorph.load` (a fresh dict); None otherwise."""
+    def save(
+        self, path: str | os.PathLike[str], metadata: Mapping[str, object] | None = None
+    ) -> None:
+        """Write the grid to a .dex file, bit for bit and atomically.
+
+        `metadata` takes any of the keys tool, source, units, operations, parameters (JSON
+        values); without it a loaded grid keeps its own. `tool` defaults to this library.
+        Unknown keys or wrong types raise DexmorphError before anything is written. Runs
+        without the GIL.
         """
     def with_domain(self, domain: tuple[float, float]) -> DexelGrid:
         """Return the same solid with depth domain (lo, hi), clipped to it."""

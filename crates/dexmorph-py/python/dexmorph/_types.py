@@ -74,3 +74,28 @@ class OffsetReport(TypedDict):
     #: Rays of the first dexelization that ended unbalanced (dropped).
     unbalanced_rays: int
     seconds: OffsetSeconds
+
+
+class OperationRecord(TypedDict):
+    """One operation in the history a ``.dex`` file keeps."""
+
+    #: 'dilate', 'erode', 'open', 'close', 'segment-dilate', 'segment-erode', ...
+    op: str
+    radius: float
+    #: The zonotope's generators (one, ``radius * direction``, for a segment along the rays).
+    generators: list[list[float]]
+
+
+class GridMetadata(TypedDict):
+    """The metadata block of a ``.dex`` file (:attr:`dexmorph.DexelGrid.metadata`)."""
+
+    #: The program and version that wrote the file.
+    tool: str
+    #: The name of the mesh file the solid was first sampled from.
+    source: str | None
+    #: The unit of every length ('millimeter' for 3MF input), None for the source's own.
+    units: str | None
+    #: The operations since the solid was sampled, in order.
+    operations: list[OperationRecord]
+    #: Creation parameters (resolution, direction, shape, ...) and anything else kept.
+    parameters: dict[str, object]
