@@ -7,8 +7,8 @@
 //! the payload's stored bytes. The payload holds the intervals per ray (`u32`) and then the
 //! depths, each as the difference of its `f32` bit pattern from a prediction (the same
 //! endpoint of the previous ray), both byte-shuffled in blocks of [`SHUFFLE_BLOCK`] values so
-//! that the bytes of equal significance sit together. On dexelized models this stores 3 to 5
-//! times fewer bytes than compressing the arrays as they are (see `docs/dex-format.md`).
+//! that the bytes of equal significance sit together. On the dexelized test models the files
+//! are 5 to 9 times smaller than the arrays compressed as they are (`docs/dex-format.md`).
 //!
 //! Writing and reading stream: neither holds more than the grid and one block besides the
 //! compressor's window. Reading checks everything once, in order (signature, version, header
