@@ -10,6 +10,9 @@
 //!
 //! No file formats live here: see the `dexmorph-io` crate.
 
+pub mod bitmap_font;
+pub mod camera;
+pub mod camera_dexelization;
 pub mod depth_map;
 pub mod dexel_grid;
 pub mod dexelize_mesh;
@@ -20,12 +23,16 @@ pub mod lattice_segment;
 pub mod mesh;
 pub mod mesh_topology;
 pub mod offset;
+pub mod picture;
 pub mod primitives;
 pub mod progress;
+pub mod rasterize_mesh;
 pub mod ray_set_ops;
+pub mod render;
 pub mod resample;
 pub mod resample_oblique;
 pub mod segment_morphology;
+pub mod shade;
 pub mod stats;
 pub mod zonotope;
 

@@ -1,0 +1,202 @@
+//! The visible surface of a dexel volume: the paper's "dexelization aligned with the
+//! camera".
+//!
+//! The grid is resampled ([`crate::resample::resample`], exact membership in `P(R)`) along
+//! the rays of the camera's frame, one ray per sample; the first interval of each ray is the
+//! first hit, its start the depth. Normals come from that depth buffer:
+//!
+//! 1. Per sample, the depth slope along rows and along columns from its neighbours: the
+//!    mean of both one-sided differences, or the one that exists, leaving out a neighbour
+//!    that sees nothing or lies across a jump of more than `jump` (an occluding edge).
+//! 2. The slopes are averaged twice over a window about one source cell wide (a tent
+//!    filter), along rows then along columns, never across a missing sample or a jump. `P(R)` is a union of
+//!    boxes, so seen at pixels finer than its cells it is a staircase whose treads are flat:
+//!    the mean slope over a cell is the slope of the sampled surface, which is what the
+//!    picture should show. At pixels as coarse as the cells the window is one sample.
+//! 3. The normal of a depth slope `(gx, gy)` (depth per sample along a row and down a
+//!    column) at sample spacing `h` is `(gx, -gy, h)` normalized, in screen coordinates.
+
+use rayon::prelude::*;
+
+use crate::camera::Camera;
+use crate::dexel_grid::DexelGrid;
+use crate::error::Result;
+use crate::progress::Progress;
+use crate::resample::resample;
+use crate::shade::Surface;
+
+/// A neighbour farther in depth than this many source cells (or samples, if larger) is
+/// across an occluding edge.
+const JUMP_CELLS: f64 = 6.0;
+
+/// The visible surface of `P(grid)` seen by `camera` (see the module documentation).
+///
+/// Fails with [`crate::Error::Cancelled`] when `progress` is cancelled and with
+/// [`crate::Error::ResourceLimit`] when the view holds more than `2^32` fragments.
+pub fn camera_dexelization(
+    grid: &DexelGrid,
+    camera: &Camera,
+    progress: &Progress,
+) -> Result<Surface> {
+    let frame = camera.frame()?;
+    let seen = resample(grid, &frame, progress)?.grid;
+    let (w, h) = (frame.nu(), frame.nw());
+    let mut surface = Surface::empty(w, h);
+    surface
+        .depth
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(r, d)| *d = seen.ray(r).first().copied().unwrap_or(f32::INFINITY));
+    let spacing = camera.sample_spacing();
+    let cell = grid.frame().delta();
+    let window = (cell / spacing).round().max(1.0) as usize;
+    let jump = (JUMP_CELLS * cell.max(spacing)) as f32;
+    normals_from_depth(&mut surface, spacing as f32, window, jump);
+    Ok(surface)
+}
+
+/// Fills the normals of `surface` from its depths (steps 1 to 3 of the module
+/// documentation), averaging slopes twice over `2 window + 1` samples.
+pub fn normals_from_depth(surface: &mut Surface, spacing: f32, window: usize, jump: f32) {
+    let (w, h) = (surface.width, surface.height);
+    let depth = &surface.depth;
+    let linked = |a: f32, b: f32| a.is_finite() && b.is_finite() && (a - b).abs() <= jump;
+    // Slopes along rows (gx) and down columns (gy), NaN where the sample sees nothing.
+    let slope = |k: usize, prev: Option<usize>, next: Option<usize>| {
+        let d = depth[k];
+        if !d.is_finite() {
+            return f32::NAN;
+        }
+        let back = prev.filter(|&p| linked(depth[p], d)).map(|p| d - depth[p]);
+        let fwd = next.filter(|&n| linked(depth[n], d)).map(|n| depth[n] - d);
+        match (back, fwd) {
+            (Some(a), Some(b)) => 0.5 * (a + b),
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => 0.0,
+        }
+    };
+    let mut gx: Vec<f32> = (0..w * h)
+        .into_par_iter()
+        .map(|k| {
+            let x = k % w;
+            slope(k, (x > 0).then(|| k - 1), (x + 1 < w).then_some(k + 1))
+        })
+        .collect();
+    let mut gy: Vec<f32> = (0..w * h)
+        .into_par_iter()
+        .map(|k| {
+            let y = k / w;
+            slope(k, (y > 0).then(|| k - w), (y + 1 < h).then_some(k + w))
+        })
+        .collect();
+    for g in [&mut gx, &mut gy] {
+        for _ in 0..2 {
+            smooth_rows(g, depth, w, window, &linked);
+        }
+        let mut t = transpose(g, w, h);
+        let dt = transpose(depth, w, h);
+        for _ in 0..2 {
+            smooth_rows(&mut t, &dt, h, window, &linked);
+        }
+        *g = transpose(&t, h, w);
+    }
+    surface.normal.par_iter_mut().enumerate().for_each(|(k, n)| {
+        if depth[k].is_finite() {
+            let v = [gx[k], -gy[k], spacing];
+            let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            *n = v.map(|c| c / l);
+        }
+    });
+}
+
+/// Box-filters each row of `g` (rows `w` long) over `2 window + 1` samples, within runs of
+/// samples linked to their left neighbour by `linked`.
+fn smooth_rows<L>(g: &mut [f32], depth: &[f32], w: usize, window: usize, linked: &L)
+where
+    L: Fn(f32, f32) -> bool + Sync,
+{
+    g.par_chunks_mut(w).zip(depth.par_chunks(w)).for_each_init(Vec::new, |prefix, (row, d)| {
+        let mut x = 0;
+        while x < w {
+            if !d[x].is_finite() {
+                x += 1;
+                continue;
+            }
+            let mut end = x + 1;
+            while end < w && linked(d[end - 1], d[end]) {
+                end += 1;
+            }
+            prefix.clear();
+            prefix.push(0f64);
+            for &v in &row[x..end] {
+                let last = *prefix.last().unwrap_or(&0.0);
+                prefix.push(last + f64::from(v));
+            }
+            for (k, g) in row[x..end].iter_mut().enumerate() {
+                let (a, b) = (k.saturating_sub(window), (k + window + 1).min(end - x));
+                *g = ((prefix[b] - prefix[a]) / (b - a) as f64) as f32;
+            }
+            x = end;
+        }
+    });
+}
+
+/// The `h x w` transpose of a `w`-wide row-major array.
+fn transpose(a: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let mut out = vec![0f32; a.len()];
+    out.par_chunks_mut(h).enumerate().for_each(|(x, col)| {
+        for (y, v) in col.iter_mut().enumerate() {
+            *v = a[y * w + x];
+        }
+    });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tilted_plane_gets_its_normal_and_a_jump_is_not_a_slope() {
+        // Depth grows by 0.5 sample per column: the plane's normal leans right.
+        let (w, h) = (12, 6);
+        let mut s = Surface::empty(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                s.depth[y * w + x] = if x < 8 { 0.5 * x as f32 } else { 100.0 + 0.5 * x as f32 };
+            }
+        }
+        s.depth[w * h - 1] = f32::INFINITY;
+        normals_from_depth(&mut s, 1.0, 2, 5.0);
+        let expect = {
+            let l = (0.25f32 + 1.0).sqrt();
+            [0.5 / l, 0.0, 1.0 / l]
+        };
+        for y in 0..h {
+            for x in 0..w - 1 {
+                let n = s.normal[y * w + x];
+                for q in 0..3 {
+                    assert!((n[q] - expect[q]).abs() < 1e-6, "{x},{y}: {n:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_staircase_is_shaded_as_its_mean_slope() {
+        // Treads of 5 samples rising by 1 each: the mean slope is 1/5 per sample.
+        let (w, h) = (40, 3);
+        let mut s = Surface::empty(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                s.depth[y * w + x] = (x / 5) as f32;
+            }
+        }
+        normals_from_depth(&mut s, 1.0, 2, 5.0);
+        for x in 8..32 {
+            let n = s.normal[w + x];
+            let slope = n[0] / n[2];
+            assert!((slope - 0.2).abs() < 1e-5, "{x}: {slope}");
+        }
+    }
+}
