@@ -7,6 +7,7 @@ mod cmd_demo;
 mod cmd_dexelize;
 mod cmd_info;
 mod cmd_offset;
+mod cmd_render;
 mod model;
 mod output;
 
@@ -43,6 +44,8 @@ enum Command {
     Dexelize(cmd_dexelize::Args),
     /// Dilate, erode, open or close a solid by a zonotope (a ball approximation or a tool).
     Offset(cmd_offset::Args),
+    /// Draw a shaded picture of a solid (PNG): one view, a turntable, or two side by side.
+    Render(cmd_render::Args),
     /// Run the demonstration job on the built-in model and write its results to a folder.
     Demo {
         /// Output folder.
@@ -66,6 +69,7 @@ fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
             let sub = matches.subcommand_matches("offset").unwrap_or(matches);
             cmd_offset::run(&args, sub, &ui)
         }
+        Command::Render(args) => cmd_render::run(&args, &ui),
         Command::Demo { output, json } => cmd_demo::run(&output, json, &ui),
     }
 }

@@ -1,0 +1,290 @@
+//! `dexmorph render`: a shaded orthographic picture of a solid, a turntable sheet, or two
+//! solids side by side with captions.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use dexmorph::camera::{View, VIEW_NAMES};
+use dexmorph::offset::Solid;
+use dexmorph::picture::Picture;
+use dexmorph::render::{cameras_at_one_scale, render, screen_box, turntable_views};
+use dexmorph::shade::Material;
+use dexmorph::{Axis, DexelGrid, Frame, GridStats, Mesh, MeshInfo};
+use serde_json::json;
+
+use crate::cmd_dexelize::{check_length, dexelize_model, warn_about};
+use crate::model;
+use crate::output::{write_atomically, Timer, Ui};
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct Args {
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf).
+    pub model: PathBuf,
+    /// The output picture.
+    #[arg(short, long, value_name = "FILE.png")]
+    pub output: PathBuf,
+    /// Where the viewer is: iso, front, back, left, right, top, bottom, or a direction
+    /// X,Y,Z from the solid toward the viewer.
+    #[arg(long, default_value = "iso", allow_hyphen_values = true)]
+    pub view: String,
+    /// Size of each picture in pixels: W or WxH.
+    #[arg(long, default_value = "800")]
+    pub size: String,
+    /// N views turned about z, in one sheet.
+    #[arg(long, value_name = "N")]
+    pub turntable: Option<usize>,
+    /// A second solid, drawn beside the first at the same scale, both captioned.
+    #[arg(long, value_name = "OTHER")]
+    pub compare: Option<PathBuf>,
+    /// The operation that made OTHER, for the caption (e.g. "dilate 1 mm, truncated octahedron").
+    #[arg(long, value_name = "TEXT")]
+    pub caption: Option<String>,
+    /// Render through dexels: sample a mesh along z at this ray spacing first.
+    #[arg(long, short, value_name = "D")]
+    pub resolution: Option<f64>,
+    /// Anti-aliasing: N x N samples per pixel.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub antialias: usize,
+    /// Drop the intervals of rays that end unbalanced instead of failing (with --resolution).
+    #[arg(long)]
+    pub allow_unbalanced: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The largest picture side accepted on the command line.
+const MAX_SIDE: usize = 16384;
+
+/// Parses `W` or `WxH`.
+fn parse_size(s: &str) -> Result<(usize, usize)> {
+    let bad = || format!("--size '{s}' is not W or WxH (positive whole numbers of pixels)");
+    let parts: Vec<&str> = s.trim().split(['x', 'X']).collect();
+    let nums: Vec<usize> = parts
+        .iter()
+        .map(|p| p.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .with_context(bad)?;
+    let (w, h) = match nums[..] {
+        [w] => (w, w),
+        [w, h] => (w, h),
+        _ => bail!(bad()),
+    };
+    if w == 0 || h == 0 {
+        bail!(bad());
+    }
+    if w > MAX_SIDE || h > MAX_SIDE {
+        bail!("resource limit: --size {w}x{h} exceeds {MAX_SIDE} pixels on a side");
+    }
+    Ok((w, h))
+}
+
+/// Parses a named view or a direction `X,Y,Z`.
+fn parse_view(s: &str) -> Result<View> {
+    let t = s.trim().to_ascii_lowercase();
+    if let Some(v) = View::named(&t) {
+        return Ok(v);
+    }
+    let bad = || format!("--view '{s}' is not one of {} or X,Y,Z", VIEW_NAMES.join(", "));
+    let parts: Vec<f64> = t
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(bad)?;
+    let [x, y, z] = parts[..] else { bail!(bad()) };
+    View::from_direction([x, y, z]).with_context(bad)
+}
+
+/// A solid read from the command line: the mesh, or the grid it was dexelized into.
+enum Loaded {
+    Mesh(Mesh),
+    Grid(DexelGrid),
+}
+
+impl Loaded {
+    fn solid(&self) -> Solid<'_> {
+        match self {
+            Loaded::Mesh(m) => Solid::Mesh(m),
+            Loaded::Grid(g) => Solid::Grid(g),
+        }
+    }
+
+    /// The enclosed volume, if the solid has one (a mesh must be closed and oriented).
+    fn volume(&self) -> Option<f64> {
+        match self {
+            Loaded::Mesh(m) => MeshInfo::of(m).volume,
+            Loaded::Grid(g) => Some(GridStats::of(g).volume),
+        }
+    }
+
+    fn kind(&self) -> &'static str {
+        match self {
+            Loaded::Mesh(_) => "mesh",
+            Loaded::Grid(_) => "grid",
+        }
+    }
+}
+
+/// Reads the solid at `path`: the mesh itself, or with a resolution the grid of its
+/// z-up dexelization at that spacing (one cell of margin). The one place that turns a file
+/// into a solid.
+fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<Loaded> {
+    let model = model::load(path)?;
+    let Some(delta) = args.resolution else {
+        return Ok(Loaded::Mesh(model.mesh));
+    };
+    let frame = Frame::axis_covering(&model.mesh.bbox(), Axis::Z, delta, delta)?;
+    let d = dexelize_model(path, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
+    ui.clear();
+    let d = d?;
+    warn_about(path, &d);
+    Ok(Loaded::Grid(d.grid))
+}
+
+/// The file name of a path, for captions.
+fn name_of(path: &Path) -> String {
+    path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into())
+}
+
+/// The caption lines under each of two compared solids.
+fn captions(args: &Args, first: &Loaded, other: &Loaded, other_path: &Path) -> [Vec<String>; 2] {
+    let volume = |v: Option<f64>| {
+        v.map_or_else(|| "volume n/a (open mesh)".into(), |v| format!("volume {v:.4}"))
+    };
+    let (va, vb) = (first.volume(), other.volume());
+    let mut a = vec![name_of(&args.model), volume(va)];
+    let change = match (va, vb) {
+        (Some(a), Some(b)) if a != 0.0 => format!(" ({:+.1}%)", 100.0 * (b - a) / a),
+        _ => String::new(),
+    };
+    let mut b = vec![name_of(other_path), format!("{}{change}", volume(vb))];
+    if let Some(c) = &args.caption {
+        b.push(c.clone());
+        a.push(String::new());
+    }
+    [a, b]
+}
+
+pub fn run(args: &Args, ui: &Ui) -> Result<()> {
+    let size = parse_size(&args.size)?;
+    let base = parse_view(&args.view)?;
+    if let Some(r) = args.resolution {
+        check_length("resolution", r, true)?;
+    }
+    if !(1..=8).contains(&args.antialias) {
+        bail!("--antialias {} must be 1 to 8", args.antialias);
+    }
+    let views = match args.turntable {
+        Some(0) => bail!("--turntable 0 has no view"),
+        Some(n) if n > 64 => bail!("--turntable {n} exceeds 64 views"),
+        Some(n) => turntable_views(&base, n),
+        None => vec![base],
+    };
+    if args.caption.is_some() && args.compare.is_none() {
+        bail!("--caption describes the solid of --compare; give --compare OTHER");
+    }
+    if args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref()
+        != Some("png")
+    {
+        bail!("{}: the output must be a .png file", args.output.display());
+    }
+
+    let mut timer = Timer::start();
+    let mut solids = vec![(args.model.clone(), load_solid(&args.model, args, ui)?)];
+    if let Some(other) = &args.compare {
+        solids.push((other.clone(), load_solid(other, args, ui)?));
+    }
+    timer.lap("load");
+
+    let items: Vec<_> = solids
+        .iter()
+        .flat_map(|(_, s)| views.iter().map(move |v| (screen_box(&s.solid(), v), *v)))
+        .collect();
+    let cameras = cameras_at_one_scale(&items, size, args.antialias)?;
+    let material = Material::default();
+    let mut rows = Vec::new();
+    for (k, (_, s)) in solids.iter().enumerate() {
+        let mut panels = Vec::new();
+        for cam in &cameras[k * views.len()..(k + 1) * views.len()] {
+            let p = render(&s.solid(), cam, &material, ui.progress());
+            ui.clear();
+            panels.push(p?);
+        }
+        let columns = if solids.len() > 1 { views.len() } else { columns_for(views.len()) };
+        rows.push(Picture::sheet(&panels, columns));
+    }
+    timer.lap("render");
+    let picture = match &solids[..] {
+        [(_, first), (path, other)] => {
+            let scale = Picture::caption_scale(size.0);
+            let [ca, cb] = captions(args, first, other, path);
+            let a = rows[0].with_caption(&ca, scale);
+            let b = rows[1].with_caption(&cb, scale);
+            Picture::sheet(&[a, b], if views.len() > 1 { 1 } else { 2 })
+        }
+        _ => rows.remove(0),
+    };
+    let (w, h) = (picture.width() as u32, picture.height() as u32);
+    write_atomically(&args.output, |out| {
+        Ok(dexmorph_io::write_png_rgba8(out, w, h, picture.pixels())?)
+    })?;
+    timer.lap("write");
+
+    let cam = &cameras[0];
+    let out = json!({
+        "output": args.output.display().to_string(),
+        "width": w,
+        "height": h,
+        "views": views.iter().map(|v| v.toward()).collect::<Vec<_>>(),
+        "pixel": cam.pixel(),
+        "antialias": args.antialias,
+        "solids": solids.iter().map(|(p, s)| json!({
+            "model": p.display().to_string(),
+            "kind": s.kind(),
+            "volume": s.volume(),
+        })).collect::<Vec<_>>(),
+        "coverage": picture.coverage(),
+        "seconds": timer.to_json(),
+    });
+    if args.json {
+        println!("{out}");
+    } else {
+        println!(
+            "{}: {w}x{h} pixels of {:.6} ({} view{}, {} solid{})",
+            args.output.display(),
+            cam.pixel(),
+            views.len(),
+            if views.len() == 1 { "" } else { "s" },
+            solids.len(),
+            if solids.len() == 1 { "" } else { "s" },
+        );
+    }
+    Ok(())
+}
+
+/// Columns of a turntable sheet: as square as possible.
+fn columns_for(n: usize) -> usize {
+    (1..=n).find(|c| c * c >= n).unwrap_or(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_views_parse() {
+        assert_eq!(parse_size("640").unwrap(), (640, 640));
+        assert_eq!(parse_size("640x480").unwrap(), (640, 480));
+        for bad in ["0", "10x0", "x", "1x2x3", "-5", "abc"] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+        assert!(parse_size("20000").unwrap_err().to_string().contains("resource limit"));
+        assert_eq!(parse_view("Top").unwrap(), View::named("top").unwrap());
+        assert!(parse_view("1,-1,0.5").is_ok());
+        for bad in ["sideways", "0,0,0", "1,2", "nan,1,1"] {
+            assert!(parse_view(bad).is_err(), "{bad}");
+        }
+        assert_eq!((columns_for(1), columns_for(4), columns_for(5), columns_for(8)), (1, 2, 3, 3));
+    }
+}
