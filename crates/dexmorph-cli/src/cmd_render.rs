@@ -217,8 +217,9 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
     timer.lap("render");
     let picture = match &solids[..] {
         [(_, first), (path, other)] => {
-            let scale = Picture::caption_scale(size.0);
             let [ca, cb] = captions(args, first, other, path);
+            let all: Vec<String> = ca.iter().chain(&cb).cloned().collect();
+            let scale = Picture::caption_scale(rows[0].width(), &all);
             let a = rows[0].with_caption(&ca, scale);
             let b = rows[1].with_caption(&cb, scale);
             Picture::sheet(&[a, b], if views.len() > 1 { 1 } else { 2 })

@@ -97,10 +97,12 @@ impl Picture {
         out
     }
 
-    /// The font scale of captions for a picture `width` pixels wide: about 60 characters
-    /// across, at least 1.
-    pub fn caption_scale(width: usize) -> usize {
-        (width / (60 * ADVANCE)).max(1)
+    /// The font scale of captions for a picture `width` pixels wide: about 40 characters
+    /// across, smaller if a line would not fit, at least 1.
+    pub fn caption_scale(width: usize, lines: &[String]) -> usize {
+        let widest = lines.iter().map(|l| bitmap_font::text_width(l)).max().unwrap_or(0);
+        let fit = (width * 9 / 10) / widest.max(1);
+        (width / (40 * ADVANCE)).min(fit).max(1)
     }
 
     /// This picture with `lines` of text centred in a strip below it, at font scale `scale`
