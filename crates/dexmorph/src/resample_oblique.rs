@@ -75,6 +75,67 @@ pub fn resample_oblique(
     Ok(Resampled { grid: out, method: ResampleMethod::Oblique, clipped_intervals })
 }
 
+/// First hits of `P(grid)` along the rays of any frame: the depth of the first point of
+/// each ray in `P(grid)`, which is the start of the first interval [`resample_oblique`]
+/// gives (but for pieces shorter than its merge tolerance, which it drops).
+///
+/// The hierarchy is built once for any number of frames. The walk is the same, pruned to
+/// the nearest piece (branch and bound): a node is only searched up to the nearest piece
+/// found so far, and skipped if its undecided parameter range starts beyond it. Its cost
+/// follows the first surface each ray meets, not all the surfaces behind it: what a
+/// picture needs.
+pub struct FirstHits<'a> {
+    grid: &'a DexelGrid,
+    hierarchy: Hierarchy<'a>,
+}
+
+impl<'a> FirstHits<'a> {
+    /// Builds the hierarchy of `grid`; fails with [`crate::Error::Cancelled`] when
+    /// `progress` is cancelled.
+    pub fn new(grid: &'a DexelGrid, progress: &Progress) -> Result<FirstHits<'a>> {
+        Ok(FirstHits { grid, hierarchy: Hierarchy::build(grid, progress)? })
+    }
+
+    /// The first-hit depth along every ray of `target`, ray `r` at index `r`
+    /// (`f32::INFINITY` where it misses).
+    pub fn all(&self, target: &Frame, progress: &Progress) -> Result<Vec<f32>> {
+        self.trace(target, target.rays(), |k| k, progress)
+    }
+
+    /// The first-hit depth along the rays `rays` of `target`, in that order.
+    pub fn some(&self, target: &Frame, rays: &[usize], progress: &Progress) -> Result<Vec<f32>> {
+        self.trace(target, rays.len(), |k| rays[k], progress)
+    }
+
+    fn trace(
+        &self,
+        target: &Frame,
+        count: usize,
+        ray: impl Fn(usize) -> usize + Sync,
+        progress: &Progress,
+    ) -> Result<Vec<f32>> {
+        const CHUNK: usize = 1024;
+        let domain = target_domain(self.grid, target);
+        let rays = Rays::new(self.grid.frame(), target);
+        progress.start(PHASE, count as u64);
+        let mut out = vec![f32::INFINITY; count];
+        out.par_chunks_mut(CHUNK).enumerate().try_for_each_init(
+            Scratch::default,
+            |sc, (c, chunk)| {
+                progress.check()?;
+                for (k, d) in chunk.iter_mut().enumerate() {
+                    let line = rays.line(ray(c * CHUNK + k));
+                    if let Some(t) = self.hierarchy.trace_first(&line, sc) {
+                        *d = to_depth(t, domain);
+                    }
+                }
+                progress.advance(PHASE, chunk.len() as u64)
+            },
+        )?;
+        Ok(out)
+    }
+}
+
 /// The merge tolerance of [`finish`] for a depth domain.
 fn tolerance(domain: [f32; 2], delta: f64) -> f64 {
     1e-9 * (f64::from(domain[0].abs().max(domain[1].abs())) + delta)
@@ -503,12 +564,23 @@ impl<'a> Hierarchy<'a> {
 
     /// Collects in `sc.pieces` the parameter ranges where `line` is inside `P(R)`.
     fn trace(&self, line: &Line, sc: &mut Scratch) {
+        if self.trace_start(line, sc).is_none() {
+            return;
+        }
+        while let Some(v) = sc.stack.pop() {
+            self.visit(v, line, sc);
+        }
+    }
+
+    /// Clears the scratch buffers and pushes the root with the parameter range where `line`
+    /// may meet `P(R)`; `None` if it cannot.
+    fn trace_start(&self, line: &Line, sc: &mut Scratch) -> Option<()> {
         sc.pieces.clear();
         sc.stack.clear();
         let top = self.levels.len();
         let (_, any) = self.node(top, 0, 0);
         if any.is_empty() {
-            return;
+            return None;
         }
         let (mut ta, mut tb) = line.footprint((0.0, self.nu as f64), (0.0, self.nw as f64));
         if !line.flat() {
@@ -516,12 +588,26 @@ impl<'a> Hierarchy<'a> {
             (ta, tb) = (p, q);
         }
         if !(ta < tb && ta.is_finite() && tb.is_finite()) {
-            return;
+            return None;
         }
         sc.stack.push(Visit { level: top as u32, x: 0, y: 0, ta, tb });
+        Some(())
+    }
+
+    /// The parameter of the first point of `line` inside `P(R)`, if any: [`Hierarchy::trace`]
+    /// searching each node only up to the nearest piece found.
+    fn trace_first(&self, line: &Line, sc: &mut Scratch) -> Option<f64> {
+        self.trace_start(line, sc)?;
+        let mut best = f64::INFINITY;
         while let Some(v) = sc.stack.pop() {
-            self.visit(v, line, sc);
+            if v.ta >= best {
+                continue;
+            }
+            sc.pieces.clear();
+            self.visit(Visit { tb: v.tb.min(best), ..v }, line, sc);
+            best = sc.pieces.iter().fold(best, |b, p| b.min(p.0));
         }
+        best.is_finite().then_some(best)
     }
 
     /// One node: pieces where the ray is surely inside, descent where undecided.
@@ -764,6 +850,38 @@ mod tests {
                     assert!(fast.grid.fragments() > 0, "{what}");
                 }
                 assert!(identical >= 10, "{name}: only {identical} grids bitwise identical");
+            }
+        }
+    }
+
+    #[test]
+    fn first_hits_are_the_starts_of_the_first_intervals() {
+        let progress = Progress::new();
+        let delta = 0.1;
+        let mut rng = Rng(7);
+        let solids = [
+            ("random boxes", random_boxes(&mut rng, 1.5, 12)),
+            ("lattice boxes", lattice_boxes(&mut rng, delta, 10)),
+        ];
+        for (name, solid) in solids {
+            let bbox = Mesh::new(solid.clone()).unwrap().bbox();
+            let source = Frame::covering(&bbox, [0.4, -0.3, 0.85], delta, delta).unwrap();
+            let grid = dexel(&solid, &source);
+            let bbox = GridStats::of(&grid).bbox;
+            for (what, target) in targets(&source, &bbox, &mut rng) {
+                let full = resample_oblique(&grid, &target, &progress).unwrap().grid;
+                let hits = FirstHits::new(&grid, &progress).unwrap();
+                let first = hits.all(&target, &progress).unwrap();
+                let odd: Vec<usize> = (0..target.rays()).filter(|r| r % 2 == 1).collect();
+                let some = hits.some(&target, &odd, &progress).unwrap();
+                assert!(odd.iter().zip(&some).all(|(&r, &d)| d.to_bits() == first[r].to_bits()));
+                let mut hits = 0;
+                for (r, &d) in first.iter().enumerate() {
+                    let want = full.ray(r).first().copied().unwrap_or(f32::INFINITY);
+                    assert_eq!(d, want, "{name}, {what}: ray {r}");
+                    hits += usize::from(d.is_finite());
+                }
+                assert!(hits > 0, "{name}, {what}");
             }
         }
     }
