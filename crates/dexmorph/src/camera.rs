@@ -260,6 +260,12 @@ impl Camera {
         Camera::new(view, centre, pixel, size, supersample, b.max[2] + pixel)
     }
 
+    /// The same camera with `supersample^2` samples per pixel; fails as [`Camera::new`].
+    pub fn with_supersample(&self, supersample: usize) -> Result<Camera> {
+        let c = self;
+        Camera::new(c.view, c.centre, c.pixel, (c.width, c.height), supersample, c.near)
+    }
+
     /// The view.
     pub fn view(&self) -> &View {
         &self.view

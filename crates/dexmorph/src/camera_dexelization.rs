@@ -1,20 +1,31 @@
 //! The visible surface of a dexel volume: the paper's "dexelization aligned with the
 //! camera".
 //!
-//! The grid is resampled ([`crate::resample::resample`], exact membership in `P(R)`) along
-//! the rays of the camera's frame, one ray per sample; the first interval of each ray is the
-//! first hit, its start the depth. Normals come from that depth buffer:
+//! The grid is resampled along rays of the camera's view by exact membership in `P(R)`,
+//! keeping the first hit only ([`FirstHits`], whose cost follows the first surface met):
 //!
-//! 1. Per sample, the depth slope along rows and along columns from its neighbours: the
+//! 1. One ray per pixel gives the depth buffer of the picture; normals come from it (below).
+//! 2. Anti-aliasing is adaptive: only pixels at a silhouette or an occluding edge (a
+//!    neighbour of the 8 that sees nothing while the pixel sees the solid, or the other way
+//!    round, or lies across a depth jump) are traced again with one ray per sample. Inside
+//!    a surface every sample of a pixel sees what its centre sees, up to details finer than
+//!    a pixel, which `P(R)` has only where its cells are finer than the pixels. A traced
+//!    sample takes the normal of the pixel among the 3 x 3 around it whose depth is nearest
+//!    to its own, so edges between two surfaces are smoothed like silhouettes.
+//!
+//! Normals from the depth buffer:
+//!
+//! 1. Per pixel, the depth slope along rows and along columns from its neighbours: the
 //!    mean of both one-sided differences, or the one that exists, leaving out a neighbour
 //!    that sees nothing or lies across a jump of more than `jump` (an occluding edge).
 //! 2. The slopes are averaged twice over a window about one source cell wide (a tent
-//!    filter), along rows then along columns, never across a missing sample or a jump. `P(R)` is a union of
-//!    boxes, so seen at pixels finer than its cells it is a staircase whose treads are flat:
-//!    the mean slope over a cell is the slope of the sampled surface, which is what the
-//!    picture should show. At pixels as coarse as the cells the window is one sample.
-//! 3. The normal of a depth slope `(gx, gy)` (depth per sample along a row and down a
-//!    column) at sample spacing `h` is `(gx, -gy, h)` normalized, in screen coordinates.
+//!    filter), along rows then along columns, never across a missing sample or a jump.
+//!    `P(R)` is a union of boxes, so seen at pixels finer than its cells it is a staircase
+//!    whose treads are flat: the mean slope over a cell is the slope of the sampled
+//!    surface, which is what the picture should show. At pixels as coarse as the cells the
+//!    window is one pixel.
+//! 3. The normal of a depth slope `(gx, gy)` (depth per pixel along a row and down a
+//!    column) at pixel side `h` is `(gx, -gy, h)` normalized, in screen coordinates.
 
 use rayon::prelude::*;
 
@@ -22,41 +33,88 @@ use crate::camera::Camera;
 use crate::dexel_grid::DexelGrid;
 use crate::error::Result;
 use crate::progress::Progress;
-use crate::resample::resample;
+use crate::resample_oblique::FirstHits;
 use crate::shade::Surface;
 
-/// A neighbour farther in depth than this many source cells (or samples, if larger) is
+/// A neighbour farther in depth than this many source cells (or pixels, if larger) is
 /// across an occluding edge.
 const JUMP_CELLS: f64 = 6.0;
 
-/// The visible surface of `P(grid)` seen by `camera` (see the module documentation).
+/// The visible surface of `P(grid)` seen by `camera`, one sample per ray of its frame (see
+/// the module documentation).
 ///
-/// Fails with [`crate::Error::Cancelled`] when `progress` is cancelled and with
-/// [`crate::Error::ResourceLimit`] when the view holds more than `2^32` fragments.
+/// Fails with [`crate::Error::Cancelled`] when `progress` is cancelled.
 pub fn camera_dexelization(
     grid: &DexelGrid,
     camera: &Camera,
     progress: &Progress,
 ) -> Result<Surface> {
-    let frame = camera.frame()?;
-    let seen = resample(grid, &frame, progress)?.grid;
+    let hits = FirstHits::new(grid, progress)?;
+    let coarse = camera.with_supersample(1)?;
+    let frame = coarse.frame()?;
     let (w, h) = (frame.nu(), frame.nw());
-    let mut surface = Surface::empty(w, h);
-    surface
-        .depth
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(r, d)| *d = seen.ray(r).first().copied().unwrap_or(f32::INFINITY));
-    let spacing = camera.sample_spacing();
-    let cell = grid.frame().delta();
-    let window = (cell / spacing).round().max(1.0) as usize;
-    let jump = (JUMP_CELLS * cell.max(spacing)) as f32;
-    normals_from_depth(&mut surface, spacing as f32, window, jump);
-    Ok(surface)
+    let mut pixels = Surface::empty(w, h);
+    pixels.depth = hits.all(&frame, progress)?;
+    let (cell, pixel) = (grid.frame().delta(), camera.pixel());
+    let window = (cell / pixel).round().max(1.0) as usize;
+    let jump = (JUMP_CELLS * cell.max(pixel)) as f32;
+    normals_from_depth(&mut pixels, pixel as f32, window, jump);
+    let s = camera.supersample();
+    if s == 1 {
+        return Ok(pixels);
+    }
+    let depth = &pixels.depth;
+    let near = |a: f32, b: f32| {
+        a.is_finite() == b.is_finite() && (!a.is_finite() || (a - b).abs() <= jump)
+    };
+    let edges: Vec<usize> = (0..w * h)
+        .into_par_iter()
+        .filter(|&k| neighbours(k, w, h).any(|q| !near(depth[k], depth[q])))
+        .collect();
+    let sw = w * s;
+    let samples: Vec<usize> = edges
+        .iter()
+        .flat_map(|&k| {
+            let (x, y) = (k % w, k / w);
+            (0..s * s).map(move |q| (y * s + q / s) * sw + x * s + q % s)
+        })
+        .collect();
+    let traced = hits.some(&camera.frame()?, &samples, progress)?;
+    let mut fine = Surface::empty(sw, h * s);
+    fine.depth.par_chunks_mut(sw).zip(fine.normal.par_chunks_mut(sw)).enumerate().for_each(
+        |(y, (d, n))| {
+            for x in 0..sw {
+                let k = (y / s) * w + x / s;
+                d[x] = pixels.depth[k];
+                n[x] = pixels.normal[k];
+            }
+        },
+    );
+    for (&r, &d) in samples.iter().zip(&traced) {
+        fine.depth[r] = d;
+        if d.is_finite() {
+            let k = ((r / sw) / s) * w + (r % sw) / s;
+            let best = std::iter::once(k)
+                .chain(neighbours(k, w, h))
+                .filter(|&q| depth[q].is_finite())
+                .min_by(|&a, &b| (depth[a] - d).abs().total_cmp(&(depth[b] - d).abs()));
+            fine.normal[r] = best.map_or([0.0, 0.0, 1.0], |q| pixels.normal[q]);
+        }
+    }
+    Ok(fine)
 }
 
-/// Fills the normals of `surface` from its depths (steps 1 to 3 of the module
-/// documentation), averaging slopes twice over `2 window + 1` samples.
+/// The up to 8 neighbours of pixel `k` of a `w x h` picture.
+fn neighbours(k: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    let (x, y) = ((k % w) as i64, (k / w) as i64);
+    (-1..=1i64)
+        .flat_map(move |dy| (-1..=1i64).map(move |dx| (x + dx, y + dy)))
+        .filter(move |&(a, b)| (a, b) != (x, y) && a >= 0 && b >= 0 && a < w as i64 && b < h as i64)
+        .map(move |(a, b)| b as usize * w + a as usize)
+}
+
+/// Fills the normals of `surface` from its depths (steps 1 to 3 of the normals in the
+/// module documentation), averaging slopes twice over `2 window + 1` samples.
 pub fn normals_from_depth(surface: &mut Surface, spacing: f32, window: usize, jump: f32) {
     let (w, h) = (surface.width, surface.height);
     let depth = &surface.depth;
@@ -180,6 +238,35 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn adaptive_samples_are_the_traced_samples_where_it_matters() {
+        use crate::camera::{ScreenBox, View};
+        use crate::frame::{Axis, Frame};
+        use crate::mesh::Mesh;
+        use crate::primitives::{cuboid, icosphere, merge};
+        let m = Mesh::new(merge(&[
+            icosphere([0.0; 3], 1.0, 3),
+            cuboid([0.5, -0.2, 0.6], [1.6, 0.3, 0.9]),
+        ]))
+        .unwrap();
+        let f = Frame::axis_covering(&m.bbox(), Axis::Z, 0.05, 0.05).unwrap();
+        let g = crate::dexelize(&m, &f, &Default::default(), &Progress::new()).unwrap().grid;
+        let v = View::from_direction([0.5, -0.8, 0.4]).unwrap();
+        let b = ScreenBox::of_grid(&g, &v);
+        let cam =
+            Camera::centred(v, &b, Camera::fitting_pixel(&b, (80, 80), 0.05), (80, 80), 3).unwrap();
+        let s = camera_dexelization(&g, &cam, &Progress::new()).unwrap();
+        let all = FirstHits::new(&g, &Progress::new()).unwrap();
+        let full = all.all(&cam.frame().unwrap(), &Progress::new()).unwrap();
+        let (mut same, mut traced) = (0, 0);
+        for (k, (&a, &b)) in s.depth.iter().zip(&full).enumerate() {
+            assert_eq!(a.is_finite(), b.is_finite(), "sample {k}: {a} vs {b}");
+            same += usize::from(a == b);
+            traced += usize::from(a != s.depth[k - k % 3]);
+        }
+        assert!(traced > 0 && same > traced, "{same} equal, {traced} traced apart");
     }
 
     #[test]
