@@ -74,7 +74,7 @@ fn summary(mesh: &Mesh, grid: &DexelGrid) {
     let surface = camera_dexelization(grid, &cam, &Progress::new()).unwrap();
     let seen = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    shade(&surface, 3, &m);
+    shade(&surface, &cam, &m);
     eprintln!(
         "grid path phases: camera dexelization {seen:.3} s, shading {:.3} s",
         t.elapsed().as_secs_f64()

@@ -46,7 +46,7 @@ pub fn render(
     progress: &Progress,
 ) -> Result<Picture> {
     let surface = visible_surface(solid, camera, progress)?;
-    Ok(shade(&surface, camera.supersample(), material))
+    Ok(shade(&surface, camera, material))
 }
 
 /// One camera per `(screen box, view)`, all of `size` pixels with `supersample^2` samples

@@ -5,12 +5,16 @@
 //! coordinates `(right, up, toward)`, facing the viewer. [`shade`] lights each sample with a
 //! warm key light from the upper left, a cool fill light from the right, a sky-to-ground
 //! ambient term, a soft specular highlight of the key light and a light rim at grazing
-//! angles, on one [`Material`] colour, in linear light; each pixel is then the mean of its
-//! `s x s` samples (colour over the samples that hit, alpha the fraction that hit), encoded
-//! as sRGB with straight alpha. The background stays transparent.
+//! angles, on one [`Material`] colour, in linear light, darkened in creases and behind
+//! occluding edges by unsharp masking of the depth buffer (Luft, Colditz and Deussen,
+//! "Image enhancement by unsharp masking the depth buffer", SIGGRAPH 2006: a sample deeper
+//! than the mean depth of its surroundings is darkened in proportion). Each pixel is then
+//! the mean of its `s x s` samples (colour over the samples that hit, alpha the fraction
+//! that hit), encoded as sRGB with straight alpha. The background stays transparent.
 
 use rayon::prelude::*;
 
+use crate::camera::Camera;
 use crate::picture::Picture;
 
 /// Depth and normal per sample, row by row from the top; see the module documentation.
@@ -103,21 +107,35 @@ fn srgb(x: f32) -> u8 {
     (s * 255.0 + 0.5) as u8
 }
 
-/// The picture of `surface` with `s x s` samples per pixel (see the module documentation);
-/// `surface` must be a whole number of pixels wide and high.
-pub fn shade(surface: &Surface, s: usize, material: &Material) -> Picture {
-    assert!(s > 0 && surface.width.is_multiple_of(s) && surface.height.is_multiple_of(s));
-    let (w, h) = (surface.width / s, surface.height / s);
+/// How much darker a sample gets, at most, for lying deep behind its surroundings.
+const OCCLUSION: f32 = 0.5;
+
+/// The radius of the surroundings of the depth unsharp mask, as a fraction of the larger
+/// side of the picture.
+const OCCLUSION_RADIUS: f64 = 0.02;
+
+/// The picture of `surface` as seen by `camera`, whose samples it holds (see the module
+/// documentation).
+pub fn shade(surface: &Surface, camera: &Camera, material: &Material) -> Picture {
+    let s = camera.supersample();
+    assert!(surface.width == camera.samples_wide() && surface.height == camera.samples_high());
+    let (w, h) = (camera.width(), camera.height());
+    let radius = (OCCLUSION_RADIUS * w.max(h) as f64 * s as f64).round().max(1.0) as usize;
+    let reach = (radius as f64 * camera.sample_spacing()) as f32;
+    let occlusion = depth_unsharp_mask(surface, radius, reach);
     let mut pixels = vec![0u8; 4 * w * h];
     pixels.par_chunks_mut(4 * w).enumerate().for_each(|(y, row)| {
         for x in 0..w {
             let (mut sum, mut hits) = ([0f32; 3], 0usize);
             for sy in 0..s {
                 let at = (y * s + sy) * surface.width + x * s;
-                for k in at..at + s {
-                    if surface.depth[k].is_finite() {
-                        let c = shade_normal(surface.normal[k], material);
-                        (0..3).for_each(|q| sum[q] += c[q]);
+                let depths = &surface.depth[at..at + s];
+                let normals = &surface.normal[at..at + s];
+                for ((d, n), o) in depths.iter().zip(normals).zip(&occlusion[at..at + s]) {
+                    if d.is_finite() {
+                        let c = shade_normal(*n, material);
+                        let dim = 1.0 - OCCLUSION * o;
+                        (0..3).for_each(|q| sum[q] += c[q] * dim);
                         hits += 1;
                     }
                 }
@@ -132,6 +150,69 @@ pub fn shade(surface: &Surface, s: usize, material: &Material) -> Picture {
         }
     });
     Picture::from_rgba(w, h, pixels)
+}
+
+/// Per sample, in `[0, 1]`: how far the sample lies behind the mean depth of the samples
+/// that hit within `radius` (a box filter applied twice), over `reach`.
+fn depth_unsharp_mask(surface: &Surface, radius: usize, reach: f32) -> Vec<f32> {
+    let (w, h) = (surface.width, surface.height);
+    let hit: Vec<f32> = surface.depth.iter().map(|d| f32::from(u8::from(d.is_finite()))).collect();
+    let weighted: Vec<f32> =
+        surface.depth.iter().map(|&d| if d.is_finite() { d } else { 0.0 }).collect();
+    let blur = |a: Vec<f32>| {
+        let mut a = a;
+        for _ in 0..2 {
+            a = box_rows(&a, w, radius);
+        }
+        let mut t = transpose(&a, w, h);
+        for _ in 0..2 {
+            t = box_rows(&t, h, radius);
+        }
+        transpose(&t, h, w)
+    };
+    let (sum, count) = (blur(weighted), blur(hit));
+    (0..w * h)
+        .into_par_iter()
+        .map(|k| {
+            let d = surface.depth[k];
+            if !d.is_finite() || count[k] <= 0.0 {
+                return 0.0;
+            }
+            ((d - sum[k] / count[k]) / reach).clamp(0.0, 1.0)
+        })
+        .collect()
+}
+
+/// The mean of each row of `a` (rows `w` long) over `2 radius + 1` samples, clipped at the
+/// ends of the row (the divisor is always the full window, so sums of 0/1 weights and of
+/// weighted values stay comparable).
+fn box_rows(a: &[f32], w: usize, radius: usize) -> Vec<f32> {
+    let mut out = vec![0f32; a.len()];
+    let n = (2 * radius + 1) as f64;
+    out.par_chunks_mut(w).zip(a.par_chunks(w)).for_each(|(o, row)| {
+        let mut prefix = Vec::with_capacity(w + 1);
+        prefix.push(0f64);
+        for &v in row {
+            let last = prefix[prefix.len() - 1];
+            prefix.push(last + f64::from(v));
+        }
+        for (x, v) in o.iter_mut().enumerate() {
+            let (lo, hi) = (x.saturating_sub(radius), (x + radius + 1).min(w));
+            *v = ((prefix[hi] - prefix[lo]) / n) as f32;
+        }
+    });
+    out
+}
+
+/// The `h x w` transpose of a `w`-wide row-major array.
+fn transpose(a: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let mut out = vec![0f32; a.len()];
+    out.par_chunks_mut(h).enumerate().for_each(|(x, col)| {
+        for (y, v) in col.iter_mut().enumerate() {
+            *v = a[y * w + x];
+        }
+    });
+    out
 }
 
 #[cfg(test)]
@@ -156,15 +237,30 @@ mod tests {
 
     #[test]
     fn pixels_average_their_samples_and_alpha_counts_hits() {
+        let view = crate::camera::View::named("top").unwrap();
+        let cam = Camera::new(view, [0.0; 2], 1.0, (2, 1), 2, 0.0).unwrap();
         let mut s = Surface::empty(4, 2);
         s.depth[0] = 1.0;
         s.depth[1] = 1.0;
-        s.depth[4] = 2.0;
-        let p = shade(&s, 2, &Material::default());
+        s.depth[4] = 1.0;
+        let p = shade(&s, &cam, &Material::default());
         assert_eq!((p.width(), p.height()), (2, 1));
         assert_eq!(p.pixel(0, 0)[3], 191);
         assert_eq!(p.pixel(1, 0), [0, 0, 0, 0]);
         let one = shade_normal([0.0, 0.0, 1.0], &Material::default());
         assert_eq!(&p.pixel(0, 0)[..3], &one.map(srgb)[..]);
+    }
+
+    #[test]
+    fn a_crease_is_darker_than_the_faces_around_it() {
+        // A V-shaped valley along the columns: depth grows toward the middle column.
+        let (w, h) = (41, 9);
+        let mut s = Surface::empty(w, h);
+        for k in 0..w * h {
+            s.depth[k] = 20.0 - (k % w).abs_diff(20) as f32;
+        }
+        let occ = depth_unsharp_mask(&s, 4, 4.0);
+        let (mid, side) = (occ[4 * w + 20], occ[4 * w + 10]);
+        assert!(mid > 0.2 && side == 0.0, "{mid} {side}");
     }
 }
