@@ -28,6 +28,10 @@ pub struct Args {
     /// X,Y,Z from the solid toward the viewer.
     #[arg(long, default_value = "iso", allow_hyphen_values = true)]
     pub view: String,
+    /// The model's up axis, drawn up on screen (y for most OBJ models; their front, +z,
+    /// then faces the front view).
+    #[arg(long, default_value = "z", value_parser = ["x", "y", "z"])]
+    pub up: String,
     /// Size of each picture in pixels: W or WxH.
     #[arg(long, default_value = "800")]
     pub size: String,
@@ -181,6 +185,12 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
         Some(n) => turntable_views(&base, n),
         None => vec![base],
     };
+    let up = match args.up.as_str() {
+        "x" => Axis::X,
+        "y" => Axis::Y,
+        _ => Axis::Z,
+    };
+    let views: Vec<View> = views.iter().map(|v| v.with_up(up)).collect();
     if args.caption.is_some() && args.compare.is_none() {
         bail!("--caption describes the solid of --compare; give --compare OTHER");
     }

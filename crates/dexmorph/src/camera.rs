@@ -15,7 +15,7 @@
 
 use crate::dexel_grid::DexelGrid;
 use crate::error::{Error, Result};
-use crate::frame::Frame;
+use crate::frame::{Axis, Frame};
 use crate::geometry::{cross, dot, norm, Vec3};
 use crate::mesh::Mesh;
 
@@ -78,6 +78,20 @@ impl View {
         let d = self.toward;
         let turned = [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]];
         View::from_direction(turned).unwrap_or(*self)
+    }
+
+    /// This view of a model whose up axis is `up`: the view as if the model were first
+    /// turned so that `up` points along `+z` (`y` up: `+y` to `+z` and `+z` to `-y`, so the
+    /// front of a y-up model, `+z`, faces the `front` view; `x` up: `+x` to `+z`, `+y` to
+    /// `+x`). `Axis::Z` leaves the view as it is.
+    pub fn with_up(&self, up: Axis) -> View {
+        // The screen vectors in model coordinates: the inverse of the turn applied to them.
+        let back = |v: Vec3| match up {
+            Axis::X => [v[2], v[0], v[1]],
+            Axis::Y => [v[0], v[2], -v[1]],
+            Axis::Z => v,
+        };
+        View { right: back(self.right), up: back(self.up), toward: back(self.toward) }
     }
 
     /// Screen right.
@@ -366,6 +380,21 @@ mod tests {
         assert!(View::named("sideways").is_none());
         assert!(View::from_direction([0.0; 3]).is_err());
         assert!(View::from_direction([f64::NAN, 0.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn a_y_up_model_shows_its_front_and_top() {
+        let front = View::named("front").unwrap().with_up(Axis::Y);
+        assert_eq!(
+            (front.toward(), front.up(), front.right()),
+            ([0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
+        );
+        let top = View::named("top").unwrap().with_up(Axis::Y);
+        assert_eq!(top.toward(), [0.0, 1.0, 0.0]);
+        let x_up = View::named("front").unwrap().with_up(Axis::X);
+        assert_eq!((x_up.up(), x_up.right()), ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]));
+        let iso = View::named("iso").unwrap();
+        assert_eq!(iso.with_up(Axis::Z), iso);
     }
 
     #[test]

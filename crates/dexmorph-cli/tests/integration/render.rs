@@ -82,8 +82,15 @@ fn a_box_from_the_top_is_a_rectangle_of_its_size() {
     let dir = tempfile::tempdir().unwrap();
     let (model, png) = (dir.path().join("box.stl"), dir.path().join("box.png"));
     box_stl(&model, [2.0, 1.0, 1.0]);
-    for extra in [&[][..], &["--resolution", "0.05"][..]] {
-        let mut args = vec![model.to_str().unwrap(), "--view", "top", "--size", "200x100"];
+    // From the top, through dexels, and from the front of the box taken as y-up: the same
+    // 2 x 1 rectangle.
+    let cases = [
+        &["--view", "top"][..],
+        &["--view", "top", "--resolution", "0.05"][..],
+        &["--view", "front", "--up", "y"][..],
+    ];
+    for extra in cases {
+        let mut args = vec![model.to_str().unwrap(), "--size", "200x100"];
         args.extend_from_slice(extra);
         let (json, (w, h, px)) = render(&args, &png);
         let pixel = json["pixel"].as_f64().unwrap();
