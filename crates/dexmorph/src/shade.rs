@@ -120,9 +120,9 @@ pub fn shade(surface: &Surface, camera: &Camera, material: &Material) -> Picture
     let s = camera.supersample();
     assert!(surface.width == camera.samples_wide() && surface.height == camera.samples_high());
     let (w, h) = (camera.width(), camera.height());
-    let radius = (OCCLUSION_RADIUS * w.max(h) as f64 * s as f64).round().max(1.0) as usize;
-    let reach = (radius as f64 * camera.sample_spacing()) as f32;
-    let occlusion = depth_unsharp_mask(surface, radius, reach);
+    let radius = (OCCLUSION_RADIUS * w.max(h) as f64).round().max(1.0) as usize;
+    let reach = (radius as f64 * camera.pixel()) as f32;
+    let occlusion = depth_unsharp_mask(surface, s, radius, reach);
     let mut pixels = vec![0u8; 4 * w * h];
     pixels.par_chunks_mut(4 * w).enumerate().for_each(|(y, row)| {
         for x in 0..w {
@@ -153,12 +153,23 @@ pub fn shade(surface: &Surface, camera: &Camera, material: &Material) -> Picture
 }
 
 /// Per sample, in `[0, 1]`: how far the sample lies behind the mean depth of the samples
-/// that hit within `radius` (a box filter applied twice), over `reach`.
-fn depth_unsharp_mask(surface: &Surface, radius: usize, reach: f32) -> Vec<f32> {
-    let (w, h) = (surface.width, surface.height);
-    let hit: Vec<f32> = surface.depth.iter().map(|d| f32::from(u8::from(d.is_finite()))).collect();
-    let weighted: Vec<f32> =
-        surface.depth.iter().map(|&d| if d.is_finite() { d } else { 0.0 }).collect();
+/// that hit within `radius` pixels (a box filter applied twice, on the sums of the pixels'
+/// `s x s` samples: the mask is smooth, so pixels are fine enough), over `reach`.
+fn depth_unsharp_mask(surface: &Surface, s: usize, radius: usize, reach: f32) -> Vec<f32> {
+    let (sw, w, h) = (surface.width, surface.width / s, surface.height / s);
+    let mut sum = vec![0f32; w * h];
+    let mut count = vec![0f32; w * h];
+    sum.par_chunks_mut(w).zip(count.par_chunks_mut(w)).enumerate().for_each(|(y, (sr, cr))| {
+        for sy in 0..s {
+            let row = &surface.depth[(y * s + sy) * sw..(y * s + sy + 1) * sw];
+            for (x, d) in row.iter().enumerate() {
+                if d.is_finite() {
+                    sr[x / s] += d;
+                    cr[x / s] += 1.0;
+                }
+            }
+        }
+    });
     let blur = |a: Vec<f32>| {
         let mut a = a;
         for _ in 0..2 {
@@ -170,15 +181,15 @@ fn depth_unsharp_mask(surface: &Surface, radius: usize, reach: f32) -> Vec<f32> 
         }
         transpose(&t, h, w)
     };
-    let (sum, count) = (blur(weighted), blur(hit));
-    (0..w * h)
+    let (sum, count) = (blur(sum), blur(count));
+    (0..surface.depth.len())
         .into_par_iter()
         .map(|k| {
-            let d = surface.depth[k];
-            if !d.is_finite() || count[k] <= 0.0 {
+            let (d, p) = (surface.depth[k], (k / sw / s) * w + (k % sw) / s);
+            if !d.is_finite() || count[p] <= 0.0 {
                 return 0.0;
             }
-            ((d - sum[k] / count[k]) / reach).clamp(0.0, 1.0)
+            ((d - sum[p] / count[p]) / reach).clamp(0.0, 1.0)
         })
         .collect()
 }
@@ -259,7 +270,7 @@ mod tests {
         for k in 0..w * h {
             s.depth[k] = 20.0 - (k % w).abs_diff(20) as f32;
         }
-        let occ = depth_unsharp_mask(&s, 4, 4.0);
+        let occ = depth_unsharp_mask(&s, 1, 4, 4.0);
         let (mid, side) = (occ[4 * w + 20], occ[4 * w + 10]);
         assert!(mid > 0.2 && side == 0.0, "{mid} {side}");
     }
