@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(short, long, value_name = "FILE.png")]
     pub output: PathBuf,
     /// Where the viewer is: iso, front, back, left, right, top, bottom, or a direction
-    /// X,Y,Z from the solid toward the viewer.
+    /// X,Y,Z from the solid toward the viewer (with the up axis as z).
     #[arg(long, default_value = "iso", allow_hyphen_values = true)]
     pub view: String,
     /// The model's up axis, drawn up on screen (y for most OBJ models; their front, +z,
@@ -35,7 +35,7 @@ pub struct Args {
     /// Size of each picture in pixels: W or WxH.
     #[arg(long, default_value = "800")]
     pub size: String,
-    /// N views turned about z, in one sheet.
+    /// N views turned about the up axis, in one sheet.
     #[arg(long, value_name = "N")]
     pub turntable: Option<usize>,
     /// A second solid, drawn beside the first at the same scale, both captioned.
