@@ -61,6 +61,9 @@ pub struct Args {
 /// The largest picture side accepted on the command line.
 const MAX_SIDE: usize = 16384;
 
+/// The most pixels of a whole sheet (2^26, a quarter gigabyte of RGBA).
+const MAX_SHEET_PIXELS: u128 = 1 << 26;
+
 /// Parses `W` or `WxH`.
 fn parse_size(s: &str) -> Result<(usize, usize)> {
     let bad = || format!("--size '{s}' is not W or WxH (positive whole numbers of pixels)");
@@ -191,6 +194,16 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
         _ => Axis::Z,
     };
     let views: Vec<View> = views.iter().map(|v| v.with_up(up)).collect();
+    let panels = views.len() * if args.compare.is_some() { 2 } else { 1 };
+    let sheet = panels as u128 * size.0 as u128 * size.1 as u128;
+    if sheet > MAX_SHEET_PIXELS {
+        bail!(
+            "resource limit: {panels} pictures of {}x{} make {sheet} pixels, more than the \
+             limit of {MAX_SHEET_PIXELS}",
+            size.0,
+            size.1
+        );
+    }
     if args.caption.is_some() && args.compare.is_none() {
         bail!("--caption describes the solid of --compare; give --compare OTHER");
     }

@@ -140,13 +140,17 @@ fn bad_input_exits_2_and_writes_nothing() {
     let png = dir.path().join("out.png");
     let o = png.to_str().unwrap();
     let jpg = dir.path().join("out.jpg");
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 10] = [
         (&[m, "-o", o, "--view", "sideways"], "--view 'sideways'"),
         (&[m, "-o", o, "--view", "0,0,0"], "--view '0,0,0'"),
         (&[m, "-o", o, "--size", "0"], "--size '0'"),
         (&[m, "-o", o, "--size", "12x"], "--size '12x'"),
         (&[m, "-o", o, "--size", "100000"], "resource limit"),
         (&[m, "-o", o, "--size", "9000", "--antialias", "8"], "resource limit"),
+        (
+            &[m, "-o", o, "--size", "4000", "--turntable", "16", "--antialias", "1"],
+            "resource limit",
+        ),
         (&[m, "-o", o, "--turntable", "0"], "--turntable 0"),
         (&[m, "-o", jpg.to_str().unwrap()], ".png"),
         (&["missing.stl", "-o", o], "missing.stl"),
