@@ -3,4 +3,5 @@
 mod cli;
 mod dex_files;
 mod models;
+mod render;
 mod support;
