@@ -17,6 +17,7 @@ pub mod error;
 pub mod frame;
 pub mod geometry;
 pub mod lattice_segment;
+pub mod layer_contours;
 pub mod mesh;
 pub mod mesh_topology;
 pub mod offset;
@@ -26,6 +27,7 @@ pub mod ray_set_ops;
 pub mod resample;
 pub mod resample_oblique;
 pub mod segment_morphology;
+pub mod slice_layers;
 pub mod stats;
 pub mod zonotope;
 

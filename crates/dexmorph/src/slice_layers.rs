@@ -1,0 +1,576 @@
+//! Slice stacks for printers: the layers of a z-up dexel grid, bottom-up, as 8-bit images.
+//!
+//! A printer prints layers of height `H` whose pixels have side `P`. Layer `k` is the slab
+//! `z0 + k H <= z <= z0 + (k + 1) H`, with `z0` the solid's lowest point, so the part stands
+//! on the plate; the last layer reaches the solid's top. Pixel `(row, col)` of a layer covers
+//! a `P x P` square: column 0 starts at the image's least `x`, row 0 at its greatest `y`, so
+//! a layer reads like the part seen from above.
+//!
+//! A pixel's value comes from the **coverage** of its slab by the rays through it: the
+//! fraction of the slab's height `H` that lies inside the solid, averaged over the rays.
+//! - Binary layers ([`SliceOptions::antialias`] `None`): one ray per pixel; the pixel is lit
+//!   (255) when at least half of its slab is inside, else 0. Where one surface crosses the
+//!   slab, this is exactly the cross-section at the slab's mid-height sampled at the pixel
+//!   centres; a feature thinner than `H/2` inside one slab is dropped, one that fills more
+//!   than half is kept, which is what keeps the summed volume within `H/2` per interval end.
+//! - Gray layers (`Some(N)`): `N x N` rays per pixel; the value is `255` times the mean
+//!   coverage, rounded: area times depth coverage, so the sum of all layers' values times
+//!   `P^2 H / 255` is the dexel volume up to the rounding to 8 bits.
+//!
+//! The grid must be sampled along `+z` at spacing `P / N` with its cells on the pixels:
+//! [`slice_frame`] builds that frame (resample or dexelize into it). Memory does not grow
+//! with the number of layers: layers are computed in batches (of [`LayerStack::batch_len`]
+//! layers), each from a binary search into every ray's intervals, pixel rows in parallel.
+
+use std::collections::VecDeque;
+
+use rayon::prelude::*;
+
+use crate::dexel_grid::DexelGrid;
+use crate::error::{Error, Result};
+use crate::frame::{Axis, Frame};
+use crate::geometry::Aabb;
+use crate::progress::Progress;
+
+/// The most layers a stack may have.
+pub const MAX_LAYERS: usize = 1_000_000;
+
+/// The most pixels one layer image may have (256 Mi, a 16384 x 16384 image).
+pub const MAX_PIXELS: usize = 1 << 28;
+
+/// The most rays per pixel side for anti-aliasing.
+pub const MAX_ANTIALIAS: u32 = 16;
+
+/// The pixel budget of one batch of layers (bytes of 8-bit images held at once).
+const BATCH_PIXELS: usize = 32 << 20;
+
+/// The most layers of one batch.
+const MAX_BATCH: usize = 64;
+
+/// The progress phase of slicing.
+const PHASE: &str = "slice";
+
+/// What a slice stack is made of: the printer's layer height and pixel, and how pixels are
+/// shaded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SliceOptions {
+    /// Layer height `H`, in the model's units.
+    pub layer_height: f64,
+    /// Pixel side `P` in `x` and `y`, in the model's units.
+    pub pixel: f64,
+    /// `None` for binary layers (lit when at least half the slab is inside), `Some(N)` for
+    /// gray coverage from `N x N` rays per pixel (`1 <= N <= MAX_ANTIALIAS`).
+    pub antialias: Option<u32>,
+}
+
+impl SliceOptions {
+    /// Rays per pixel side: `N`, or 1 for binary layers.
+    pub fn rays_per_pixel(&self) -> u32 {
+        self.antialias.unwrap_or(1)
+    }
+
+    /// The ray spacing of the grid to slice, `P / N`.
+    pub fn ray_spacing(&self) -> f64 {
+        self.pixel / f64::from(self.rays_per_pixel())
+    }
+
+    /// Checks every value is in its domain.
+    pub fn validate(&self) -> Result<()> {
+        let length = |name: &str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(Error::InvalidParameter(format!("{name} {v} must be positive and finite")))
+            }
+        };
+        length("layer height", self.layer_height)?;
+        length("pixel", self.pixel)?;
+        match self.antialias {
+            Some(n) if !(1..=MAX_ANTIALIAS).contains(&n) => Err(Error::InvalidParameter(format!(
+                "antialias {n} must be between 1 and {MAX_ANTIALIAS}"
+            ))),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// The z-up frame to slice a solid of bounding box `bbox` with `options`: rays along `+z`
+/// at spacing `P / N`, `x` and `y` cells on a pixel lattice anchored at multiples of `P`,
+/// covering the box plus one empty pixel on every side (so contours stay inside the image).
+///
+/// Fails with [`Error::ResourceLimit`] when the image would exceed [`MAX_PIXELS`] or the
+/// grid [`crate::frame::MAX_RAYS`].
+pub fn slice_frame(bbox: &Aabb, options: &SliceOptions) -> Result<Frame> {
+    options.validate()?;
+    if bbox.is_empty() || bbox.min.iter().chain(&bbox.max).any(|c| !c.is_finite()) {
+        return Err(Error::InvalidParameter("bounding box is empty or not finite".into()));
+    }
+    let (p, n) = (options.pixel, f64::from(options.rays_per_pixel()));
+    let delta = options.ray_spacing();
+    let first = |k: usize| (bbox.min[k] / p).floor() - 1.0;
+    let count = |k: usize| (bbox.max[k] / p).ceil() + 1.0 - first(k);
+    let (cols, rows) = (count(0), count(1));
+    if cols * rows > MAX_PIXELS as f64 {
+        return Err(Error::ResourceLimit(format!(
+            "{cols} x {rows} pixels of side {p} exceed the limit of {MAX_PIXELS} per layer"
+        )));
+    }
+    if cols * rows * n * n > crate::frame::MAX_RAYS as f64 {
+        return Err(Error::ResourceLimit(format!(
+            "{cols} x {rows} pixels sampled {n} x {n} times exceed the limit of {} rays",
+            crate::frame::MAX_RAYS
+        )));
+    }
+    // Origins are whole multiples of the ray spacing, as `Frame::covering` makes them, so a
+    // z-up grid of that spacing resamples into this frame by an exact copy.
+    let z0 = (bbox.min[2] / delta).floor() - 1.0;
+    let origin = [first(0) * n * delta, first(1) * n * delta, z0 * delta];
+    let (u, w) = crate::frame::basis_for(Axis::Z.unit());
+    let nu = (cols * n) as usize;
+    let nw = (rows * n) as usize;
+    Frame::new(Axis::Z.unit(), u, w, origin, delta, nu, nw)
+}
+
+/// One layer: its index from the bottom, its slab and its image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    /// Index from the bottom, 0 for the layer resting on the plate.
+    pub index: usize,
+    /// The slab `[z_bottom, z_top]`.
+    pub z: [f64; 2],
+    /// `width x height` gray values, row by row from the top (greatest `y`).
+    pub pixels: Vec<u8>,
+}
+
+/// The plan of a slice stack of one grid: image size, layer count and slabs. Built once per
+/// grid by [`LayerStack::new`], which checks the grid and the options; the layers are then
+/// computed on demand, in any order and any number of times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayerStack {
+    frame: Frame,
+    options: SliceOptions,
+    width: usize,
+    height: usize,
+    z0: f64,
+    z_top: f64,
+    layers: usize,
+}
+
+impl LayerStack {
+    /// The stack of `grid` for `options`: the grid must be z-up at spacing `P / N` with a
+    /// whole number of pixels in each direction, as [`slice_frame`] makes it, and hold some
+    /// interval. `z0` is the solid's lowest point; the layer count covers its top.
+    pub fn new(grid: &DexelGrid, options: &SliceOptions) -> Result<LayerStack> {
+        options.validate()?;
+        let frame = *grid.frame();
+        let n = options.rays_per_pixel() as usize;
+        let z_up = frame.direction() == Axis::Z.unit()
+            && frame.u() == [1.0, 0.0, 0.0]
+            && frame.w() == [0.0, 1.0, 0.0];
+        let spacing = (frame.delta() - options.ray_spacing()).abs() <= 1e-9 * frame.delta();
+        if !z_up || !spacing || !frame.nu().is_multiple_of(n) || !frame.nw().is_multiple_of(n) {
+            return Err(Error::InvalidParameter(format!(
+                "a slice stack needs a grid along +z at spacing pixel / antialias = {} with \
+                 whole pixels (a frame from slice_frame)",
+                options.ray_spacing()
+            )));
+        }
+        let (width, height) = (frame.nu() / n, frame.nw() / n);
+        if width * height > MAX_PIXELS {
+            return Err(Error::ResourceLimit(format!(
+                "{width} x {height} pixels exceed the limit of {MAX_PIXELS} per layer"
+            )));
+        }
+        let (lo, hi) = (0..grid.rays())
+            .into_par_iter()
+            .filter_map(|r| {
+                let ray = grid.ray(r);
+                Some((*ray.first()?, *ray.last()?))
+            })
+            .reduce(|| (f32::INFINITY, f32::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        if lo > hi {
+            return Err(Error::InvalidParameter("nothing to slice: the solid is empty".into()));
+        }
+        let base = frame.origin()[2];
+        let (z0, z_top) = (base + f64::from(lo), base + f64::from(hi));
+        // A top within the f32 rounding of the depths (four steps) of a slab boundary ends
+        // there, instead of opening a layer of nothing.
+        let slack = 4.0 * f64::from(f32::EPSILON) * f64::from(lo.abs().max(hi.abs()));
+        let count = ((z_top - z0 - slack) / options.layer_height).ceil().max(1.0);
+        if count > MAX_LAYERS as f64 {
+            return Err(Error::ResourceLimit(format!(
+                "{count} layers of height {} exceed the limit of {MAX_LAYERS}",
+                options.layer_height
+            )));
+        }
+        Ok(LayerStack {
+            frame,
+            options: *options,
+            width,
+            height,
+            z0,
+            z_top,
+            layers: count as usize,
+        })
+    }
+
+    /// The options the stack was made with.
+    pub fn options(&self) -> &SliceOptions {
+        &self.options
+    }
+
+    /// Image width in pixels (along `x`).
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Image height in pixels (along `y`).
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Number of layers.
+    pub fn layers(&self) -> usize {
+        self.layers
+    }
+
+    /// The bottom of layer 0: the solid's lowest point.
+    pub fn z0(&self) -> f64 {
+        self.z0
+    }
+
+    /// The solid's highest point (inside the last layer).
+    pub fn z_top(&self) -> f64 {
+        self.z_top
+    }
+
+    /// The rectangle the images cover, `[[xmin, ymin], [xmax, ymax]]`: column 0 starts at
+    /// `xmin`, row 0 at `ymax`.
+    pub fn image_bounds(&self) -> [[f64; 2]; 2] {
+        let o = self.frame.origin();
+        let d = self.frame.delta();
+        let (nu, nw) = (self.frame.nu() as f64, self.frame.nw() as f64);
+        [[o[0], o[1]], [o[0] + nu * d, o[1] + nw * d]]
+    }
+
+    /// The slab `[bottom, top]` of layer `k`.
+    pub fn slab(&self, k: usize) -> [f64; 2] {
+        let h = self.options.layer_height;
+        [self.z0 + k as f64 * h, self.z0 + (k + 1) as f64 * h]
+    }
+
+    /// How many layers are computed together: as many as fit a budget of 32 Mi pixels, at
+    /// least 1 and at most 64.
+    pub fn batch_len(&self) -> usize {
+        (BATCH_PIXELS / (self.width * self.height).max(1)).clamp(1, MAX_BATCH)
+    }
+
+    /// Layers `first .. first + count` of `grid` (the grid the stack was made for, checked by
+    /// its frame), bottom-up; advances `progress` by `count` and fails with
+    /// [`Error::Cancelled`] when it is cancelled.
+    pub fn render(
+        &self,
+        grid: &DexelGrid,
+        first: usize,
+        count: usize,
+        progress: &Progress,
+    ) -> Result<Vec<Layer>> {
+        if *grid.frame() != self.frame {
+            return Err(Error::FrameMismatch(
+                "the grid is not the one the stack was made for".into(),
+            ));
+        }
+        if first.checked_add(count).is_none_or(|end| end > self.layers) {
+            return Err(Error::InvalidParameter(format!(
+                "layers {first}..{} outside the {} of the stack",
+                first.saturating_add(count),
+                self.layers
+            )));
+        }
+        progress.check()?;
+        let (width, height) = (self.width, self.height);
+        let rows: Vec<Vec<u8>> = (0..height)
+            .into_par_iter()
+            .map(|row| {
+                if progress.is_cancelled() {
+                    return Vec::new();
+                }
+                self.pixel_row(grid, height - 1 - row, first, count)
+            })
+            .collect();
+        progress.advance(PHASE, count as u64)?;
+        let mut layers: Vec<Layer> = (first..first + count)
+            .map(|index| Layer { index, z: self.slab(index), pixels: vec![0; width * height] })
+            .collect();
+        for (row, values) in rows.iter().enumerate() {
+            for (k, layer) in layers.iter_mut().enumerate() {
+                layer.pixels[row * width..(row + 1) * width]
+                    .copy_from_slice(&values[k * width..(k + 1) * width]);
+            }
+        }
+        Ok(layers)
+    }
+
+    /// Every layer of `grid` bottom-up, computed a batch at a time; starts the `slice` phase
+    /// of `progress` with the layer count.
+    pub fn iter<'a>(&'a self, grid: &'a DexelGrid, progress: &'a Progress) -> Layers<'a> {
+        progress.start(PHASE, self.layers as u64);
+        Layers { stack: self, grid, progress, next: 0, batch: VecDeque::new(), failed: false }
+    }
+
+    /// The values of pixel row `pb` (counted from the least `y`) in layers `first ..
+    /// first + count`: `count` runs of `width` bytes.
+    fn pixel_row(&self, grid: &DexelGrid, pb: usize, first: usize, count: usize) -> Vec<u8> {
+        let n = self.options.rays_per_pixel() as usize;
+        let (width, nu) = (self.width, self.frame.nu());
+        let h = self.options.layer_height;
+        // Depth of layer k's bottom: base + k h, one expression for every boundary.
+        let base = self.z0 - self.frame.origin()[2];
+        let bottom = |k: usize| base + k as f64 * h;
+        let (lo, hi) = (bottom(first), bottom(first + count));
+        let mut inside = vec![0f64; count * width];
+        for j in pb * n..(pb + 1) * n {
+            for i in 0..nu {
+                let ray = grid.ray(j * nu + i);
+                let start = ray.partition_point(|&d| f64::from(d) <= lo) & !1;
+                let col = i / n;
+                for p in ray[start..].chunks_exact(2) {
+                    let (a, b) = (f64::from(p[0]), f64::from(p[1]));
+                    if a >= hi {
+                        break;
+                    }
+                    let ka = (((a - base) / h).floor().max(first as f64) as usize).max(first);
+                    let kb = (((b - base) / h).ceil().max(0.0) as usize).min(first + count);
+                    for k in ka..kb {
+                        let overlap = b.min(bottom(k + 1)) - a.max(bottom(k));
+                        if overlap > 0.0 {
+                            inside[(k - first) * width + col] += overlap;
+                        }
+                    }
+                }
+            }
+        }
+        let binary = self.options.antialias.is_none();
+        let full = h * (n * n) as f64;
+        inside
+            .iter()
+            .map(|&t| {
+                if binary {
+                    if 2.0 * t >= h {
+                        255
+                    } else {
+                        0
+                    }
+                } else {
+                    (255.0 * t / full).round().clamp(0.0, 255.0) as u8
+                }
+            })
+            .collect()
+    }
+}
+
+/// The layers of a stack in order, a batch at a time (see [`LayerStack::iter`]); after an
+/// error (cancellation) it ends.
+pub struct Layers<'a> {
+    stack: &'a LayerStack,
+    grid: &'a DexelGrid,
+    progress: &'a Progress,
+    next: usize,
+    batch: VecDeque<Layer>,
+    failed: bool,
+}
+
+impl Iterator for Layers<'_> {
+    type Item = Result<Layer>;
+
+    fn next(&mut self) -> Option<Result<Layer>> {
+        if self.batch.is_empty() && !self.failed && self.next < self.stack.layers {
+            let count = self.stack.batch_len().min(self.stack.layers - self.next);
+            match self.stack.render(self.grid, self.next, count, self.progress) {
+                Ok(layers) => {
+                    self.batch.extend(layers);
+                    self.next += count;
+                }
+                Err(e) => {
+                    self.failed = true;
+                    return Some(Err(e));
+                }
+            }
+        }
+        self.batch.pop_front().map(Ok)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let left = if self.failed { 0 } else { self.batch.len() + self.stack.layers - self.next };
+        (left, Some(left))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::dexelize_mesh::{dexelize, DexelizeOptions};
+    use crate::mesh::Mesh;
+    use crate::primitives::{cuboid, merge};
+    use crate::stats::GridStats;
+
+    fn options(layer_height: f64, pixel: f64, antialias: Option<u32>) -> SliceOptions {
+        SliceOptions { layer_height, pixel, antialias }
+    }
+
+    fn grid_of(buffer: crate::mesh::MeshBuffer, options: &SliceOptions) -> DexelGrid {
+        let mesh = Mesh::new(buffer).unwrap();
+        let frame = slice_frame(&mesh.bbox(), options).unwrap();
+        dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid
+    }
+
+    fn all_layers(stack: &LayerStack, grid: &DexelGrid) -> Vec<Layer> {
+        stack.iter(grid, &Progress::new()).collect::<Result<_>>().unwrap()
+    }
+
+    /// Pixel centres `x0 + (k + 1/2) p` inside `[lo, hi]`.
+    fn centres_inside(x0: f64, p: f64, count: usize, lo: f64, hi: f64) -> usize {
+        (0..count).filter(|&k| (lo..=hi).contains(&(x0 + (k as f64 + 0.5) * p))).count()
+    }
+
+    #[test]
+    fn binary_layers_of_an_off_grid_box_are_its_pixel_centres() {
+        let (lo, hi) = ([0.13, -0.21, 0.05], [0.87, 0.64, 0.95]);
+        let o = options(0.1, 0.1, None);
+        let grid = grid_of(cuboid(lo, hi), &o);
+        let stack = LayerStack::new(&grid, &o).unwrap();
+        assert_eq!(stack.layers(), 9);
+        assert!((stack.z0() - 0.05).abs() < 1e-6 && (stack.z_top() - 0.95).abs() < 1e-6);
+        // One empty pixel around the box, on multiples of the pixel.
+        let [[x0, y0], [x1, y1]] = stack.image_bounds();
+        assert!(x0.abs() < 1e-12 && (y0 + 0.4).abs() < 1e-12, "{x0} {y0}");
+        assert_eq!((stack.width(), stack.height()), (10, 12));
+        assert!((x1 - 1.0).abs() < 1e-12 && (y1 - 0.8).abs() < 1e-12);
+        let cols = centres_inside(x0, 0.1, stack.width(), lo[0], hi[0]);
+        let rows = centres_inside(y0, 0.1, stack.height(), lo[1], hi[1]);
+        let layers = all_layers(&stack, &grid);
+        assert_eq!(layers.len(), 9);
+        for (k, layer) in layers.iter().enumerate() {
+            assert_eq!(layer.index, k);
+            assert!((layer.z[0] - (0.05 + 0.1 * k as f64)).abs() < 1e-6);
+            assert!(layer.pixels.iter().all(|&v| v == 0 || v == 255));
+            let lit = layer.pixels.iter().filter(|&&v| v == 255).count();
+            assert_eq!(lit, cols * rows, "layer {k}");
+        }
+        // Row 0 is the top (greatest y): the box's y range [-0.21, 0.64] holds the centres of
+        // rows 2 to 9 of the 12 rows covering [-0.4, 0.8] from the top.
+        let first = &layers[0].pixels;
+        let lit_rows: Vec<usize> =
+            (0..12).filter(|&r| first[r * 10..(r + 1) * 10].contains(&255)).collect();
+        assert_eq!(lit_rows, (2..10).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn gray_layers_hold_area_times_depth_coverage() {
+        // A box of 0.25 x 0.5 pixels laterally, from z = 0 to 0.3: with 4 x 4 rays per pixel of
+        // side 1 and layers of 0.2, the first layer is fully covered in depth, the second
+        // half: 2 x 2 of 16 rays inside gives 1/8 and 1/16 of full coverage.
+        let o = options(0.2, 1.0, Some(4));
+        let grid = grid_of(cuboid([0.0, 0.0, 0.0], [0.5, 0.5, 0.3]), &o);
+        let stack = LayerStack::new(&grid, &o).unwrap();
+        assert_eq!(stack.layers(), 2);
+        let layers = all_layers(&stack, &grid);
+        let max: Vec<u8> = layers.iter().map(|l| *l.pixels.iter().max().unwrap()).collect();
+        assert_eq!(max, vec![(255.0f64 / 4.0).round() as u8, (255.0f64 / 8.0).round() as u8]);
+        assert!(layers.iter().all(|l| l.pixels.iter().filter(|&&v| v > 0).count() == 1));
+    }
+
+    #[test]
+    fn render_checks_the_grid_range_and_cancellation() {
+        let o = options(0.1, 0.1, None);
+        let grid = grid_of(cuboid([0.0; 3], [1.0; 3]), &o);
+        let stack = LayerStack::new(&grid, &o).unwrap();
+        let p = Progress::new();
+        assert_eq!(stack.render(&grid, 3, 4, &p).unwrap().len(), 4);
+        assert!(matches!(stack.render(&grid, 8, 3, &p), Err(Error::InvalidParameter(_))));
+        let other = grid_of(cuboid([0.0; 3], [2.0; 3]), &o);
+        assert!(matches!(stack.render(&other, 0, 1, &p), Err(Error::FrameMismatch(_))));
+        p.cancel();
+        assert_eq!(stack.render(&grid, 0, 1, &p), Err(Error::Cancelled));
+        let mut it = stack.iter(&grid, &p);
+        assert_eq!(it.next(), Some(Err(Error::Cancelled)));
+        assert_eq!(it.next(), None);
+    }
+
+    #[test]
+    fn rejects_bad_options_and_grids() {
+        let good = options(0.1, 0.1, None);
+        for bad in [
+            options(0.0, 0.1, None),
+            options(0.1, -1.0, None),
+            options(f64::NAN, 0.1, None),
+            options(0.1, 0.1, Some(0)),
+            options(0.1, 0.1, Some(MAX_ANTIALIAS + 1)),
+        ] {
+            assert!(matches!(bad.validate(), Err(Error::InvalidParameter(_))), "{bad:?}");
+        }
+        let mesh = Mesh::new(cuboid([0.0; 3], [1.0; 3])).unwrap();
+        let along_x = Frame::axis_covering(&mesh.bbox(), Axis::X, 0.1, 0.0).unwrap();
+        let g = dexelize(&mesh, &along_x, &DexelizeOptions::default(), &Progress::new()).unwrap();
+        assert!(matches!(LayerStack::new(&g.grid, &good), Err(Error::InvalidParameter(_))));
+        let frame = slice_frame(&mesh.bbox(), &good).unwrap();
+        let empty = DexelGrid::empty(frame, [0.0, 1.0]);
+        let err = LayerStack::new(&empty, &good).unwrap_err();
+        assert_eq!(err.to_string(), "invalid parameter: nothing to slice: the solid is empty");
+        let grid = grid_of(cuboid([0.0; 3], [1.0; 3]), &good);
+        // The grid is at spacing 0.1: not the one for 2 x 2 rays per pixel of 0.1.
+        assert!(LayerStack::new(&grid, &options(0.1, 0.1, Some(2))).is_err());
+        assert!(matches!(
+            LayerStack::new(&grid, &options(1e-7, 0.1, None)),
+            Err(Error::ResourceLimit(_))
+        ));
+        assert!(matches!(
+            slice_frame(&mesh.bbox(), &options(0.1, 1e-5, None)),
+            Err(Error::ResourceLimit(_))
+        ));
+    }
+
+    fn boxes() -> impl Strategy<Value = Vec<([f64; 3], [f64; 3])>> {
+        let corner = || (0.0..4.0f64, 0.0..4.0f64, 0.0..3.0f64);
+        let size = || (0.05..2.0f64, 0.05..2.0f64, 0.05..2.0f64);
+        prop::collection::vec((corner(), size()), 1..5).prop_map(|v| {
+            v.into_iter().map(|((x, y, z), (a, b, c))| ([x, y, z], [x + a, y + b, z + c])).collect()
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// Summing the layers gives the dexel volume: exactly up to the 8-bit rounding for gray
+        /// layers, within half a layer per interval end for binary ones.
+        #[test]
+        fn layers_sum_to_the_dexel_volume(
+            parts in boxes(),
+            h in 0.05..0.4f64,
+            n in prop::option::of(1..4u32),
+        ) {
+            let buffers: Vec<_> = parts.iter().map(|(lo, hi)| cuboid(*lo, *hi)).collect();
+            let o = options(h, 0.1, n);
+            let grid = grid_of(merge(&buffers), &o);
+            let stack = LayerStack::new(&grid, &o).unwrap();
+            let stats = GridStats::of(&grid);
+            prop_assert!(stack.slab(stack.layers() - 1)[1] >= stack.z_top() - 1e-9);
+            prop_assert!(stack.slab(stack.layers() - 1)[0] < stack.z_top());
+            let cell = o.pixel * o.pixel * h;
+            let (mut sum, mut partial) = (0.0, 0usize);
+            for layer in stack.iter(&grid, &Progress::new()) {
+                let layer = layer.unwrap();
+                sum += layer.pixels.iter().map(|&v| f64::from(v)).sum::<f64>() / 255.0 * cell;
+                partial += layer.pixels.iter().filter(|&&v| v > 0 && v < 255).count();
+            }
+            let bound = match n {
+                None => h / 2.0 * stats.fragments as f64 * o.pixel * o.pixel,
+                Some(_) => partial as f64 * cell / 510.0,
+            };
+            prop_assert!((sum - stats.volume).abs() <= bound + 1e-9,
+                "sum {} volume {} bound {}", sum, stats.volume, bound);
+        }
+    }
+}
