@@ -66,6 +66,12 @@ pub enum IoError {
     /// The image writer failed.
     #[error("cannot write PNG: {0}")]
     Write(std::io::Error),
+    /// A slice stack or layer that cannot be written as asked (sizes, archive).
+    #[error("slices: {0}")]
+    Slices(String),
+    /// Writing a slice layer, archive or manifest failed.
+    #[error("cannot write slices: {0}")]
+    WriteSlices(std::io::Error),
 }
 
 fn describe_extension(extension: &str) -> String {

@@ -3,6 +3,9 @@
 //! File formats at the edge of [`dexmorph`]: triangle meshes in (STL, OBJ, PLY, 3MF) as a plain
 //! [`MeshBuffer`], and 8-bit PNG images out (depth maps, renders).
 //!
+//! Slice stacks for printers go out as PNG or SVG layers with a JSON manifest, in a zip archive
+//! or a folder ([`SliceArchive`], [`SliceFolder`], [`write_layer_svg`]).
+//!
 //! The readers check the format and nothing more: the buffer they return still goes through
 //! [`dexmorph::Mesh::new`], which validates coordinates and indices, welds vertices and drops
 //! degenerate triangles. Every reader takes any byte string without panicking, and never
@@ -21,9 +24,15 @@ mod read_obj;
 mod read_ply;
 mod read_stl;
 mod write_png;
+mod write_slice_stack;
+mod write_svg;
 
 pub use error::IoError;
 pub use write_png::{write_png_gray8, write_png_rgba8};
+pub use write_slice_stack::{
+    layer_file_name, LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManifest, MANIFEST,
+};
+pub use write_svg::write_layer_svg;
 
 /// A mesh file format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
