@@ -7,6 +7,7 @@ mod cmd_demo;
 mod cmd_dexelize;
 mod cmd_info;
 mod cmd_offset;
+mod cmd_slice;
 mod model;
 mod output;
 
@@ -43,6 +44,9 @@ enum Command {
     Dexelize(cmd_dexelize::Args),
     /// Dilate, erode, open or close a solid by a zonotope (a ball approximation or a tool).
     Offset(cmd_offset::Args),
+    /// Slice a solid into layers for a printer: PNG or SVG per layer and a manifest, in a
+    /// zip archive or a folder.
+    Slice(cmd_slice::Args),
     /// Run the demonstration job on the built-in model and write its results to a folder.
     Demo {
         /// Output folder.
@@ -66,6 +70,7 @@ fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
             let sub = matches.subcommand_matches("offset").unwrap_or(matches);
             cmd_offset::run(&args, sub, &ui)
         }
+        Command::Slice(args) => cmd_slice::run(&args, &ui),
         Command::Demo { output, json } => cmd_demo::run(&output, json, &ui),
     }
 }

@@ -41,6 +41,32 @@ pub fn write_atomically(
     result
 }
 
+/// Like [`write_atomically`], for writers that also seek (archives): `write` gets the
+/// temporary file itself, which is synced and renamed over `path` once `write` succeeds.
+pub fn write_file_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> Result<()>,
+) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name =
+        path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
+    let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        write(&mut file)?;
+        file.sync_all().with_context(|| format!("cannot write {}", path.display()))?;
+        std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
 /// Wall-clock seconds per phase, in the order the phases ran, plus `total`.
 pub struct Timer {
     start: Instant,

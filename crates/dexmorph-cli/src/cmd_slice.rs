@@ -1,0 +1,320 @@
+//! `dexmorph slice`: layer stacks for printers, one PNG or SVG per layer with a JSON manifest,
+//! in a zip archive or a folder.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use dexmorph::layer_contours::layer_contours;
+use dexmorph::slice_layers::{slice_frame, Layer, LayerStack, SliceOptions, MAX_ANTIALIAS};
+use dexmorph::{DexelGrid, Frame, GridStats};
+use dexmorph_io::{LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManifest};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::cmd_dexelize::{check_length, dexelize_model, stats_json, warn_about};
+use crate::model;
+use crate::output::{write_file_atomically, Timer, Ui};
+
+/// The pixel side for a mesh when `--pixel` is not given: a common resin printer's.
+pub const DEFAULT_PIXEL: f64 = 0.05;
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct Args {
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf).
+    pub model: PathBuf,
+    /// Layer height, in the model's units (millimetres for printers).
+    #[arg(long, value_name = "H")]
+    pub layer_height: f64,
+    /// Pixel side in x and y, in the model's units [default: 0.05].
+    #[arg(long, value_name = "P")]
+    pub pixel: Option<f64>,
+    /// Gray pixels: the part of each pixel's layer slab inside the solid, averaged over N x N
+    /// rays per pixel. Without it, pixels are lit where at least half the slab is inside.
+    #[arg(long, value_name = "N")]
+    pub antialias: Option<u32>,
+    /// Output: a .zip archive, or a folder (a path ending in '/' or an existing folder).
+    #[arg(long, short)]
+    pub output: PathBuf,
+    /// Layer format: 8-bit gray PNG images or SVG contours in millimetres.
+    #[arg(long, default_value = "png", value_parser = ["png", "svg"])]
+    pub format: String,
+    /// Drop the intervals of rays that end unbalanced instead of failing.
+    #[arg(long)]
+    pub allow_unbalanced: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The solid to slice, sampled in the frame of its slice stack.
+struct Solid {
+    grid: DexelGrid,
+    unbalanced_rays: u64,
+}
+
+/// Reads the solid at `path` into the z-up grid of its slice stack ([`slice_frame`] of its
+/// bounding box): a mesh is dexelized straight into it. This is the one place that turns the
+/// file into a grid; a grid read from a file would be resampled into `slice_frame` of its
+/// own bounding box (`dexmorph::resample::resample`) unless its frame already is one.
+fn load_solid(
+    path: &Path,
+    options: &SliceOptions,
+    allow_unbalanced: bool,
+    ui: &Ui,
+    timer: &mut Timer,
+) -> Result<Solid> {
+    let model = model::load(path)?;
+    timer.lap("load");
+    let frame: Frame = slice_frame(&model.mesh.bbox(), options)?;
+    let d = dexelize_model(path, &model.mesh, &frame, allow_unbalanced, ui.progress());
+    ui.clear();
+    let d = d?;
+    timer.lap("dexelize");
+    warn_about(path, &d);
+    Ok(Solid { grid: d.grid, unbalanced_rays: d.unbalanced_rays })
+}
+
+/// Where the stack goes.
+enum Target {
+    Zip(PathBuf),
+    Folder(PathBuf),
+}
+
+impl Target {
+    /// A folder for a path ending in a separator or naming an existing folder, else a zip
+    /// archive, which must be named `.zip`.
+    fn of(path: &Path) -> Result<Target> {
+        let text = path.to_string_lossy();
+        if text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) || path.is_dir() {
+            let folder = PathBuf::from(text.trim_end_matches(['/', std::path::MAIN_SEPARATOR]));
+            if folder.as_os_str().is_empty() || folder.file_name().is_none() {
+                bail!("-o {}: name a new folder for the layers", path.display());
+            }
+            if folder.is_dir() && !holds_only_a_stack(&folder)? {
+                bail!(
+                    "-o {}: the folder holds other files; name a new or empty folder, or a \
+                     previous slice stack to replace",
+                    folder.display()
+                );
+            }
+            return Ok(Target::Folder(folder));
+        }
+        let zip = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("zip"));
+        if !zip {
+            bail!(
+                "-o {}: expected a .zip archive or a folder (a path ending in '/')",
+                path.display()
+            );
+        }
+        Ok(Target::Zip(path.to_path_buf()))
+    }
+
+    fn display(&self) -> String {
+        match self {
+            Target::Zip(p) | Target::Folder(p) => p.display().to_string(),
+        }
+    }
+}
+
+/// Whether the folder is empty or holds nothing but a slice stack (its manifest and layers),
+/// which may then be replaced.
+fn holds_only_a_stack(dir: &Path) -> Result<bool> {
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    for entry in entries {
+        let entry = entry.with_context(|| format!("cannot read {}", dir.display()))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let layer = name
+            .strip_prefix("layer-")
+            .and_then(|rest| rest.strip_suffix(".png").or_else(|| rest.strip_suffix(".svg")));
+        let ours = name == dexmorph_io::MANIFEST
+            || layer.is_some_and(|digits| {
+                !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
+            });
+        if !ours || !entry.file_type().is_ok_and(|t| t.is_file()) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
+/// Writes a folder so that it appears whole or not at all: the files go to a temporary
+/// folder next to `dir`, renamed to `dir` once complete (a previous stack there is moved
+/// aside first and removed after).
+fn write_folder_atomically(dir: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = parent.join(format!(".{name}.{}.tmp", std::process::id()));
+    let old = parent.join(format!(".{name}.{}.old", std::process::id()));
+    let result = (|| {
+        std::fs::create_dir(&tmp).with_context(|| format!("cannot create {}", dir.display()))?;
+        write(&tmp)?;
+        let replacing = dir.exists();
+        if replacing {
+            std::fs::rename(dir, &old)
+                .with_context(|| format!("cannot replace {}", dir.display()))?;
+        }
+        if let Err(e) = std::fs::rename(&tmp, dir) {
+            if replacing {
+                let _ = std::fs::rename(&old, dir);
+            }
+            return Err(e).with_context(|| format!("cannot write {}", dir.display()));
+        }
+        if replacing {
+            let _ = std::fs::remove_dir_all(&old);
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
+/// The layers of `stack`, a batch at a time: computed (`slice`), encoded in parallel
+/// (`encode`) and stored in order (`write`).
+fn stream(
+    stack: &LayerStack,
+    grid: &DexelGrid,
+    format: LayerFormat,
+    title: &str,
+    sink: &mut impl LayerSink,
+    ui: &Ui,
+    timer: &mut Timer,
+) -> Result<()> {
+    let progress = ui.progress();
+    let mut layers = stack.iter(grid, progress);
+    loop {
+        let batch: Vec<Layer> =
+            layers.by_ref().take(stack.batch_len()).collect::<dexmorph::Result<_>>()?;
+        timer.lap("slice");
+        if batch.is_empty() {
+            break;
+        }
+        let encoded: Vec<Vec<u8>> = batch
+            .par_iter()
+            .map(|layer| encode(stack, layer, format, title))
+            .collect::<Result<_>>()?;
+        timer.lap("encode");
+        for (layer, bytes) in batch.iter().zip(&encoded) {
+            sink.add_layer(layer.index, bytes)?;
+        }
+        timer.lap("write");
+    }
+    if progress.is_cancelled() {
+        return Err(dexmorph::Error::Cancelled.into());
+    }
+    Ok(())
+}
+
+/// One layer as a PNG image or an SVG document.
+fn encode(stack: &LayerStack, layer: &Layer, format: LayerFormat, title: &str) -> Result<Vec<u8>> {
+    let (w, h) = (stack.width(), stack.height());
+    let mut bytes = Vec::new();
+    match format {
+        LayerFormat::Png => {
+            dexmorph_io::write_png_gray8(&mut bytes, w as u32, h as u32, &layer.pixels)?;
+        }
+        LayerFormat::Svg => {
+            let contours = layer_contours(&layer.pixels, w, h)?;
+            let title = format!(
+                "{title}: layer {} of {}, z {:.6} .. {:.6}",
+                layer.index,
+                stack.layers(),
+                layer.z[0],
+                layer.z[1]
+            );
+            let pixel = stack.options().pixel;
+            dexmorph_io::write_layer_svg(&mut bytes, &contours, w, h, pixel, &title)?;
+        }
+    }
+    Ok(bytes)
+}
+
+pub fn run(args: &Args, ui: &Ui) -> Result<()> {
+    check_length("layer-height", args.layer_height, true)?;
+    let pixel = args.pixel.unwrap_or(DEFAULT_PIXEL);
+    check_length("pixel", pixel, true)?;
+    if let Some(n) = args.antialias {
+        if !(1..=MAX_ANTIALIAS).contains(&n) {
+            bail!("--antialias {n} must be between 1 and {MAX_ANTIALIAS}");
+        }
+    }
+    let format = if args.format == "svg" { LayerFormat::Svg } else { LayerFormat::Png };
+    let target = Target::of(&args.output)?;
+    let options =
+        SliceOptions { layer_height: args.layer_height, pixel, antialias: args.antialias };
+
+    let mut timer = Timer::start();
+    let solid = load_solid(&args.model, &options, args.allow_unbalanced, ui, &mut timer)?;
+    let grid = &solid.grid;
+    let stack =
+        LayerStack::new(grid, &options).with_context(|| args.model.display().to_string())?;
+    let stats = GridStats::of(grid);
+    let source = args.model.display().to_string();
+    let manifest = SliceManifest {
+        format,
+        pixel,
+        layer_height: args.layer_height,
+        layers: stack.layers(),
+        image_size: [stack.width(), stack.height()],
+        image_bounds: stack.image_bounds(),
+        bbox: stats.bbox.to_array(),
+        z0: stack.z0(),
+        antialias: args.antialias,
+        source: source.clone(),
+        tool: format!("dexmorph {}", env!("CARGO_PKG_VERSION")),
+    };
+    let written = match &target {
+        Target::Zip(path) => write_file_atomically(path, |file| {
+            let mut archive = SliceArchive::new(BufWriter::new(&mut *file), &manifest)?;
+            stream(&stack, grid, format, &source, &mut archive, ui, &mut timer)?;
+            archive.finish()?.flush().with_context(|| format!("cannot write {}", path.display()))
+        }),
+        Target::Folder(dir) => write_folder_atomically(dir, |tmp| {
+            let mut folder = SliceFolder::new(tmp, &manifest)?;
+            stream(&stack, grid, format, &source, &mut folder, ui, &mut timer)
+        }),
+    };
+    ui.clear();
+    written?;
+    timer.lap("write");
+
+    let mut out = stats_json(grid, &stats, solid.unbalanced_rays);
+    out.insert("model".into(), json!(source));
+    out.insert("output".into(), json!(target.display()));
+    if let Value::Object(m) = manifest.to_json() {
+        for key in ["format", "pixel", "layer_height", "layers", "image_size", "image_bounds", "z0"]
+        {
+            out.insert(key.into(), m[key].clone());
+        }
+    }
+    out.insert("antialias".into(), json!(args.antialias));
+    out.insert("seconds".into(), timer.to_json());
+    if args.json {
+        println!("{}", Value::Object(out));
+    } else {
+        println!(
+            "{}: {} layers of {} from z {:.6}, {} x {} pixels of {}{}",
+            args.model.display(),
+            stack.layers(),
+            args.layer_height,
+            stack.z0(),
+            stack.width(),
+            stack.height(),
+            pixel,
+            match args.antialias {
+                Some(n) => format!(", anti-aliased {n} x {n}"),
+                None => String::new(),
+            }
+        );
+        println!("  volume      {:.6}", stats.volume);
+        println!("  written     {} ({})", target.display(), format.extension());
+    }
+    Ok(())
+}
