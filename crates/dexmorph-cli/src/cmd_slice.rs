@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use dexmorph::layer_contours::layer_contours;
-use dexmorph::slice_layers::{slice_frame, Layer, LayerStack, SliceOptions, MAX_ANTIALIAS};
+use dexmorph::slice_layers::{
+    slice_frame, Layer, LayerStack, SliceOptions, DEFAULT_PIXEL, MAX_ANTIALIAS,
+};
 use dexmorph::{DexelGrid, Frame, GridStats};
 use dexmorph_io::{LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManifest};
 use rayon::prelude::*;
@@ -15,9 +17,6 @@ use serde_json::{json, Value};
 use crate::cmd_dexelize::{check_length, dexelize_model, stats_json, warn_about};
 use crate::model;
 use crate::output::{write_file_atomically, Timer, Ui};
-
-/// The pixel side for a mesh when `--pixel` is not given: a common resin printer's.
-pub const DEFAULT_PIXEL: f64 = 0.05;
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -57,7 +56,8 @@ struct Solid {
 /// Reads the solid at `path` into the z-up grid of its slice stack ([`slice_frame`] of its
 /// bounding box): a mesh is dexelized straight into it. This is the one place that turns the
 /// file into a grid; a grid read from a file would be resampled into `slice_frame` of its
-/// own bounding box (`dexmorph::resample::resample`) unless its frame already is one.
+/// own bounding box (`dexmorph::resample::resample`) unless `is_slice_frame` accepts its
+/// frame as it is.
 fn load_solid(
     path: &Path,
     options: &SliceOptions,

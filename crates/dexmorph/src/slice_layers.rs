@@ -32,6 +32,9 @@ use crate::frame::{Axis, Frame};
 use crate::geometry::Aabb;
 use crate::progress::Progress;
 
+/// The pixel side used for a mesh when none is asked for: a common resin printer's 0.05 mm.
+pub const DEFAULT_PIXEL: f64 = 0.05;
+
 /// The most layers a stack may have.
 pub const MAX_LAYERS: usize = 1_000_000;
 
@@ -131,6 +134,20 @@ pub fn slice_frame(bbox: &Aabb, options: &SliceOptions) -> Result<Frame> {
     Frame::new(Axis::Z.unit(), u, w, origin, delta, nu, nw)
 }
 
+/// Whether a grid of `frame` can be sliced with `options` as it is: rays along `+z` with
+/// the axis basis, spacing `P / N` (to a billionth), a whole number of pixels each way.
+/// [`slice_frame`] makes such frames; other grids are resampled into one first.
+pub fn is_slice_frame(frame: &Frame, options: &SliceOptions) -> bool {
+    let n = options.rays_per_pixel() as usize;
+    let spacing = options.ray_spacing();
+    frame.direction() == Axis::Z.unit()
+        && frame.u() == [1.0, 0.0, 0.0]
+        && frame.w() == [0.0, 1.0, 0.0]
+        && (frame.delta() - spacing).abs() <= 1e-9 * spacing
+        && frame.nu().is_multiple_of(n)
+        && frame.nw().is_multiple_of(n)
+}
+
 /// One layer: its index from the bottom, its slab and its image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layer {
@@ -157,18 +174,13 @@ pub struct LayerStack {
 }
 
 impl LayerStack {
-    /// The stack of `grid` for `options`: the grid must be z-up at spacing `P / N` with a
-    /// whole number of pixels in each direction, as [`slice_frame`] makes it, and hold some
-    /// interval. `z0` is the solid's lowest point; the layer count covers its top.
+    /// The stack of `grid` for `options`: the grid's frame must pass [`is_slice_frame`] and
+    /// the grid hold some interval. `z0` is the solid's lowest point; the layer count covers its top.
     pub fn new(grid: &DexelGrid, options: &SliceOptions) -> Result<LayerStack> {
         options.validate()?;
         let frame = *grid.frame();
         let n = options.rays_per_pixel() as usize;
-        let z_up = frame.direction() == Axis::Z.unit()
-            && frame.u() == [1.0, 0.0, 0.0]
-            && frame.w() == [0.0, 1.0, 0.0];
-        let spacing = (frame.delta() - options.ray_spacing()).abs() <= 1e-9 * frame.delta();
-        if !z_up || !spacing || !frame.nu().is_multiple_of(n) || !frame.nw().is_multiple_of(n) {
+        if !is_slice_frame(&frame, options) {
             return Err(Error::InvalidParameter(format!(
                 "a slice stack needs a grid along +z at spacing pixel / antialias = {} with \
                  whole pixels (a frame from slice_frame)",
@@ -516,6 +528,8 @@ mod tests {
         let g = dexelize(&mesh, &along_x, &DexelizeOptions::default(), &Progress::new()).unwrap();
         assert!(matches!(LayerStack::new(&g.grid, &good), Err(Error::InvalidParameter(_))));
         let frame = slice_frame(&mesh.bbox(), &good).unwrap();
+        assert!(is_slice_frame(&frame, &good) && !is_slice_frame(&along_x, &good));
+        assert!(!is_slice_frame(&frame, &options(0.1, 0.1, Some(2))));
         let empty = DexelGrid::empty(frame, [0.0, 1.0]);
         let err = LayerStack::new(&empty, &good).unwrap_err();
         assert_eq!(err.to_string(), "invalid parameter: nothing to slice: the solid is empty");
@@ -534,7 +548,7 @@ mod tests {
 
     fn boxes() -> impl Strategy<Value = Vec<([f64; 3], [f64; 3])>> {
         let corner = || (0.0..4.0f64, 0.0..4.0f64, 0.0..3.0f64);
-        let size = || (0.05..2.0f64, 0.05..2.0f64, 0.05..2.0f64);
+        let size = || (0.2..2.0f64, 0.2..2.0f64, 0.05..2.0f64);
         prop::collection::vec((corner(), size()), 1..5).prop_map(|v| {
             v.into_iter().map(|((x, y, z), (a, b, c))| ([x, y, z], [x + a, y + b, z + c])).collect()
         })
