@@ -17,6 +17,7 @@ mod py_frame;
 mod py_grid;
 mod py_mesh;
 mod py_offset;
+mod py_slice;
 mod py_zonotope;
 mod work;
 
@@ -43,5 +44,9 @@ fn _dexmorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<py_zonotope::PyZonotope>()?;
     m.add_function(wrap_pyfunction!(py_mesh::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(py_offset::offset, m)?)?;
+    m.add_class::<py_slice::PySliceLayers>()?;
+    m.add_function(wrap_pyfunction!(py_slice::slice_solid, m)?)?;
+    m.add_function(wrap_pyfunction!(py_slice::layer_contours, m)?)?;
+    m.add_function(wrap_pyfunction!(py_slice::layer_svg, m)?)?;
     Ok(())
 }

@@ -12,6 +12,10 @@ Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron 
 cuboctahedron families, a ball approximation within a tolerance, or any generators), as the
 chain of segment operations of Martinez et al. (2015), and says how each step ran.
 
+:func:`slice` cuts a solid into printer layers, bottom-up, as numpy images (binary, or gray
+coverage with ``antialias``); :func:`layer_contours` and :func:`layer_svg` turn a layer image
+into nested polygons and the SVG document ``dexmorph slice --format svg`` writes.
+
 Every failure of the core raises :class:`DexmorphError`, a :class:`ValueError` whose message
 is the core's one line. Long operations release the GIL; dexelization, resampling and offsets
 stop on Ctrl-C.
@@ -34,10 +38,14 @@ from dexmorph._dexmorph import (
     DexmorphError,
     Frame,
     Mesh,
+    SliceLayers,
     Zonotope,
     __version__,
+    layer_contours,
+    layer_svg,
     load_mesh,
     offset,
+    slice,
 )
 from dexmorph._types import (
     ChainStep,
@@ -67,8 +75,12 @@ __all__ = [
     "ResampleMethod",
     "SegmentMethod",
     "ShapeName",
+    "SliceLayers",
     "Zonotope",
     "__version__",
+    "layer_contours",
+    "layer_svg",
     "load_mesh",
     "offset",
+    "slice",
 ]

@@ -20,10 +20,14 @@ __all__ = [
     "DexmorphError",
     "Frame",
     "Mesh",
+    "SliceLayers",
     "Zonotope",
     "__version__",
+    "layer_contours",
+    "layer_svg",
     "load_mesh",
     "offset",
+    "slice",
 ]
 __version__: str
 
@@ -318,3 +322,61 @@ def offset(
     allow_unbalanced: bool = False,
     report: bool = False,
 ) -> DexelGrid | tuple[DexelGrid, OffsetReport]: ...
+
+@final
+class SliceLayers:
+    """The layers of a solid, bottom-up: iterating yields (z, image) per layer.
+
+    z is the bottom of the layer's slab, image a (height, width) uint8 array with row 0 at the
+    greatest y. Layers are computed a batch at a time without the GIL.
+    """
+
+    def __iter__(self) -> SliceLayers: ...
+    def __next__(self) -> tuple[float, npt.NDArray[np.uint8]]: ...
+    def __len__(self) -> int: ...
+    @property
+    def layers(self) -> int:
+        """Number of layers."""
+    @property
+    def width(self) -> int:
+        """Image width in pixels (along x)."""
+    @property
+    def height(self) -> int:
+        """Image height in pixels (along y)."""
+    @property
+    def pixel(self) -> float:
+        """Pixel side, in the model's units."""
+    @property
+    def layer_height(self) -> float:
+        """Layer height, in the model's units."""
+    @property
+    def antialias(self) -> int | None:
+        """Rays per pixel side of gray layers, or None for binary layers."""
+    @property
+    def z0(self) -> float:
+        """The bottom of layer 0: the solid's lowest point."""
+    @property
+    def image_bounds(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The rectangle ((xmin, ymin), (xmax, ymax)) the images cover."""
+    @property
+    def grid(self) -> DexelGrid:
+        """The grid the layers are cut from (z-up, spacing pixel / antialias)."""
+    def slab(self, k: int) -> tuple[float, float]:
+        """Return the slab (bottom, top) of layer k."""
+
+def slice(
+    solid: Mesh | DexelGrid,
+    layer_height: float,
+    pixel: float | None = None,
+    antialias: int | None = None,
+    allow_unbalanced: bool = False,
+) -> SliceLayers:
+    """Cut a solid into printer layers: binary, or gray coverage of antialias^2 rays a pixel."""
+
+def layer_contours(
+    image: npt.NDArray[np.uint8],
+) -> list[tuple[npt.NDArray[np.float64], bool, int | None]]:
+    """Return (points, hole, parent) per contour of the pixels >= 128, in pixels, parents first."""
+
+def layer_svg(image: npt.NDArray[np.uint8], pixel: float, title: str = "") -> str:
+    """Return the SVG document of a layer image, in millimetres, as `dexmorph slice` writes it."""

@@ -1,0 +1,242 @@
+//! `dexmorph.slice`: the layers of a solid for a printer as numpy images, bottom-up; and the
+//! contours and SVG document of one layer image.
+
+use std::collections::VecDeque;
+
+use dexmorph::layer_contours::layer_contours as core_contours;
+use dexmorph::slice_layers::{
+    is_slice_frame, slice_frame, Layer, LayerStack, SliceOptions, DEFAULT_PIXEL,
+};
+use dexmorph::{Error, GridStats};
+use numpy::ndarray::Array2;
+use numpy::{PyArray2, PyReadonlyArray2};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+
+use crate::core_error;
+use crate::py_frame::PyFrame;
+use crate::py_grid::PyDexelGrid;
+use crate::py_mesh::PyMesh;
+use crate::work::cancellable;
+
+/// The layers of a solid, bottom-up: iterating yields (z, image) per layer, z the bottom of
+/// the layer's slab and image a (height, width) uint8 array, row 0 at the greatest y.
+///
+/// Layers are computed a batch at a time without the GIL (Ctrl-C cancels a batch), so memory
+/// does not grow with the number of layers. `len()` is the number of layers.
+#[pyclass(name = "SliceLayers", module = "dexmorph._dexmorph")]
+pub struct PySliceLayers {
+    grid: Py<PyDexelGrid>,
+    stack: LayerStack,
+    next: usize,
+    batch: VecDeque<Layer>,
+}
+
+#[pymethods]
+impl PySliceLayers {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__<'py>(
+        &mut self,
+        py: Python<'py>,
+    ) -> PyResult<Option<(f64, Bound<'py, PyArray2<u8>>)>> {
+        if self.batch.is_empty() && self.next < self.stack.layers() {
+            let count = self.stack.batch_len().min(self.stack.layers() - self.next);
+            let (stack, grid, first) = (&self.stack, &self.grid.get().grid, self.next);
+            let layers = cancellable(py, |progress| stack.render(grid, first, count, progress))?;
+            self.batch.extend(layers);
+            self.next += count;
+        }
+        let Some(layer) = self.batch.pop_front() else { return Ok(None) };
+        let shape = (self.stack.height(), self.stack.width());
+        let image = Array2::from_shape_vec(shape, layer.pixels)
+            .map_err(|e| core_error(Error::InvalidParameter(e.to_string())))?;
+        Ok(Some((layer.z[0], PyArray2::from_owned_array(py, image))))
+    }
+
+    fn __len__(&self) -> usize {
+        self.stack.layers()
+    }
+
+    /// Number of layers.
+    #[getter]
+    fn layers(&self) -> usize {
+        self.stack.layers()
+    }
+
+    /// Image width in pixels (along x).
+    #[getter]
+    fn width(&self) -> usize {
+        self.stack.width()
+    }
+
+    /// Image height in pixels (along y).
+    #[getter]
+    fn height(&self) -> usize {
+        self.stack.height()
+    }
+
+    /// Pixel side, in the model's units.
+    #[getter]
+    fn pixel(&self) -> f64 {
+        self.stack.options().pixel
+    }
+
+    /// Layer height, in the model's units.
+    #[getter]
+    fn layer_height(&self) -> f64 {
+        self.stack.options().layer_height
+    }
+
+    /// Rays per pixel side of gray layers, or None for binary layers (255 where at least half
+    /// of the pixel's slab is inside, else 0).
+    #[getter]
+    fn antialias(&self) -> Option<u32> {
+        self.stack.options().antialias
+    }
+
+    /// The bottom of layer 0: the solid's lowest point.
+    #[getter]
+    fn z0(&self) -> f64 {
+        self.stack.z0()
+    }
+
+    /// The rectangle the images cover, ((xmin, ymin), (xmax, ymax)): column 0 starts at xmin,
+    /// row 0 at ymax.
+    #[getter]
+    fn image_bounds(&self) -> ((f64, f64), (f64, f64)) {
+        let [lo, hi] = self.stack.image_bounds();
+        ((lo[0], lo[1]), (hi[0], hi[1]))
+    }
+
+    /// The grid the layers are cut from (z-up, spacing pixel / antialias).
+    #[getter]
+    fn grid(&self, py: Python<'_>) -> Py<PyDexelGrid> {
+        self.grid.clone_ref(py)
+    }
+
+    /// The slab (bottom, top) of layer k.
+    fn slab(&self, k: usize) -> (f64, f64) {
+        let [lo, hi] = self.stack.slab(k);
+        (lo, hi)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "SliceLayers(layers={}, image={} x {}, pixel={:?}, layer_height={:?}, antialias={:?})",
+            self.stack.layers(),
+            self.stack.width(),
+            self.stack.height(),
+            self.stack.options().pixel,
+            self.stack.options().layer_height,
+            self.stack.options().antialias
+        )
+    }
+}
+
+/// The layers of `solid` (a Mesh or a DexelGrid) for a printer: layers of `layer_height`
+/// from the solid's lowest point up, pixels of side `pixel` (default: 0.05 for a mesh, the
+/// grid's spacing for a grid), binary, or gray coverage from `antialias` x `antialias` rays
+/// per pixel. A mesh is dexelized into the z-up frame of the stack; a grid is resampled
+/// into it unless it already is one. Unbalanced rays of a mesh as in `Mesh.dexelize`.
+///
+/// Runs without the GIL; Ctrl-C cancels it.
+#[pyfunction]
+#[pyo3(
+    name = "slice",
+    signature = (solid, layer_height, pixel = None, antialias = None, allow_unbalanced = false)
+)]
+pub fn slice_solid(
+    py: Python<'_>,
+    solid: &Bound<'_, PyAny>,
+    layer_height: f64,
+    pixel: Option<f64>,
+    antialias: Option<u32>,
+    allow_unbalanced: bool,
+) -> PyResult<PySliceLayers> {
+    let (grid, options): (Py<PyDexelGrid>, SliceOptions) = if let Ok(mesh) = solid.cast::<PyMesh>()
+    {
+        let pixel = pixel.unwrap_or(DEFAULT_PIXEL);
+        let options = SliceOptions { layer_height, pixel, antialias };
+        let frame = slice_frame(&mesh.get().mesh.bbox(), &options).map_err(core_error)?;
+        let grid = mesh.call_method1("dexelize_in", (PyFrame { frame }, allow_unbalanced))?;
+        (grid.extract()?, options)
+    } else if let Ok(grid) = solid.cast::<PyDexelGrid>() {
+        let own = grid.get().grid.frame();
+        let options = SliceOptions { layer_height, pixel: pixel.unwrap_or(own.delta()), antialias };
+        options.validate().map_err(core_error)?;
+        if is_slice_frame(own, &options) {
+            (grid.clone().unbind(), options)
+        } else {
+            let g = &grid.get().grid;
+            let bbox = py.detach(|| GridStats::of(g).bbox);
+            let frame = slice_frame(&bbox, &options).map_err(core_error)?;
+            (grid.call_method1("resample", (PyFrame { frame },))?.extract()?, options)
+        }
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "solid must be a Mesh or a DexelGrid, got {}",
+            solid.get_type().name()?
+        )));
+    };
+    let stack = {
+        let g = &grid.get().grid;
+        py.detach(|| LayerStack::new(g, &options)).map_err(core_error)?
+    };
+    Ok(PySliceLayers { grid, stack, next: 0, batch: VecDeque::new() })
+}
+
+/// One contour for Python: its points, whether it is a hole, its parent.
+type ContourTuple<'py> = (Bound<'py, PyArray2<f64>>, bool, Option<usize>);
+
+/// The contours of a layer image (a (height, width) uint8 array): closed, disjoint polygons
+/// around the pixels >= 128, by marching squares at 127.5 (see the core's `layer_contours`).
+/// Returns (points, hole, parent) per contour, parents first: points an (n, 2) float64
+/// array in pixels (x right, y down from the image's top left corner; outer contours have a
+/// positive shoelace area there, holes a negative one), hole whether lit pixels are outside
+/// it, parent the index of the innermost enclosing contour or None.
+#[pyfunction]
+pub fn layer_contours<'py>(
+    py: Python<'py>,
+    image: PyReadonlyArray2<'py, u8>,
+) -> PyResult<Vec<ContourTuple<'py>>> {
+    let (height, width) = image.as_array().dim();
+    let pixels: Vec<u8> = image.as_array().iter().copied().collect();
+    let contours = py.detach(|| core_contours(&pixels, width, height)).map_err(core_error)?;
+    Ok(contours
+        .into_iter()
+        .map(|c| {
+            let n = c.points.len();
+            let flat: Vec<f64> = c.points.into_iter().flatten().collect();
+            let points = Array2::from_shape_vec((n, 2), flat).unwrap_or_default();
+            (PyArray2::from_owned_array(py, points), c.hole, c.parent)
+        })
+        .collect())
+}
+
+/// The SVG document of a layer image (a (height, width) uint8 array) with pixels of side
+/// `pixel` millimetres, as `dexmorph slice --format svg` writes it: width and height in mm, one
+/// black evenodd path per outer contour with its holes, `title` in the title element.
+#[pyfunction]
+#[pyo3(signature = (image, pixel, title = ""))]
+pub fn layer_svg(
+    py: Python<'_>,
+    image: PyReadonlyArray2<'_, u8>,
+    pixel: f64,
+    title: &str,
+) -> PyResult<String> {
+    let (height, width) = image.as_array().dim();
+    let pixels: Vec<u8> = image.as_array().iter().copied().collect();
+    let bytes = py
+        .detach(|| {
+            let contours = core_contours(&pixels, width, height).map_err(|e| e.to_string())?;
+            let mut bytes = Vec::new();
+            dexmorph_io::write_layer_svg(&mut bytes, &contours, width, height, pixel, title)
+                .map_err(|e| e.to_string())?;
+            Ok::<_, String>(bytes)
+        })
+        .map_err(crate::DexmorphError::new_err)?;
+    String::from_utf8(bytes).map_err(|e| crate::DexmorphError::new_err(e.to_string()))
+}
