@@ -94,7 +94,7 @@ pub fn layer_contours(pixels: &[u8], width: usize, height: usize) -> Result<Vec<
             pixels.len()
         )));
     }
-    let lattice = Lattice { pixels, width, height };
+    let lattice = Lattice::new(pixels, width, height);
     let next = lattice.segments();
     let mut contours: Vec<Contour> = Vec::new();
     let mut contour_of: HashMap<u64, usize> = HashMap::new();
@@ -134,20 +134,26 @@ pub fn layer_contours(pixels: &[u8], width: usize, height: usize) -> Result<Vec<
 }
 
 /// The padded sample lattice of an image and its edge numbering.
-struct Lattice<'a> {
-    pixels: &'a [u8],
+struct Lattice {
+    /// The image with a ring of 0 around it, `(width + 2) x (height + 2)`.
+    padded: Vec<u8>,
     width: usize,
     height: usize,
 }
 
-impl Lattice<'_> {
+impl Lattice {
+    fn new(pixels: &[u8], width: usize, height: usize) -> Lattice {
+        let mut padded = vec![0u8; (width + 2) * (height + 2)];
+        for (row, values) in pixels.chunks_exact(width.max(1)).enumerate() {
+            let at = (row + 1) * (width + 2) + 1;
+            padded[at..at + width].copy_from_slice(values);
+        }
+        Lattice { padded, width, height }
+    }
+
     /// The value of sample `(c, r)` (0 on the padding ring).
     fn value(&self, c: usize, r: usize) -> u8 {
-        if c == 0 || r == 0 || c > self.width || r > self.height {
-            0
-        } else {
-            self.pixels[(r - 1) * self.width + (c - 1)]
-        }
+        self.padded[r * (self.width + 2) + c]
     }
 
     fn lit(&self, c: usize, r: usize) -> bool {
@@ -192,13 +198,15 @@ impl Lattice<'_> {
     /// off the unlit ones), with the previous edge when it separates them.
     fn segments(&self) -> HashMap<u64, u64> {
         let mut next = HashMap::new();
+        let row = self.width + 2;
         for r in 0..=self.height {
+            let (top, bottom) = (&self.padded[r * row..], &self.padded[(r + 1) * row..]);
             for c in 0..=self.width {
-                let corners = [(c, r), (c + 1, r), (c + 1, r + 1), (c, r + 1)];
-                let lit = corners.map(|(x, y)| self.lit(x, y));
-                if lit.iter().all(|&l| l == lit[0]) {
+                let lit = [top[c], top[c + 1], bottom[c + 1], bottom[c]].map(|v| v >= LIT);
+                if lit == [lit[0]; 4] {
                     continue;
                 }
+                let corners = [(c, r), (c + 1, r), (c + 1, r + 1), (c, r + 1)];
                 let edges = [
                     self.horizontal(r, c),
                     self.vertical(r, c + 1),
