@@ -179,3 +179,31 @@ fn slice_rejects_bad_values_without_leaving_output() {
     assert!(!zip_path.exists());
     no_leftovers(dir.path());
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_cancels_a_slice_without_leaving_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = box_obj(dir.path(), [0.0; 3], [20.0, 20.0, 20.0]);
+    let zip_path = dir.path().join("out.zip");
+    // 40 000 layers of 402 x 402 pixels: far longer than the wait below.
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_dexmorph"))
+        .args(["slice", model.to_str().unwrap(), "--layer-height", "0.0005", "-o"])
+        .arg(&zip_path)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "stderr: {err}");
+    assert_eq!(err.trim_end(), "dexmorph: error: cancelled");
+    assert!(!zip_path.exists());
+    no_leftovers(dir.path());
+}
