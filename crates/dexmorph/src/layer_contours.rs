@@ -101,12 +101,21 @@ pub fn layer_contours(pixels: &[u8], width: usize, height: usize) -> Result<Vec<
     let mut stack: Vec<usize> = Vec::new();
     // Sample rows and columns are shifted by one: sample (c, r) is pixel (c - 1, r - 1), and
     // the padding ring is c = 0, c = width + 1, r = 0, r = height + 1.
+    let row = width + 2;
     for r in 1..=height {
         stack.clear();
-        for c in 0..=width {
-            if lattice.lit(c, r) == lattice.lit(c + 1, r) {
+        let lit = &lattice.lit[r * row..(r + 1) * row];
+        let mut c = 0;
+        while c <= width {
+            if c + 9 <= row && same8(lit, lit, c) {
+                c += 8;
                 continue;
             }
+            c += 1;
+            if lit[c - 1] == lit[c] {
+                continue;
+            }
+            let c = c - 1;
             let edge = lattice.horizontal(r, c);
             let id = match contour_of.get(&edge) {
                 Some(&id) => id,
@@ -137,8 +146,22 @@ pub fn layer_contours(pixels: &[u8], width: usize, height: usize) -> Result<Vec<
 struct Lattice {
     /// The image with a ring of 0 around it, `(width + 2) x (height + 2)`.
     padded: Vec<u8>,
+    /// 1 where `padded` is lit, else 0.
+    lit: Vec<u8>,
     width: usize,
     height: usize,
+}
+
+/// Whether samples `c ..= c + 8` of rows `a` and `b` all agree (so the 8 cells from `c`
+/// between the rows hold no contour), compared eight bytes at a time.
+fn same8(a: &[u8], b: &[u8], c: usize) -> bool {
+    let word = |s: &[u8], at: usize| {
+        let mut bytes = [0u8; 8];
+        bytes.copy_from_slice(&s[at..at + 8]);
+        u64::from_ne_bytes(bytes)
+    };
+    let first = word(a, c);
+    first == word(a, c + 1) && first == word(b, c) && first == word(b, c + 1)
 }
 
 impl Lattice {
@@ -148,7 +171,8 @@ impl Lattice {
             let at = (row + 1) * (width + 2) + 1;
             padded[at..at + width].copy_from_slice(values);
         }
-        Lattice { padded, width, height }
+        let lit = padded.iter().map(|&v| u8::from(v >= LIT)).collect();
+        Lattice { padded, lit, width, height }
     }
 
     /// The value of sample `(c, r)` (0 on the padding ring).
@@ -157,7 +181,7 @@ impl Lattice {
     }
 
     fn lit(&self, c: usize, r: usize) -> bool {
-        self.value(c, r) >= LIT
+        self.lit[r * (self.width + 2) + c] == 1
     }
 
     /// The edge from sample `(c, r)` to `(c + 1, r)`.
@@ -200,9 +224,17 @@ impl Lattice {
         let mut next = HashMap::new();
         let row = self.width + 2;
         for r in 0..=self.height {
-            let (top, bottom) = (&self.padded[r * row..], &self.padded[(r + 1) * row..]);
-            for c in 0..=self.width {
-                let lit = [top[c], top[c + 1], bottom[c + 1], bottom[c]].map(|v| v >= LIT);
+            let top = &self.lit[r * row..(r + 1) * row];
+            let bottom = &self.lit[(r + 1) * row..(r + 2) * row];
+            let mut c = 0;
+            while c <= self.width {
+                if c + 9 <= row && same8(top, bottom, c) {
+                    c += 8;
+                    continue;
+                }
+                c += 1;
+                let c = c - 1;
+                let lit = [top[c], top[c + 1], bottom[c + 1], bottom[c]].map(|v| v == 1);
                 if lit == [lit[0]; 4] {
                     continue;
                 }
@@ -461,15 +493,32 @@ mod tests {
         check(&pixels, n).unwrap();
     }
 
+    /// Random gray or binary images, and binary unions of rectangles (long uniform runs, as
+    /// in real layers).
     fn images() -> impl Strategy<Value = (usize, Vec<u8>)> {
-        (1..9usize, 1..9usize, any::<bool>()).prop_flat_map(|(w, h, binary)| {
+        let noise = (1..30usize, 1..12usize, any::<bool>()).prop_flat_map(|(w, h, binary)| {
             let value = if binary {
                 prop_oneof![Just(0u8), Just(255u8)].boxed()
             } else {
                 any::<u8>().boxed()
             };
             (Just(w), prop::collection::vec(value, w * h))
-        })
+        });
+        let rect = (0..30usize, 0..12usize, 1..20usize, 1..8usize, any::<u8>());
+        let blocks = (1..30usize, 1..12usize, prop::collection::vec(rect, 1..4)).prop_map(
+            |(w, h, rects)| {
+                let mut pixels = vec![0u8; w * h];
+                for (x, y, a, b, v) in rects {
+                    for r in y.min(h)..(y + b).min(h) {
+                        for c in x.min(w)..(x + a).min(w) {
+                            pixels[r * w + c] = v.max(128);
+                        }
+                    }
+                }
+                (w, pixels)
+            },
+        );
+        prop_oneof![noise, blocks]
     }
 
     proptest! {
