@@ -110,12 +110,6 @@ impl Target {
         }
         Ok(Target::Zip(path.to_path_buf()))
     }
-
-    fn display(&self) -> String {
-        match self {
-            Target::Zip(p) | Target::Folder(p) => p.display().to_string(),
-        }
-    }
 }
 
 /// Whether the folder is empty or holds nothing but a slice stack (its manifest and layers),
@@ -236,6 +230,53 @@ fn encode(stack: &LayerStack, layer: &Layer, format: LayerFormat, title: &str) -
     Ok(bytes)
 }
 
+/// Writes the slice stack of `grid` with `options` to `output` (a `.zip` archive or a
+/// folder, as `-o` takes it) atomically, `source` naming the solid in the manifest and the
+/// SVG titles; returns the stack and the manifest written. The grid's frame must pass
+/// `is_slice_frame` for `options`; `stats` are the grid's.
+#[allow(clippy::too_many_arguments)]
+pub fn write_stack(
+    grid: &DexelGrid,
+    stats: &GridStats,
+    options: &SliceOptions,
+    format: LayerFormat,
+    output: &Path,
+    source: &str,
+    ui: &Ui,
+    timer: &mut Timer,
+) -> Result<(LayerStack, SliceManifest)> {
+    let target = Target::of(output)?;
+    let stack = LayerStack::new(grid, options).with_context(|| source.to_owned())?;
+    let manifest = SliceManifest {
+        format,
+        pixel: options.pixel,
+        layer_height: options.layer_height,
+        layers: stack.layers(),
+        image_size: [stack.width(), stack.height()],
+        image_bounds: stack.image_bounds(),
+        bbox: stats.bbox.to_array(),
+        z0: stack.z0(),
+        antialias: options.antialias,
+        source: source.to_owned(),
+        tool: format!("dexmorph {}", env!("CARGO_PKG_VERSION")),
+    };
+    let written = match &target {
+        Target::Zip(path) => write_file_atomically(path, |file| {
+            let mut archive = SliceArchive::new(BufWriter::new(&mut *file), &manifest)?;
+            stream(&stack, grid, format, source, &mut archive, ui, timer)?;
+            archive.finish()?.flush().with_context(|| format!("cannot write {}", path.display()))
+        }),
+        Target::Folder(dir) => write_folder_atomically(dir, |tmp| {
+            let mut folder = SliceFolder::new(tmp, &manifest)?;
+            stream(&stack, grid, format, source, &mut folder, ui, timer)
+        }),
+    };
+    ui.clear();
+    written?;
+    timer.lap("write");
+    Ok((stack, manifest))
+}
+
 pub fn run(args: &Args, ui: &Ui) -> Result<()> {
     check_length("layer-height", args.layer_height, true)?;
     let pixel = args.pixel.unwrap_or(DEFAULT_PIXEL);
@@ -246,48 +287,22 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
         }
     }
     let format = if args.format == "svg" { LayerFormat::Svg } else { LayerFormat::Png };
-    let target = Target::of(&args.output)?;
+    // The output is checked before the work starts, and again when it is written.
+    Target::of(&args.output)?;
     let options =
         SliceOptions { layer_height: args.layer_height, pixel, antialias: args.antialias };
 
     let mut timer = Timer::start();
     let solid = load_solid(&args.model, &options, args.allow_unbalanced, ui, &mut timer)?;
     let grid = &solid.grid;
-    let stack =
-        LayerStack::new(grid, &options).with_context(|| args.model.display().to_string())?;
     let stats = GridStats::of(grid);
     let source = args.model.display().to_string();
-    let manifest = SliceManifest {
-        format,
-        pixel,
-        layer_height: args.layer_height,
-        layers: stack.layers(),
-        image_size: [stack.width(), stack.height()],
-        image_bounds: stack.image_bounds(),
-        bbox: stats.bbox.to_array(),
-        z0: stack.z0(),
-        antialias: args.antialias,
-        source: source.clone(),
-        tool: format!("dexmorph {}", env!("CARGO_PKG_VERSION")),
-    };
-    let written = match &target {
-        Target::Zip(path) => write_file_atomically(path, |file| {
-            let mut archive = SliceArchive::new(BufWriter::new(&mut *file), &manifest)?;
-            stream(&stack, grid, format, &source, &mut archive, ui, &mut timer)?;
-            archive.finish()?.flush().with_context(|| format!("cannot write {}", path.display()))
-        }),
-        Target::Folder(dir) => write_folder_atomically(dir, |tmp| {
-            let mut folder = SliceFolder::new(tmp, &manifest)?;
-            stream(&stack, grid, format, &source, &mut folder, ui, &mut timer)
-        }),
-    };
-    ui.clear();
-    written?;
-    timer.lap("write");
+    let (stack, manifest) =
+        write_stack(grid, &stats, &options, format, &args.output, &source, ui, &mut timer)?;
 
     let mut out = stats_json(grid, &stats, solid.unbalanced_rays);
     out.insert("model".into(), json!(source));
-    out.insert("output".into(), json!(target.display()));
+    out.insert("output".into(), json!(args.output.display().to_string()));
     if let Value::Object(m) = manifest.to_json() {
         for key in ["format", "pixel", "layer_height", "layers", "image_size", "image_bounds", "z0"]
         {
@@ -314,7 +329,7 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
             }
         );
         println!("  volume      {:.6}", stats.volume);
-        println!("  written     {} ({})", target.display(), format.extension());
+        println!("  written     {} ({})", args.output.display(), format.extension());
     }
     Ok(())
 }
