@@ -187,6 +187,29 @@ def test_lit_area_matches_the_analytic_section(
     measured[f"slice {case.name} lit area vs section"] = f"worst {worst:.3f} of P x perimeter"
 
 
+@pytest.mark.parametrize("sliced", CASES[:2], ids=[c.name for c in CASES[:2]], indirect=True)
+def test_prism_layers_light_exactly_the_pixel_centres_in_the_section(
+    sliced: tuple[Case, Sliced],
+) -> None:
+    """For the cube and the cylinder (prisms), each layer is the section sampled exactly."""
+    case, s = sliced
+    if case.name == "unit_cube.STL":
+        (a, b), (c, d) = s.tm.bounds[0][:2], s.tm.bounds[1][:2]
+        polygon = np.array([[a, b], [c, b], [c, d], [a, d]])
+    else:
+        polygon = ring_polygon(np.asarray(s.tm.vertices)) + OFF_GRID[:2]
+    (x0, _), (_, y1) = s.layers.image_bounds
+    x = x0 + (np.arange(s.layers.width) + 0.5) * PIXEL
+    y = y1 - (np.arange(s.layers.height) + 0.5) * PIXEL
+    px, py = np.meshgrid(x, y)
+    expected = np.ones(px.shape, dtype=bool)
+    # Convex and counter-clockwise: inside every edge's left half-plane.
+    for p, q in zip(polygon, np.roll(polygon, -1, axis=0)):
+        expected &= (q[0] - p[0]) * (py - p[1]) - (q[1] - p[1]) * (px - p[0]) >= 0
+    for k in (0, len(s.images) // 2, len(s.images) - 1):
+        assert np.array_equal(s.images[k][1] == 255, expected), f"layer {k}"
+
+
 def test_layers_sum_to_the_dexel_volume(sliced: tuple[Case, Sliced]) -> None:
     """Lit area times the layer height, summed, is the grid's volume within H (top + bottom)."""
     case, s = sliced
