@@ -351,8 +351,8 @@ impl LayerStack {
                     if a >= hi {
                         break;
                     }
-                    let ka = (((a - base) / h).floor().max(first as f64) as usize).max(first);
-                    let kb = (((b - base) / h).ceil().max(0.0) as usize).min(first + count);
+                    let (ka, kb) = layer_span((a - base) / h, (b - base) / h);
+                    let (ka, kb) = (ka.max(first), kb.min(first + count));
                     for k in ka..kb {
                         let overlap = b.min(bottom(k + 1)) - a.max(bottom(k));
                         if overlap > 0.0 {
@@ -374,11 +374,21 @@ impl LayerStack {
                         0
                     }
                 } else {
-                    (255.0 * t / full).round().clamp(0.0, 255.0) as u8
+                    // Rounded half up; the cast saturates at 255.
+                    (255.0 * t / full + 0.5) as u8
                 }
             })
             .collect()
     }
+}
+
+/// The layers `ka .. kb` that the depths `x .. y` (in layer heights above `z0`) reach:
+/// `floor(x)` and `ceil(y)`, without a call to the maths library (casts truncate, and
+/// saturate negative values to 0).
+fn layer_span(x: f64, y: f64) -> (usize, usize) {
+    let ka = x as usize;
+    let kb = y as usize;
+    (ka, if (kb as f64) < y { kb + 1 } else { kb })
 }
 
 /// The layers of a stack in order, a batch at a time (see [`LayerStack::iter`]); after an
