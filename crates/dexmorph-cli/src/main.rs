@@ -8,6 +8,7 @@ mod cmd_dexelize;
 mod cmd_info;
 mod cmd_offset;
 mod cmd_render;
+mod cmd_slice;
 mod model;
 mod output;
 
@@ -48,6 +49,9 @@ enum Command {
     Offset(cmd_offset::Args),
     /// Draw a shaded picture of a solid (PNG): one view, a turntable, or two side by side.
     Render(cmd_render::Args),
+    /// Slice a solid into layers for a printer: PNG or SVG per layer and a manifest, in a
+    /// zip archive or a folder.
+    Slice(cmd_slice::Args),
     /// Run the demonstration job on the built-in model and write its results to a folder.
     Demo {
         /// Output folder.
@@ -72,6 +76,7 @@ fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
             cmd_offset::run(&args, sub, &ui)
         }
         Command::Render(args) => cmd_render::run(&args, &ui),
+        Command::Slice(args) => cmd_slice::run(&args, &ui),
         Command::Demo { output, json } => cmd_demo::run(&output, json, &ui),
     }
 }

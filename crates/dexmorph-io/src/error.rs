@@ -97,6 +97,12 @@ pub enum IoError {
     /// Writing `.dex` data failed.
     #[error("cannot write .dex: {0}")]
     DexWrite(std::io::Error),
+    /// A slice stack or layer that cannot be written as asked (sizes, archive).
+    #[error("slices: {0}")]
+    Slices(String),
+    /// Writing a slice layer, archive or manifest failed.
+    #[error("cannot write slices: {0}")]
+    WriteSlices(std::io::Error),
 }
 
 fn describe_extension(extension: &str) -> String {

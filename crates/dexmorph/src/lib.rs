@@ -20,6 +20,7 @@ pub mod error;
 pub mod frame;
 pub mod geometry;
 pub mod lattice_segment;
+pub mod layer_contours;
 pub mod line_window;
 pub mod mesh;
 pub mod mesh_topology;
@@ -34,6 +35,7 @@ pub mod resample;
 pub mod resample_oblique;
 pub mod segment_morphology;
 pub mod shade;
+pub mod slice_layers;
 pub mod stats;
 pub mod zonotope;
 

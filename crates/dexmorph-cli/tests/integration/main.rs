@@ -4,4 +4,5 @@ mod cli;
 mod dex_files;
 mod models;
 mod render;
+mod slice;
 mod support;
