@@ -162,3 +162,35 @@ fn bad_input_exits_2_and_writes_nothing() {
         assert!(std::fs::read_dir(dir.path()).unwrap().count() == 1, "{args:?} left a file");
     }
 }
+
+#[test]
+fn dex_grids_render_and_compare_with_their_recorded_operations() {
+    // A grid file renders through dexels as the mesh does; compared with its dilation, the
+    // bigger solid covers more of the picture at the same scale.
+    let dir = tempfile::tempdir().unwrap();
+    let (model, png) = (dir.path().join("box.stl"), dir.path().join("cmp.png"));
+    box_stl(&model, [2.0, 1.0, 1.0]);
+    let (a, b) = (dir.path().join("a.dex"), dir.path().join("b.dex"));
+    let m = model.to_str().unwrap();
+    let run = |args: &[&str]| {
+        let out = dexmorph(args);
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    run(&["dexelize", m, "-r", "0.05", "-o", a.to_str().unwrap()]);
+    let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
+    run(&["offset", a, "-r", "0.05", "--shape", "cube", "--dilate", "0.25", "-o", b]);
+    let (single, (_, _, px)) = render(&[a, "--view", "top", "--size", "200x100"], &png);
+    assert_eq!(single["solids"][0]["kind"], "grid");
+    assert!((lit_area(&single, &px) - 2.0).abs() < 0.1, "{}", lit_area(&single, &px));
+    let (json, (w, h, px)) =
+        render(&[a, "--compare", b, "--view", "top", "--size", "200x100"], &png);
+    assert_eq!(json["solids"][1]["kind"], "grid");
+    assert_eq!(w, 400);
+    let alpha = |x0: u32, x1: u32| -> u32 {
+        (0..100.min(h))
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| px[4 * (y * w + x) as usize + 3] > 0)
+            .count() as u32
+    };
+    assert!(alpha(200, 400) > alpha(0, 200), "the dilated box is the bigger one");
+}
