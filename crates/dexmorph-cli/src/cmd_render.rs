@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use dexmorph::camera::{View, VIEW_NAMES};
+use dexmorph::camera::{Camera, View, VIEW_NAMES};
 use dexmorph::offset::Solid;
 use dexmorph::picture::Picture;
 use dexmorph::render::{cameras_at_one_scale, render, screen_box, turntable_views};
@@ -247,42 +247,19 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
     }
     timer.lap("load");
 
-    let items: Vec<_> = solids
-        .iter()
-        .flat_map(|(_, s)| views.iter().map(move |v| (screen_box(&s.solid(), v), *v)))
-        .collect();
-    let cameras = cameras_at_one_scale(&items, size, args.antialias)?;
-    let material = Material::default();
-    let mut rows = Vec::new();
-    for (k, (_, s)) in solids.iter().enumerate() {
-        let mut panels = Vec::new();
-        for cam in &cameras[k * views.len()..(k + 1) * views.len()] {
-            let p = render(&s.solid(), cam, &material, ui.progress());
-            ui.clear();
-            panels.push(p?);
-        }
-        let columns = if solids.len() > 1 { views.len() } else { columns_for(views.len()) };
-        rows.push(Picture::sheet(&panels, columns));
-    }
-    timer.lap("render");
-    let picture = match &solids[..] {
-        [(_, first), (path, other)] => {
-            let [ca, cb] = captions(args, first, other, path, &histories[1]);
-            let all: Vec<String> = ca.iter().chain(&cb).cloned().collect();
-            let scale = Picture::caption_scale(rows[0].width(), &all);
-            let a = rows[0].with_caption(&ca, scale);
-            let b = rows[1].with_caption(&cb, scale);
-            Picture::sheet(&[a, b], if views.len() > 1 { 1 } else { 2 })
-        }
-        _ => rows.remove(0),
+    let captions = match &solids[..] {
+        [(_, first), (path, other)] => Some(captions(args, first, other, path, &histories[1])),
+        _ => None,
     };
+    let shown: Vec<Solid> = solids.iter().map(|(_, s)| s.solid()).collect();
+    let (picture, cam) = picture_of(&shown, &views, size, args.antialias, captions.as_ref(), ui)?;
+    timer.lap("render");
     let (w, h) = (picture.width() as u32, picture.height() as u32);
     write_atomically(&args.output, |out| {
         Ok(dexmorph_io::write_png_rgba8(out, w, h, picture.pixels())?)
     })?;
     timer.lap("write");
 
-    let cam = &cameras[0];
     let out = json!({
         "output": args.output.display().to_string(),
         "width": w,
@@ -315,6 +292,47 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
 }
 
 /// Columns of a turntable sheet: as square as possible.
+/// The picture of `solids`, each seen in every view at one scale: one row per solid, or a
+/// near-square sheet for a turntable of one solid; with `captions` (two solids), each row
+/// captioned, the rows side by side (one view) or stacked. Also the first camera, for its
+/// pixel size.
+pub fn picture_of(
+    solids: &[Solid],
+    views: &[View],
+    size: (usize, usize),
+    antialias: usize,
+    captions: Option<&[Vec<String>; 2]>,
+    ui: &Ui,
+) -> Result<(Picture, Camera)> {
+    let items: Vec<_> =
+        solids.iter().flat_map(|s| views.iter().map(move |v| (screen_box(s, v), *v))).collect();
+    let cameras = cameras_at_one_scale(&items, size, antialias)?;
+    let material = Material::default();
+    let mut rows = Vec::new();
+    for (k, s) in solids.iter().enumerate() {
+        let mut panels = Vec::new();
+        for cam in &cameras[k * views.len()..(k + 1) * views.len()] {
+            let p = render(s, cam, &material, ui.progress());
+            ui.clear();
+            panels.push(p?);
+        }
+        let columns = if solids.len() > 1 { views.len() } else { columns_for(views.len()) };
+        rows.push(Picture::sheet(&panels, columns));
+    }
+    let picture = match (captions, &rows[..]) {
+        (Some([ca, cb]), [first, second]) => {
+            let all: Vec<String> = ca.iter().chain(cb).cloned().collect();
+            let scale = Picture::caption_scale(first.width(), &all);
+            let a = first.with_caption(ca, scale);
+            let b = second.with_caption(cb, scale);
+            Picture::sheet(&[a, b], if views.len() > 1 { 1 } else { 2 })
+        }
+        _ if rows.len() == 1 => rows.swap_remove(0),
+        _ => Picture::sheet(&rows, if views.len() > 1 { 1 } else { rows.len() }),
+    };
+    Ok((picture, cameras[0]))
+}
+
 fn columns_for(n: usize) -> usize {
     (1..=n).find(|c| c * c >= n).unwrap_or(1)
 }
