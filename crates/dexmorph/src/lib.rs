@@ -10,6 +10,7 @@
 //!
 //! No file formats live here: see the `dexmorph-io` crate.
 
+mod cube_polygons;
 pub mod depth_map;
 pub mod dexel_grid;
 pub mod dexelize_mesh;
@@ -18,6 +19,7 @@ pub mod frame;
 pub mod geometry;
 pub mod lattice_segment;
 pub mod mesh;
+pub mod mesh_from_dexels;
 pub mod mesh_topology;
 pub mod offset;
 pub mod primitives;
