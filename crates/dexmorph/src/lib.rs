@@ -11,6 +11,7 @@
 //! No file formats live here: see the `dexmorph-io` crate.
 
 mod cube_polygons;
+pub mod decimate;
 pub mod depth_map;
 pub mod dexel_grid;
 pub mod dexelize_mesh;

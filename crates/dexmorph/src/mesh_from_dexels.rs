@@ -619,8 +619,6 @@ impl Cube<'_, '_> {
 
 #[cfg(test)]
 mod tests {
-    use std::collections::HashMap;
-
     use proptest::prelude::*;
 
     use super::*;
@@ -628,7 +626,7 @@ mod tests {
     use crate::frame::Axis;
     use crate::geometry::{cross, dot, norm, sub, Aabb};
     use crate::mesh::Mesh;
-    use crate::mesh_topology::MeshInfo;
+    use crate::mesh_topology::checks::assert_closed_manifold;
     use crate::primitives::{cuboid, icosphere, merge, torus};
     use crate::stats::GridStats;
 
@@ -638,44 +636,10 @@ mod tests {
         dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid
     }
 
-    /// Closed, oriented, 2-manifold with manifold vertices and no degenerate triangle;
-    /// returns the enclosed volume.
-    fn assert_manifold(mesh: &MeshBuffer) -> f64 {
-        let m = Mesh::new(mesh.clone()).unwrap();
-        assert_eq!(m.dropped_triangles(), 0);
-        assert_eq!(m.vertices().len(), mesh.vertices.len(), "two vertices at one position");
-        let info = MeshInfo::of(&m);
-        assert!(info.closed && info.oriented, "{info:?}");
-        // Each vertex's link (the opposite edges of its triangles, chained) is one cycle.
-        let mut links: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
-        for t in &mesh.triangles {
-            for k in 0..3 {
-                links.entry(t[k]).or_default().push((t[(k + 1) % 3], t[(k + 2) % 3]));
-            }
-            let [a, b, c] = t.map(|v| mesh.vertices[v as usize]);
-            let n = cross(sub(b, a), sub(c, a));
-            assert!(norm(n) > 0.0, "degenerate triangle {t:?}");
-        }
-        for (v, link) in &links {
-            let next: HashMap<u32, u32> = link.iter().copied().collect();
-            assert_eq!(next.len(), link.len(), "vertex {v}: link edges repeat");
-            let (mut at, mut steps) = (link[0].0, 0);
-            loop {
-                at = next[&at];
-                steps += 1;
-                if at == link[0].0 {
-                    break;
-                }
-            }
-            assert_eq!(steps, link.len(), "vertex {v} is not manifold");
-        }
-        info.volume.unwrap()
-    }
-
     /// The mesh's volume against the grid's, within the bound of [`DexelMesh`]; returns the
     /// relative difference.
     fn check_volume(grid: &DexelGrid, dm: &DexelMesh) -> f64 {
-        let volume = assert_manifold(&dm.mesh);
+        let volume = assert_closed_manifold(&dm.mesh);
         let dexel = GridStats::of(grid).volume - dm.lost_volume + dm.filled_volume;
         let d = grid.frame().delta();
         let bound = dm.surface_cubes as f64 * d * d * d;

@@ -78,3 +78,47 @@ impl MeshInfo {
         }
     }
 }
+
+/// Test helpers shared by the algorithms that make meshes.
+#[cfg(test)]
+pub(crate) mod checks {
+    use crate::geometry::{cross, norm, sub};
+    use crate::mesh::{Mesh, MeshBuffer};
+
+    use super::MeshInfo;
+
+    /// Closed, oriented, 2-manifold with manifold vertices and no degenerate triangle;
+    /// returns the enclosed volume.
+    pub(crate) fn assert_closed_manifold(mesh: &MeshBuffer) -> f64 {
+        let m = Mesh::new(mesh.clone()).unwrap();
+        assert_eq!(m.dropped_triangles(), 0);
+        assert_eq!(m.vertices().len(), mesh.vertices.len(), "two vertices at one position");
+        let info = MeshInfo::of(&m);
+        assert!(info.closed && info.oriented, "{info:?}");
+        // Each vertex's link (the opposite edges of its triangles, chained) is one cycle.
+        let mut links: std::collections::HashMap<u32, Vec<(u32, u32)>> =
+            std::collections::HashMap::new();
+        for t in &mesh.triangles {
+            for k in 0..3 {
+                links.entry(t[k]).or_default().push((t[(k + 1) % 3], t[(k + 2) % 3]));
+            }
+            let [a, b, c] = t.map(|v| mesh.vertices[v as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            assert!(norm(n) > 0.0, "degenerate triangle {t:?}");
+        }
+        for (v, link) in &links {
+            let next: std::collections::HashMap<u32, u32> = link.iter().copied().collect();
+            assert_eq!(next.len(), link.len(), "vertex {v}: link edges repeat");
+            let (mut at, mut steps) = (link[0].0, 0);
+            loop {
+                at = next[&at];
+                steps += 1;
+                if at == link[0].0 {
+                    break;
+                }
+            }
+            assert_eq!(steps, link.len(), "vertex {v} is not manifold");
+        }
+        info.volume.unwrap()
+    }
+}
