@@ -66,6 +66,18 @@ pub enum IoError {
     /// The image writer failed.
     #[error("cannot write PNG: {0}")]
     Write(std::io::Error),
+    /// A mesh that a writer cannot encode (indices out of range, non-finite coordinates, more
+    /// elements than the format can count).
+    #[error("cannot write mesh: {0}")]
+    MeshSize(String),
+    /// A mesh writer's output failed.
+    #[error("cannot write {format}: {source}")]
+    WriteMesh {
+        /// The format being written.
+        format: &'static str,
+        /// What the output said.
+        source: std::io::Error,
+    },
 }
 
 fn describe_extension(extension: &str) -> String {

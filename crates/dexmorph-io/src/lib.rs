@@ -1,7 +1,8 @@
 //! # dexmorph-io
 //!
 //! File formats at the edge of [`dexmorph`]: triangle meshes in (STL, OBJ, PLY, 3MF) as a plain
-//! [`MeshBuffer`], and 8-bit PNG images out (depth maps, renders).
+//! [`MeshBuffer`], triangle meshes out in the same four formats ([`write_mesh`]), and 8-bit
+//! PNG images out (depth maps, renders).
 //!
 //! The readers check the format and nothing more: the buffer they return still goes through
 //! [`dexmorph::Mesh::new`], which validates coordinates and indices, welds vertices and drops
@@ -20,10 +21,20 @@ mod read_3mf;
 mod read_obj;
 mod read_ply;
 mod read_stl;
+mod write_3mf;
+mod write_mesh;
+mod write_obj;
+mod write_ply;
 mod write_png;
+mod write_stl;
 
 pub use error::IoError;
+pub use write_3mf::write_3mf;
+pub use write_mesh::{output_format, write_mesh};
+pub use write_obj::write_obj;
+pub use write_ply::write_ply;
 pub use write_png::{write_png_gray8, write_png_rgba8};
+pub use write_stl::write_stl;
 
 /// A mesh file format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
