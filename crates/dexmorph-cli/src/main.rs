@@ -5,6 +5,7 @@
 
 mod cmd_demo;
 mod cmd_dexelize;
+mod cmd_export;
 mod cmd_info;
 mod cmd_offset;
 mod model;
@@ -43,6 +44,8 @@ enum Command {
     Dexelize(cmd_dexelize::Args),
     /// Dilate, erode, open or close a solid by a zonotope (a ball approximation or a tool).
     Offset(cmd_offset::Args),
+    /// Write a closed triangle mesh of a solid's dexel volume (STL, OBJ, PLY or 3MF).
+    Export(cmd_export::Args),
     /// Run the demonstration job on the built-in model and write its results to a folder.
     Demo {
         /// Output folder.
@@ -66,6 +69,7 @@ fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
             let sub = matches.subcommand_matches("offset").unwrap_or(matches);
             cmd_offset::run(&args, sub, &ui)
         }
+        Command::Export(args) => cmd_export::run(&args, &ui),
         Command::Demo { output, json } => cmd_demo::run(&output, json, &ui),
     }
 }

@@ -2,8 +2,10 @@
 //! consistently oriented (every edge used exactly twice, once in each direction), and its
 //! volume by the divergence theorem.
 
+use rayon::prelude::*;
+
 use crate::geometry::{cross, dot, sub, Aabb};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, MeshBuffer};
 
 /// A mesh's size, topology and volume.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,6 +79,24 @@ impl MeshInfo {
             volume,
         }
     }
+}
+
+/// The volume enclosed by the triangles of `buffer` by the divergence theorem (relative to
+/// the centre of its bounding box, to keep the determinants small): the solid's volume for a
+/// closed, outward-oriented mesh. Panics on an index out of range.
+pub fn enclosed_volume(buffer: &MeshBuffer) -> f64 {
+    let mut bbox = Aabb::empty();
+    buffer.vertices.iter().for_each(|&p| bbox.add(p));
+    let c = [0, 1, 2].map(|k| 0.5 * (bbox.min[k] + bbox.max[k]));
+    buffer
+        .triangles
+        .par_iter()
+        .map(|t| {
+            let [a, b, d] = t.map(|v| sub(buffer.vertices[v as usize], c));
+            dot(a, cross(b, d))
+        })
+        .sum::<f64>()
+        / 6.0
 }
 
 /// Test helpers shared by the algorithms that make meshes.

@@ -1,0 +1,170 @@
+//! `dexmorph export`: a closed, oriented triangle mesh of a solid's dexel volume, written as
+//! STL, OBJ, PLY or 3MF, optionally decimated under a bounded error.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use dexmorph::decimate::decimate;
+use dexmorph::mesh_from_dexels::mesh_from_dexels;
+use dexmorph::mesh_topology::enclosed_volume;
+use dexmorph::{DexelGrid, Frame, GridStats, Progress};
+use serde_json::{json, Map, Value};
+
+use crate::cmd_dexelize::{check_length, dexelize_model, stats_json, warn_about};
+use crate::model;
+use crate::output::{write_atomically, Timer, Ui};
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub struct Args {
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), dexelized along z at --resolution.
+    pub solid: PathBuf,
+    /// The mesh to write: .stl (binary), .obj, .ply (binary) or .3mf, by extension.
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    /// Ray spacing when the solid is a mesh, in the model's units.
+    #[arg(long, short)]
+    pub resolution: Option<f64>,
+    /// Decimate, keeping every vertex of the full mesh within ERROR of the result (model units).
+    #[arg(long, value_name = "ERROR")]
+    pub decimate: Option<f64>,
+    /// Drop the intervals of rays that end unbalanced instead of failing.
+    #[arg(long)]
+    pub allow_unbalanced: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The solid named on the command line as a z-up grid, and its count of unbalanced rays:
+/// the one place where a solid file becomes a grid.
+fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)> {
+    let resolution = args.resolution.with_context(|| {
+        format!("{}: --resolution is needed to dexelize a mesh", args.solid.display())
+    })?;
+    check_length("resolution", resolution, true)?;
+    let model = model::load(&args.solid)?;
+    timer.lap("load");
+    let frame = Frame::covering(&model.mesh.bbox(), [0.0, 0.0, 1.0], resolution, resolution)?;
+    let d = dexelize_model(&args.solid, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
+    ui.clear();
+    let d = d?;
+    timer.lap("dexelize");
+    warn_about(&args.solid, &d);
+    Ok((d.grid, d.unbalanced_rays))
+}
+
+/// Meshes `grid`, decimates the mesh if asked, and writes it atomically to `path` in the
+/// format its extension names; returns the `mesh` and `decimation` keys of the report.
+///
+/// Fails, before any work, on an unknown extension or a bad `decimate` error, and on a grid
+/// whose mesh is empty (no interval holds a lattice point).
+pub fn export_grid(
+    grid: &DexelGrid,
+    path: &Path,
+    decimate_error: Option<f64>,
+    progress: &Progress,
+    timer: &mut Timer,
+) -> Result<Map<String, Value>> {
+    let format = dexmorph_io::output_format(path).with_context(|| path.display().to_string())?;
+    if let Some(e) = decimate_error {
+        check_length("decimate", e, false)?;
+    }
+    let dm = mesh_from_dexels(grid, progress)?;
+    timer.lap("mesh");
+    if dm.mesh.triangles.is_empty() {
+        bail!(
+            "nothing to export: no interval of the grid holds a lattice point ({} intervals \
+             shorter than the ray spacing)",
+            dm.lost_intervals
+        );
+    }
+    let d = grid.frame().delta();
+    let dexel_volume = GridStats::of(grid).volume;
+    let mut report = Map::new();
+    report.insert(
+        "mesh".into(),
+        json!({
+            "triangles": dm.mesh.triangles.len(),
+            "vertices": dm.mesh.vertices.len(),
+            "volume": enclosed_volume(&dm.mesh),
+            "dexel_volume": dexel_volume,
+            "lost_intervals": dm.lost_intervals,
+            "lost_volume": dm.lost_volume,
+            "filled_gaps": dm.filled_gaps,
+            "filled_volume": dm.filled_volume,
+            "surface_cubes": dm.surface_cubes,
+            "volume_bound": dm.surface_cubes as f64 * d * d * d,
+        }),
+    );
+    let mesh = match decimate_error {
+        Some(error) => {
+            let result = decimate(&dm.mesh, error, progress)?;
+            timer.lap("decimate");
+            report.insert(
+                "decimation".into(),
+                json!({
+                    "error": error,
+                    "triangles": result.mesh.triangles.len(),
+                    "vertices": result.mesh.vertices.len(),
+                    "volume": enclosed_volume(&result.mesh),
+                    "collapses": result.collapses,
+                    "max_distance": result.max_distance,
+                }),
+            );
+            result.mesh
+        }
+        None => {
+            report.insert("decimation".into(), Value::Null);
+            dm.mesh
+        }
+    };
+    write_atomically(path, |w| Ok(dexmorph_io::write_mesh(w, format, &mesh)?))?;
+    timer.lap("write");
+    report.insert("output".into(), json!(path.display().to_string()));
+    report.insert("format".into(), json!(format!("{format:?}")));
+    Ok(report)
+}
+
+pub fn run(args: &Args, ui: &Ui) -> Result<()> {
+    dexmorph_io::output_format(&args.output).with_context(|| args.output.display().to_string())?;
+    if let Some(e) = args.decimate {
+        check_length("decimate", e, false)?;
+    }
+    let mut timer = Timer::start();
+    let (grid, unbalanced) = load_grid(args, ui, &mut timer)?;
+    let report = export_grid(&grid, &args.output, args.decimate, ui.progress(), &mut timer);
+    ui.clear();
+    let report = report?;
+
+    let s = GridStats::of(&grid);
+    let mut out = stats_json(&grid, &s, unbalanced);
+    out.insert("model".into(), json!(args.solid.display().to_string()));
+    out.extend(report);
+    out.insert("seconds".into(), timer.to_json());
+    if args.json {
+        println!("{}", Value::Object(out));
+        return Ok(());
+    }
+    let mesh = &out["mesh"];
+    println!("{} -> {}", args.solid.display(), args.output.display());
+    println!(
+        "  mesh        {} triangles, volume {:.6} (dexel volume {:.6})",
+        mesh["triangles"], mesh["volume"], mesh["dexel_volume"]
+    );
+    if mesh["lost_intervals"].as_u64() != Some(0) || mesh["filled_gaps"].as_u64() != Some(0) {
+        println!(
+            "  thin        {} intervals lost ({:.6}), {} gaps closed ({:.6})",
+            mesh["lost_intervals"], mesh["lost_volume"], mesh["filled_gaps"], mesh["filled_volume"]
+        );
+    }
+    if let Some(d) = out["decimation"].as_object() {
+        println!(
+            "  decimated   {} triangles within {} (largest distance {:.3e})",
+            d["triangles"],
+            d["error"],
+            d["max_distance"].as_f64().unwrap_or(0.0)
+        );
+    }
+    Ok(())
+}
