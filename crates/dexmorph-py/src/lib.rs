@@ -13,6 +13,7 @@
 use pyo3::prelude::*;
 
 mod convert;
+mod py_export;
 mod py_frame;
 mod py_grid;
 mod py_mesh;

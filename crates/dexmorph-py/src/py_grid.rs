@@ -13,6 +13,7 @@ use pyo3::types::PyDict;
 use crate::convert::{bbox_value, elements, integer_array, number_array, readonly_view};
 use crate::core_error;
 use crate::py_frame::PyFrame;
+use crate::py_mesh::PyMesh;
 use crate::work::{cancellable, detached};
 
 /// A frame and, per ray, the sorted, disjoint closed intervals [a, b] (depths along the ray)
@@ -226,6 +227,20 @@ impl PyDexelGrid {
         d.set_item("bbox", bbox_value(&stats.bbox))?;
         d.set_item("unbalanced_rays", self.unbalanced_rays)?;
         Ok(d)
+    }
+
+    /// A closed, consistently outward-oriented, 2-manifold triangle mesh of the dexel volume:
+    /// marching cubes on the lattice of the ray centres and the depth cells' centres, with the
+    /// vertices on the rays at the interval endpoints themselves. Intervals that hold no
+    /// lattice point (shorter than the ray spacing) are left out and gaps that hold none are
+    /// closed. With `decimate` (a length in the model's units), the mesh is decimated so that
+    /// every vertex of the full mesh lies within that distance of the result, which keeps only
+    /// vertices of the full mesh. An empty result raises DexmorphError.
+    ///
+    /// Runs without the GIL; Ctrl-C cancels it.
+    #[pyo3(signature = (decimate = None))]
+    fn to_mesh(&self, py: Python<'_>, decimate: Option<f64>) -> PyResult<PyMesh> {
+        crate::py_export::to_mesh(py, &self.grid, decimate)
     }
 
     /// Dilation by the segment [-d, d] along the rays (d >= 0): interval ends move outward by

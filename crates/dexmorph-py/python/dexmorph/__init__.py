@@ -5,7 +5,8 @@ along the rays of a :class:`Frame` into a :class:`DexelGrid`: per ray, the sorte
 intervals of depth inside the solid. Grids dilate and erode by a segment along their rays
 (:meth:`DexelGrid.dilate_along`, :meth:`DexelGrid.erode_along`), combine ray by ray with
 grids of the same frame (``|``, ``&``, ``-``, ``~``) and resample exactly into any other frame
-(:meth:`DexelGrid.resample`).
+(:meth:`DexelGrid.resample`). :meth:`DexelGrid.to_mesh` turns a grid back into a closed,
+oriented triangle mesh, decimated under a bounded error if asked.
 
 :func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
 Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated

@@ -187,6 +187,13 @@ class DexelGrid:
         """Return the endpoints of ray (i, j), or of ray index i: a read-only view."""
     def stats(self) -> dict[str, object]:
         """Return the stats keys: rays, intervals, fragments, volume, bbox, unbalanced_rays."""
+    def to_mesh(self, decimate: float | None = None) -> Mesh:
+        """Return a closed, outward-oriented, 2-manifold triangle mesh of the dexel volume.
+
+        Vertices on the rays are the interval endpoints; intervals holding no lattice point
+        are left out. With `decimate`, every vertex of the full mesh stays within that
+        distance of the result. Runs without the GIL; Ctrl-C cancels it.
+        """
     def dilate_along(self, d: float) -> DexelGrid:
         """Dilate by the segment [-d, d] along the rays."""
     def erode_along(self, d: float) -> DexelGrid:
