@@ -18,9 +18,13 @@
 //!   interval below `z` overlaps `A`'s interval `[a, b]` in depth, the upper surface runs from
 //!   `b` on `A` to that interval's top `g0` on `B`, reaching `z` at `(b - z) / (b - g0)`; if
 //!   `B`'s interval above overlaps, the lower surface runs from `a` to its bottom `g1`,
-//!   reaching `z` at `(z - a) / (g1 - a)`; the nearer of the two wins, and with neither (a
-//!   wall parallel to the rays, whose position the grid knows only to a cell) the vertex sits
-//!   halfway, on the cell boundary of the dexel volume. On planes, the interpolation is exact.
+//!   reaching `z` at `(z - a) / (g1 - a)`; the nearer of the two wins. On planes, the
+//!   interpolation is exact. With neither, the edge crosses a wall parallel to the rays,
+//!   whose position the grid knows only to a cell: the vertex goes where the level's
+//!   membership averaged over the 3 x 3 rays around `A` and around `B` falls to one half
+//!   (halfway, on the dexel volume's cell boundary, for a wall along the lattice; nearer the
+//!   true wall for oblique walls, which halves the error of the halfway choice on a cylinder),
+//!   within [`WALL_RANGE`] of the edge's middle.
 //!
 //! **Faces** come from the case table of [`crate::cube_polygons`], which proves the result
 //! closed, oriented and 2-manifold for any consistent face decisions. An ambiguous face
@@ -48,6 +52,10 @@ use crate::frame::Frame;
 use crate::geometry::Vec3;
 use crate::mesh::MeshBuffer;
 use crate::progress::Progress;
+
+/// How far from the middle of its edge (in lattice steps) a vertex on a wall parallel to the
+/// rays may be placed: walls one ray thick keep half a step of thickness.
+pub const WALL_RANGE: f64 = 0.25;
 
 /// How far (in lattice steps) every vertex stays from both ends of its lattice edge.
 pub const EDGE_MARGIN: f64 = 1.0 / 1024.0;
@@ -360,6 +368,31 @@ impl Lattice<'_> {
         Ok((x_base, y_base))
     }
 
+    /// Whether lattice point `(i, j, m)` is inside (off the frame: outside).
+    fn inside(&self, i: isize, j: isize, m: i32) -> bool {
+        let runs = self.ray(i, j);
+        let k = runs.partition_point(|r| r.k1 < m);
+        runs.get(k).is_some_and(|r| r.k0 <= m)
+    }
+
+    /// Where a wall parallel to the rays crosses level `m` between the inside ray `a` and
+    /// the outside ray `b`, as a fraction from `a` to `b`: where the level's membership,
+    /// averaged over the 3 x 3 rays around each, falls to one half between the two (the
+    /// cell boundary for a wall along the lattice, nearer the true wall when it runs
+    /// obliquely), kept within [`WALL_RANGE`] of the edge's middle.
+    fn wall(&self, ai: isize, aj: isize, bi: isize, bj: isize, m: i32) -> f64 {
+        let filtered = |i: isize, j: isize| {
+            let n: u32 = (-1..=1)
+                .flat_map(|di| (-1..=1).map(move |dj| (di, dj)))
+                .map(|(di, dj)| u32::from(self.inside(i + di, j + dj, m)))
+                .sum();
+            f64::from(n) / 9.0
+        };
+        let (fa, fb) = (filtered(ai, aj), filtered(bi, bj));
+        let t = if fa > fb { (fa - 0.5) / (fa - fb) } else { 0.5 };
+        t.clamp(0.5 - WALL_RANGE, 0.5 + WALL_RANGE)
+    }
+
     /// Appends the vertices on the edges between rays `p` and `q` (neighbours along `u` or
     /// `w`), in increasing level.
     fn pair(&self, pi: isize, pj: isize, qi: isize, qj: isize, out: &mut Vec<Vec3>) {
@@ -376,7 +409,10 @@ impl Lattice<'_> {
             if sp != sq {
                 for level in m..next {
                     let (a, b) = if sp { (&cp, &cq) } else { (&cq, &cp) };
-                    let ta = crossing(a.run(), b, self.level(level));
+                    let ta = crossing(a.run(), b, self.level(level)).unwrap_or_else(|| {
+                        let (ai, aj, bi, bj) = if sp { (pi, pj, qi, qj) } else { (qi, qj, pi, pj) };
+                        self.wall(ai, aj, bi, bj, level)
+                    });
                     let t = if sp { ta } else { 1.0 - ta };
                     let (x, y) =
                         (pi as f64 + t * (qi - pi) as f64, pj as f64 + t * (qj - pj) as f64);
@@ -434,7 +470,7 @@ impl<'a> Cursor<'a> {
 /// Where the surface crosses depth `z` between a ray whose run `a` contains it and a ray
 /// (`b`, sought to `z`'s level) that is outside there, as a fraction of the way from the
 /// first ray to the second (see the module documentation), kept inside the edge.
-fn crossing(a: Run, b: &Cursor<'_>, z: f64) -> f64 {
+fn crossing(a: Run, b: &Cursor<'_>, z: f64) -> Option<f64> {
     let (lo, hi) = (f64::from(a.a), f64::from(a.b));
     let mut t = f64::INFINITY;
     if let Some(below) = b.at.checked_sub(1).map(|k| b.runs[k]) {
@@ -449,7 +485,7 @@ fn crossing(a: Run, b: &Cursor<'_>, z: f64) -> f64 {
             t = t.min((z - lo) / (g1 - lo));
         }
     }
-    if t.is_finite() { t } else { 0.5 }.clamp(EDGE_MARGIN, 1.0 - EDGE_MARGIN)
+    t.is_finite().then(|| t.clamp(EDGE_MARGIN, 1.0 - EDGE_MARGIN))
 }
 
 /// The four rays around a column of cubes: index `bx + 2 by` is ray `(i + bx, j + by)`.
@@ -659,7 +695,9 @@ mod tests {
                 let grid = grid_of(buffer.clone(), direction, delta);
                 let dm = mesh_from_dexels(&grid, &Progress::new()).unwrap();
                 let relative = check_volume(&grid, &dm);
-                assert!(relative < 0.02, "{name} along {direction:?}: {relative}");
+                // Coarse on purpose (the box is 16 steps wide): MC cuts its edges and the
+                // wall rule rounds its vertical edges by up to a quarter step.
+                assert!(relative < 0.03, "{name} along {direction:?}: {relative}");
                 // Rays grazing the surface have intervals shorter than a step: lost.
                 assert!(dm.lost_volume < 0.01 * GridStats::of(&grid).volume, "{name}");
                 assert_eq!(dm.filled_gaps, 0, "{name}");
@@ -693,6 +731,37 @@ mod tests {
             .sum::<f64>()
             / mesh.triangles.len() as f64;
         assert!(rms < 0.006 && mean_angle < 7.0, "rms {rms}, mean angle {mean_angle}");
+    }
+
+    /// Walls parallel to the rays: on a cylinder of radius 20 steps along the rays, the side
+    /// vertices lie 0.13 steps from it (root mean square, 0.23 at most); halfway crossings
+    /// (the dexel volume's cell boundaries) give 0.23 and 0.47.
+    #[test]
+    fn a_cylinder_wall_follows_the_cylinder() {
+        let n = 256u32;
+        let mut vertices = vec![[0.0, 0.0, 0.0], [0.0, 0.0, 3.0]];
+        for k in 0..n {
+            let a = std::f64::consts::TAU * f64::from(k) / f64::from(n);
+            vertices.push([a.cos(), a.sin(), 0.0]);
+            vertices.push([a.cos(), a.sin(), 3.0]);
+        }
+        let mut triangles = Vec::new();
+        for k in 0..n {
+            let (b0, t0) = (2 + 2 * k, 3 + 2 * k);
+            let (b1, t1) = (2 + 2 * ((k + 1) % n), 3 + 2 * ((k + 1) % n));
+            triangles.extend([[0, b1, b0], [1, t0, t1], [b0, b1, t1], [b0, t1, t0]]);
+        }
+        let grid = grid_of(MeshBuffer { vertices, triangles }, [0.0, 0.0, 1.0], 0.05);
+        let mesh = mesh_from_dexels(&grid, &Progress::new()).unwrap().mesh;
+        let side: Vec<f64> = mesh
+            .vertices
+            .iter()
+            .filter(|p| p[2] > 0.2 && p[2] < 2.8)
+            .map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt() - 1.0)
+            .collect();
+        let rms = (side.iter().map(|d| d * d).sum::<f64>() / side.len() as f64).sqrt();
+        let max = side.iter().fold(0f64, |m, d| m.max(d.abs()));
+        assert!(rms < 0.008 && max < 0.014, "rms {rms}, max {max}");
     }
 
     #[test]
