@@ -31,7 +31,11 @@ pub fn write_3mf(w: impl Write + Seek, mesh: &MeshBuffer) -> Result<(), IoError>
     let err = |e: zip::result::ZipError| write_error("3MF", e.into());
     let io = |e| write_error("3MF", e);
     let mut zip = ZipWriter::new(w);
-    let options = SimpleFileOptions::default().compression_method(CompressionMethod::Deflated);
+    // The fastest deflate level: the model part is large and repetitive, so level 1 already
+    // compresses it about fivefold.
+    let options = SimpleFileOptions::default()
+        .compression_method(CompressionMethod::Deflated)
+        .compression_level(Some(1));
     // Zip64 once the model part may pass 4 GiB (about 60 bytes per vertex and per triangle).
     let large = (mesh.vertices.len() + mesh.triangles.len()) as u64 * 64 > u64::from(u32::MAX);
     zip.start_file("[Content_Types].xml", options).map_err(err)?;

@@ -5,7 +5,7 @@
 //! moves the other triangles of `u` to `v`, which keeps its position. Collapses run in
 //! passes: each pass ranks the vertices by their cheapest collapse (the quadric error of `u`'s
 //! and `v`'s original planes, area-weighted, at `v`; in parallel), then tries them in that
-//! order, each along its edges cheapest first, skipping vertices whose neighbourhood changed
+//! order, each along its cheapest edges first (a few), skipping vertices whose neighbourhood changed
 //! earlier in the pass (their costs are stale: they go to the next pass). Vertices refused on
 //! every edge are tried again only once their neighbourhood changes; the passes end when one
 //! makes no collapse. A collapse runs only if it keeps every guarantee:
@@ -87,6 +87,7 @@ pub fn decimate(mesh: &MeshBuffer, max_error: f64, progress: &Progress) -> Resul
             let collapsed = state
                 .candidates(u)
                 .into_iter()
+                .take(TRIES)
                 .find_map(|(_, v)| state.collapse(u, v).then_some(v));
             if let Some(v) = collapsed {
                 collapses += 1;
@@ -132,6 +133,10 @@ fn evaluate(q: &Quadric, p: Vec3) -> f64 {
 }
 
 const NONE: u32 = u32::MAX;
+
+/// How many of a vertex's cheapest collapses a pass tries before giving the vertex up until
+/// its neighbourhood changes: costlier ones rarely pass the error bound when these fail.
+const TRIES: usize = 4;
 
 /// The most triangles a collapse may leave around a vertex: high valences make slivers and
 /// make every later collapse there slower.

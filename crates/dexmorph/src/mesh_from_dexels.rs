@@ -24,7 +24,9 @@
 //!   membership averaged over the 3 x 3 rays around `A` and around `B` falls to one half
 //!   (halfway, on the dexel volume's cell boundary, for a wall along the lattice; nearer the
 //!   true wall for oblique walls, which halves the error of the halfway choice on a cylinder),
-//!   within [`WALL_RANGE`] of the edge's middle.
+//!   within [`WALL_RANGE`] of the edge's middle, and only where that average is above one
+//!   half at `A` and below at `B` (in a feature or a slot one ray thin it says nothing about
+//!   the wall, which stays halfway).
 //!
 //! **Faces** come from the case table of [`crate::cube_polygons`], which proves the result
 //! closed, oriented and 2-manifold for any consistent face decisions. An ambiguous face
@@ -379,7 +381,8 @@ impl Lattice<'_> {
     /// the outside ray `b`, as a fraction from `a` to `b`: where the level's membership,
     /// averaged over the 3 x 3 rays around each, falls to one half between the two (the
     /// cell boundary for a wall along the lattice, nearer the true wall when it runs
-    /// obliquely), kept within [`WALL_RANGE`] of the edge's middle.
+    /// obliquely), kept within [`WALL_RANGE`] of the edge's middle; halfway unless the
+    /// average is above one half at `a` and below at `b`.
     fn wall(&self, ai: isize, aj: isize, bi: isize, bj: isize, m: i32) -> f64 {
         let filtered = |i: isize, j: isize| {
             let n: u32 = (-1..=1)
@@ -389,7 +392,9 @@ impl Lattice<'_> {
             f64::from(n) / 9.0
         };
         let (fa, fb) = (filtered(ai, aj), filtered(bi, bj));
-        let t = if fa > fb { (fa - 0.5) / (fa - fb) } else { 0.5 };
+        // Only between bulk and empty space: in a feature one ray thin (or a slot one ray
+        // wide) the average says nothing about the wall, which stays on the cell boundary.
+        let t = if fa > 0.5 && fb < 0.5 { (fa - 0.5) / (fa - fb) } else { 0.5 };
         t.clamp(0.5 - WALL_RANGE, 0.5 + WALL_RANGE)
     }
 
