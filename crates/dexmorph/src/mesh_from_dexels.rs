@@ -39,6 +39,11 @@
 //! **Thin features.** An interval that contains no lattice point (shorter than a step, or
 //! between two levels) has no vertex and is left out; a gap between intervals that contains
 //! no lattice point is closed. Both are counted, with their volumes, in [`DexelMesh`].
+//! Across the rays, a feature one ray wide keeps its rays, but as marching cubes does: a
+//! column alone at a level becomes a diamond of half a cell's area, and columns touching
+//! only at a corner stay apart (a wall one ray thick running diagonally loses up to half its
+//! volume; on a tube whose wall is 1.2 steps thick, the mesh has 6% less volume than the
+//! dexel volume).
 //!
 //! **Cost.** Runs of lattice levels per ray, then the vertices of the edges between
 //! neighbouring rays, then the cubes, each pass in parallel over rows of rays. Only cubes with
