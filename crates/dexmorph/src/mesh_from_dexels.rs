@@ -28,7 +28,7 @@
 //!   half at `A` and below at `B` (in a feature or a slot one ray thin it says nothing about
 //!   the wall, which stays halfway).
 //!
-//! **Faces** come from the case table of [`crate::cube_polygons`], which proves the result
+//! **Faces** come from the case table of the `cube_polygons` module, which proves the result
 //! closed, oriented and 2-manifold for any consistent face decisions. An ambiguous face
 //! across the rays (inside points diagonally opposite at one level) separates them: the
 //! dexel volume's columns touch there only along a line. An ambiguous face along the rays has
@@ -42,7 +42,7 @@
 //! Across the rays, a feature one ray wide keeps its rays, but as marching cubes does: a
 //! column alone at a level becomes a diamond of half a cell's area, and columns touching
 //! only at a corner stay apart (a wall one ray thick running diagonally loses up to half its
-//! volume; on a tube whose wall is 1.2 steps thick, the mesh has 6% less volume than the
+//! volume; on a tube whose wall is 1.2 steps thick, the mesh has 5% less volume than the
 //! dexel volume).
 //!
 //! **Cost.** Runs of lattice levels per ray, then the vertices of the edges between
@@ -61,7 +61,7 @@ use crate::mesh::MeshBuffer;
 use crate::progress::Progress;
 
 /// How far from the middle of its edge (in lattice steps) a vertex on a wall parallel to the
-/// rays may be placed: walls one ray thick keep half a step of thickness.
+/// rays may be placed, so that it stays at least a quarter step from both rays.
 pub const WALL_RANGE: f64 = 0.25;
 
 /// How far (in lattice steps) every vertex stays from both ends of its lattice edge.
@@ -772,6 +772,29 @@ mod tests {
         let rms = (side.iter().map(|d| d * d).sum::<f64>() / side.len() as f64).sqrt();
         let max = side.iter().fold(0f64, |m, d| m.max(d.abs()));
         assert!(rms < 0.008 && max < 0.014, "rms {rms}, max {max}");
+    }
+
+    /// Regression: the wall rule once pulled the sides of a wall one ray thick running
+    /// diagonally a quarter step inward, to a quarter of its volume (a thin-walled tube lost
+    /// 15%). Its columns touch only at corners, so each is a diamond of half a cell's area.
+    #[test]
+    fn a_diagonal_wall_one_ray_thick_keeps_its_diamonds() {
+        // A plate 0.04 thick along the diagonal through the ray centres (n + 1/2) 0.05: the
+        // neighbouring centres are 0.035 from its middle, so it holds one diagonal of them.
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let plate = cuboid([-0.02, -1.0, 0.0], [0.02, 1.0, 1.0]);
+        let plate = MeshBuffer {
+            vertices: plate
+                .vertices
+                .iter()
+                .map(|p| [1.025 + h * (p[0] + p[1]), 1.025 + h * (p[1] - p[0]), p[2]])
+                .collect(),
+            triangles: plate.triangles,
+        };
+        let grid = grid_of(plate, [0.0, 0.0, 1.0], 0.05);
+        let dm = mesh_from_dexels(&grid, &Progress::new()).unwrap();
+        let ratio = assert_closed_manifold(&dm.mesh) / GridStats::of(&grid).volume;
+        assert!((0.4..0.55).contains(&ratio), "{ratio}");
     }
 
     #[test]
