@@ -2,7 +2,8 @@
 
 `cow.obj` is scaled to 64 mm (largest extent) and exported by the `dexmorph` binary along z at
 0.05 mm: without decimation to STL and 3MF, and decimated at two error bounds to STL. Every
-run is a separate process (best of 3 by total time; peak resident memory from GNU time). The
+run is a separate process (best of 3 by total time, one run when decimating; peak resident
+memory from GNU time). The
 exported files are checked with trimesh (watertight, winding consistent; the 3MF with
 dexmorph's reader, closed and oriented). Prints one table
 and writes bench-out/export.json.
@@ -37,13 +38,13 @@ def scaled_copy() -> Path:
 
 
 def export(source: Path, ext: str, error: float | None) -> tuple[dict, Path]:
-    """The best of three exports in child processes: the JSON report plus peak memory."""
+    """The best of the exports in child processes: the JSON report plus peak memory."""
     target = OUT / f"cow-64mm-export{'' if error is None else f'-{error}'}.{ext}"
     args = [str(BIN), "export", str(source), "-r", str(DELTA), "-o", str(target), "--json", "-q"]
     if error is not None:
         args += ["--decimate", str(error)]
     best = None
-    for _ in range(3):
+    for _ in range(3 if error is None else 1):
         out = subprocess.run(
             ["/usr/bin/time", "-f", "%M", *args], check=True, capture_output=True, text=True
         )

@@ -25,7 +25,7 @@ pub struct Args {
     /// Ray spacing when the solid is a mesh, in the model's units.
     #[arg(long, short)]
     pub resolution: Option<f64>,
-    /// Decimate, keeping every vertex of the full mesh within ERROR of the result (model units).
+    /// Decimate within ERROR of the full mesh, both ways, at vertices and triangle samples.
     #[arg(long, value_name = "ERROR")]
     pub decimate: Option<f64>,
     /// Drop the intervals of rays that end unbalanced instead of failing.

@@ -234,8 +234,9 @@ impl PyDexelGrid {
     /// vertices on the rays at the interval endpoints themselves. Intervals that hold no
     /// lattice point (shorter than the ray spacing) are left out and gaps that hold none are
     /// closed. With `decimate` (a length in the model's units), the mesh is decimated so that
-    /// every vertex of the full mesh lies within that distance of the result, which keeps only
-    /// vertices of the full mesh. An empty result raises DexmorphError.
+    /// every vertex of the full mesh lies within that distance of the result and the result's
+    /// triangle centroids and edge midpoints within that distance of the full mesh; its
+    /// vertices are vertices of the full mesh. An empty result raises DexmorphError.
     ///
     /// Runs without the GIL; Ctrl-C cancels it.
     #[pyo3(signature = (decimate = None))]

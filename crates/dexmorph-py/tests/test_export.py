@@ -171,11 +171,14 @@ def test_decimation_keeps_the_surface_within_its_bound(models: Path) -> None:
     """Every full-mesh vertex within the bound of the decimated surface, and back.
 
     Distances are trimesh's closest points; every decimated vertex is a full-mesh vertex, and
-    the result stays watertight and wound consistently.
+    the result stays watertight and wound consistently. The XYZ cube's engraved letters are
+    what a triangle must not bridge.
     """
-    grid = dexmorph.load_mesh(models / "cad/unit_sphere.STL").dexelize(0.025)
-    full = grid.to_mesh()
-    for error in (0.002, 0.01):
+    cases = [("cad/unit_sphere.STL", 0.025, 0.002), ("cad/unit_sphere.STL", 0.025, 0.01),
+             ("cad/20mm-xyz-cube.stl", 0.2, 0.02)]
+    for name, delta, error in cases:
+        grid = dexmorph.load_mesh(models / name).dexelize(delta)
+        full = grid.to_mesh()
         small = grid.to_mesh(decimate=error)
         tm = trimesh_of(small)
         assert tm.is_watertight
@@ -183,6 +186,11 @@ def test_decimation_keeps_the_surface_within_its_bound(models: Path) -> None:
         assert len(small.faces) * 4 < len(full.faces)
         _, distance, _ = trimesh.proximity.closest_point(tm, np.asarray(full.vertices))
         assert distance.max() <= error * (1 + 1e-9), distance.max()
+        # Back, anywhere on the decimated surface: the samples (centroids, edge midpoints)
+        # are within the bound; between them, curvature over a triangle adds a little.
+        points, _ = trimesh.sample.sample_surface(tm, 20000, seed=1)
+        _, back, _ = trimesh.proximity.closest_point(trimesh_of(full), points)
+        assert back.max() <= 2 * error, back.max()
         known = {tuple(p) for p in np.asarray(full.vertices)}
         assert all(tuple(p) in known for p in np.asarray(small.vertices))
         assert abs(tm.volume - trimesh_of(full).volume) < 0.01 * tm.volume

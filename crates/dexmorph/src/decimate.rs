@@ -5,18 +5,21 @@
 //! moves the other triangles of `u` to `v`, which keeps its position. Collapses run in
 //! passes: each pass ranks the vertices by their cheapest collapse (the quadric error of `u`'s
 //! and `v`'s original planes, area-weighted, at `v`; in parallel), then tries them in that
-//! order, each along its cheapest edges first (a few), skipping vertices whose neighbourhood changed
-//! earlier in the pass (their costs are stale: they go to the next pass). Vertices refused on
-//! every edge are tried again only once their neighbourhood changes; the passes end when one
-//! makes no collapse. A collapse runs only if it keeps every guarantee:
+//! order, each along its few cheapest edges, skipping vertices whose neighbourhood changed
+//! earlier in the pass (their costs are stale: they go to the next pass). Vertices refused
+//! are tried again only once their neighbourhood changes; the passes end when one makes no
+//! collapse. A collapse runs only if it keeps every guarantee:
 //!
-//! - **Error bound.** Every vertex of the result is a vertex of the input (so it lies on the
-//!   input surface), and every input vertex removed lies within `max_error` of the result's
-//!   surface: each removed vertex belongs to one triangle of the current mesh; a collapse
-//!   reassigns the removed vertices of the triangles it changes, and `u`, to the nearest of
-//!   the changed triangles (its own triangle first, else the first within the bound), and is
-//!   refused if one of them is farther than `max_error` from all of them.
-//!   Triangles the collapse does not change keep their vertices and their distances.
+//! - **Error bound**, both ways, at sample points. Every vertex of the result is a vertex of
+//!   the input (so it lies on the input surface), and the centroid and edge midpoints of every
+//!   triangle of the result lie within `max_error` of the input surface (checked against the
+//!   input triangles around the vertices involved when the triangle is made). Every removed
+//!   input vertex lies within `max_error` of the result: each belongs to one triangle of the
+//!   current mesh; a collapse reassigns those of the triangles it changes, and `u`, to one of
+//!   the changed triangles within the bound (its own triangle's new version first), and is
+//!   refused if one has none. Triangles a collapse does not change keep their vertices and
+//!   their distances. Between the samples the surfaces may part by more (by the curvature
+//!   over a triangle), not by whole features: a triangle cannot bridge a groove or a ridge.
 //! - **Topology.** The link condition (the vertices adjacent to both `u` and `v` are exactly
 //!   the two opposite the edge) and a degree of at least 4 at those two vertices (they lose
 //!   one triangle each), which on a closed 2-manifold make the collapse keep it a closed
@@ -154,6 +157,10 @@ struct State {
     /// Live triangles around each vertex; empty once the vertex is removed.
     around: Vec<Vec<u32>>,
     quadrics: Vec<Quadric>,
+    /// The input triangles, and those around each input vertex (CSR).
+    input: Vec<[u32; 3]>,
+    input_offsets: Vec<u32>,
+    input_around: Vec<u32>,
     /// Removed vertices of each triangle: a list through `next_point`.
     first_point: Vec<u32>,
     next_point: Vec<u32>,
@@ -184,6 +191,12 @@ impl State {
             }
         }
         check_closed_manifold(&mesh.triangles)?;
+        let mut input_offsets = Vec::with_capacity(n + 1);
+        input_offsets.push(0u32);
+        for list in &around {
+            input_offsets.push(input_offsets.last().copied().unwrap_or(0) + list.len() as u32);
+        }
+        let input_around: Vec<u32> = around.iter().flatten().copied().collect();
         let mut quadrics = vec![[0.0; 10]; n];
         for tri in &mesh.triangles {
             let [a, b, c] = tri.map(|v| positions[v as usize]);
@@ -204,6 +217,9 @@ impl State {
             alive: vec![true; mesh.triangles.len()],
             around,
             quadrics,
+            input: mesh.triangles.clone(),
+            input_offsets,
+            input_around,
             first_point: vec![NONE; mesh.triangles.len()],
             next_point: vec![NONE; n],
             max_error,
@@ -333,6 +349,49 @@ impl State {
             }
         }
         let worst = worst.sqrt();
+        // The moved triangles must stay near the input surface too: their centroids and edge
+        // midpoints within the bound of an input triangle around the vertices involved, tried
+        // first around the vertex nearest to the sample among the triangle's corners and the
+        // removed vertices placed on it.
+        let involved: Vec<u32> =
+            placed.iter().map(|&(p, _)| p).chain(moved.iter().flat_map(|(_, tri)| *tri)).collect();
+        let input_around = |w: u32| {
+            let (a, b) = (self.input_offsets[w as usize], self.input_offsets[w as usize + 1]);
+            self.input_around[a as usize..b as usize].iter().copied()
+        };
+        let near = |x: Vec3, t: u32| {
+            let corners = self.input[t as usize].map(|w| self.positions[w as usize]);
+            point_triangle_distance2(x, &corners) <= max2
+        };
+        let mut region: Option<Vec<u32>> = None;
+        for (k, c) in corners.iter().enumerate() {
+            let own: Vec<u32> = moved[k]
+                .1
+                .into_iter()
+                .chain(placed.iter().filter(|&&(_, t)| t == moved[k].0).map(|&(p, _)| p))
+                .collect();
+            let mid = |a: Vec3, b: Vec3| [0, 1, 2].map(|k| 0.5 * (a[k] + b[k]));
+            let centroid = [0, 1, 2].map(|k| (c[0][k] + c[1][k] + c[2][k]) / 3.0);
+            for x in [centroid, mid(c[0], c[1]), mid(c[1], c[2]), mid(c[2], c[0])] {
+                let d2 = |w: &u32| {
+                    let d = sub(self.positions[*w as usize], x);
+                    dot(d, d)
+                };
+                let closest = *own.iter().min_by(|a, b| d2(a).total_cmp(&d2(b))).expect("corners");
+                if input_around(closest).any(|t| near(x, t)) {
+                    continue;
+                }
+                let all = region.get_or_insert_with(|| {
+                    let mut r: Vec<u32> = involved.iter().flat_map(|&w| input_around(w)).collect();
+                    r.sort_unstable();
+                    r.dedup();
+                    r
+                });
+                if !all.iter().any(|&t| near(x, t)) {
+                    return false;
+                }
+            }
+        }
 
         // Apply.
         self.max_distance = self.max_distance.max(worst);
@@ -501,6 +560,19 @@ mod tests {
                 assert!(d.max_distance <= error);
                 let measured = hausdorff_of_vertices(&input, &d.mesh);
                 assert!(measured <= error * (1.0 + 1e-9), "{measured} > {error}");
+                // And back: the output triangles' centroids lie within the bound of the input.
+                let input_triangles: Vec<[Vec3; 3]> =
+                    input.triangles.iter().map(|t| t.map(|v| input.vertices[v as usize])).collect();
+                for t in &d.mesh.triangles {
+                    let c = t.map(|v| d.mesh.vertices[v as usize]);
+                    let centroid = [0, 1, 2].map(|k| (c[0][k] + c[1][k] + c[2][k]) / 3.0);
+                    let nearest = input_triangles
+                        .iter()
+                        .map(|t| point_triangle_distance2(centroid, t))
+                        .fold(f64::INFINITY, f64::min)
+                        .sqrt();
+                    assert!(nearest <= error * (1.0 + 1e-9), "centroid {nearest} > {error}");
+                }
                 // Every output vertex is an input vertex.
                 let known: std::collections::HashSet<[u64; 3]> =
                     input.vertices.iter().map(|p| p.map(f64::to_bits)).collect();

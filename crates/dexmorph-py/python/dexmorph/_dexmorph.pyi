@@ -191,8 +191,9 @@ class DexelGrid:
         """Return a closed, outward-oriented, 2-manifold triangle mesh of the dexel volume.
 
         Vertices on the rays are the interval endpoints; intervals holding no lattice point
-        are left out. With `decimate`, every vertex of the full mesh stays within that
-        distance of the result. Runs without the GIL; Ctrl-C cancels it.
+        are left out. With `decimate`, the result stays within that distance of the full mesh,
+        both ways, at vertices and at triangle centroids and edge midpoints. Runs without the
+        GIL; Ctrl-C cancels it.
         """
     def dilate_along(self, d: float) -> DexelGrid:
         """Dilate by the segment [-d, d] along the rays."""
