@@ -51,6 +51,7 @@ bench: setup build develop
 	$(PY) bench/dexelize_vs_embree.py
 	$(PY) bench/offset_vs_peers.py
 	$(PY) bench/slice_throughput.py
+	$(PY) bench/export_bench.py
 
 # The slow accuracy sweeps (all models, all families) against the exact oracles.
 bench-accuracy: setup develop

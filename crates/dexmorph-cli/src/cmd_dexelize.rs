@@ -47,8 +47,9 @@ pub struct Common {
     /// Write a depth map of the result's first hits (8-bit gray PNG, one pixel per ray).
     #[arg(long, value_name = "FILE.png")]
     pub depth_map: Option<PathBuf>,
-    /// Write the resulting grid with its history to a dexel file (.dex).
-    #[arg(long, short, value_name = "FILE.dex")]
+    /// Write the result: a dexel file with its history (.dex), or its closed mesh (.stl, .obj,
+    /// .ply, .3mf).
+    #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
@@ -313,6 +314,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         write_depth_map(path, &grid)?;
         timer.lap("write");
     }
+    let mut written = serde_json::Map::new();
     if let Some(output) = &output {
         let mut metadata = model::metadata_of(&args.model, &solid);
         metadata.operations.extend(ops.iter().map(|op| op.to_record(&frame)));
@@ -321,7 +323,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             "resolution": args.resolution, "direction": frame.direction(), "margin": margin,
         });
         metadata.parameters = parameters.as_object().cloned().unwrap_or_default();
-        output.write(&grid, &metadata)?;
+        written = output.write(&grid, &metadata, ui, &mut timer)?;
         timer.lap("write");
     }
 
@@ -343,6 +345,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     if let Some(path) = &args.common.output {
         out.insert("output".into(), json!(path.display().to_string()));
     }
+    out.extend(written);
     out.insert("seconds".into(), timer.to_json());
     if args.common.json {
         println!("{}", Value::Object(out));

@@ -223,6 +223,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         write_depth_map(path, &grid)?;
         timer.lap("write");
     }
+    let mut written = serde_json::Map::new();
     if let Some(output) = &output {
         let mut metadata = model::metadata_of(&args.model, &input);
         metadata
@@ -235,7 +236,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             "oversample": args.oversample, "lattice_shortcut": !args.no_lattice_shortcut,
         });
         metadata.parameters = parameters.as_object().cloned().unwrap_or_default();
-        output.write(&grid, &metadata)?;
+        written = output.write(&grid, &metadata, ui, &mut timer)?;
         timer.lap("write");
     }
     let s = dexmorph::GridStats::of(&grid);
@@ -251,6 +252,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     if let Some(path) = &args.common.output {
         out.insert("output".into(), json!(path.display().to_string()));
     }
+    out.extend(written);
     out.insert(
         "chain".into(),
         Value::Array(

@@ -5,6 +5,7 @@
 
 mod cmd_demo;
 mod cmd_dexelize;
+mod cmd_export;
 mod cmd_info;
 mod cmd_offset;
 mod cmd_render;
@@ -52,6 +53,8 @@ enum Command {
     /// Slice a solid into layers for a printer: PNG or SVG per layer and a manifest, in a
     /// zip archive or a folder.
     Slice(cmd_slice::Args),
+    /// Write a closed triangle mesh of a solid's dexel volume (STL, OBJ, PLY or 3MF).
+    Export(cmd_export::Args),
     /// Run the demonstration job on the built-in model and write its results to a folder.
     Demo {
         /// Output folder.
@@ -77,6 +80,7 @@ fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
         }
         Command::Render(args) => cmd_render::run(&args, &ui),
         Command::Slice(args) => cmd_slice::run(&args, &ui),
+        Command::Export(args) => cmd_export::run(&args, &ui),
         Command::Demo { output, json } => cmd_demo::run(&output, json, &ui),
     }
 }

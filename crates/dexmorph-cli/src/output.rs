@@ -158,35 +158,50 @@ impl Ui {
 pub enum SolidOutput {
     /// A `.dex` file: the grid and its metadata.
     Dex(PathBuf),
+    /// A mesh file (`.stl`, `.obj`, `.ply`, `.3mf`): the closed mesh of the grid's dexel volume.
+    Mesh(PathBuf),
 }
 
 impl SolidOutput {
-    /// The output for `path`, by its extension (in any case): `.dex`. A mesh extension
-    /// (`.stl`, `.obj`, `.ply`, `.3mf`) is refused until mesh export is part of the build;
-    /// any other is an error listing the formats.
+    /// The output for `path`, by its extension (in any case): `.dex`, or a mesh format; any
+    /// other is an error listing the formats.
     pub fn new(path: &Path) -> Result<SolidOutput> {
         let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
         match extension.as_deref() {
             Some("dex") => Ok(SolidOutput::Dex(path.to_path_buf())),
-            Some(e) if dexmorph_io::Format::from_path(path).is_some() => bail!(
-                "{}: mesh output (.{e}) is not available in this build; write a .dex file",
-                path.display()
-            ),
+            _ if dexmorph_io::Format::from_path(path).is_some() => {
+                Ok(SolidOutput::Mesh(path.to_path_buf()))
+            }
             e => bail!(
-                "{}: unknown output format {} (expected .dex)",
+                "{}: unknown output format {} (expected .dex, .stl, .obj, .ply or .3mf)",
                 path.display(),
                 e.map_or("(no extension)".into(), |e| format!("'.{e}'"))
             ),
         }
     }
 
-    /// Writes `grid` with `metadata`, atomically.
-    pub fn write(&self, grid: &DexelGrid, metadata: &DexMetadata) -> Result<()> {
+    /// Writes `grid` atomically: with `metadata` to a `.dex` file, or as its mesh (see
+    /// [`crate::cmd_export::export_grid`], whose report keys it returns; none for a `.dex`).
+    pub fn write(
+        &self,
+        grid: &DexelGrid,
+        metadata: &DexMetadata,
+        ui: &Ui,
+        timer: &mut Timer,
+    ) -> Result<Map<String, Value>> {
         match self {
-            SolidOutput::Dex(path) => write_atomically(path, |w| {
-                dexmorph_io::write_dex(w, grid, metadata)
-                    .with_context(|| path.display().to_string())
-            }),
+            SolidOutput::Dex(path) => {
+                write_atomically(path, |w| {
+                    dexmorph_io::write_dex(w, grid, metadata)
+                        .with_context(|| path.display().to_string())
+                })?;
+                Ok(Map::new())
+            }
+            SolidOutput::Mesh(path) => {
+                let report = crate::cmd_export::export_grid(grid, path, None, ui.progress(), timer);
+                ui.clear();
+                report
+            }
         }
     }
 }

@@ -1,8 +1,9 @@
 //! # dexmorph-io
 //!
 //! File formats at the edge of [`dexmorph`]: triangle meshes in (STL, OBJ, PLY, 3MF) as a plain
-//! [`MeshBuffer`], 8-bit PNG images out (depth maps, renders), and dexel grids in and out as
-//! `.dex` files ([`write_dex`], [`read_dex`]).
+//! [`MeshBuffer`], triangle meshes out in the same four formats ([`write_mesh`]), 8-bit PNG
+//! images out (depth maps, renders), and dexel grids in and out as `.dex` files
+//! ([`write_dex`], [`read_dex`]).
 //!
 //! Slice stacks for printers go out as PNG or SVG layers with a JSON manifest, in a zip archive
 //! or a folder ([`SliceArchive`], [`SliceFolder`], [`write_layer_svg`]).
@@ -26,20 +27,30 @@ mod read_3mf;
 mod read_obj;
 mod read_ply;
 mod read_stl;
+mod write_3mf;
+mod write_mesh;
+mod write_obj;
+mod write_ply;
 mod write_png;
 mod write_slice_stack;
 mod write_svg;
+mod write_stl;
 
 pub use dex_format::{
     is_dex, load_dex, read_dex, write_dex, DexFile, DEX_MAGIC, DEX_VERSION, SHUFFLE_BLOCK,
 };
 pub use dex_metadata::{DexMetadata, DexOperation};
 pub use error::IoError;
+pub use write_3mf::write_3mf;
+pub use write_mesh::{output_format, write_mesh};
+pub use write_obj::write_obj;
+pub use write_ply::write_ply;
 pub use write_png::{write_png_gray8, write_png_rgba8};
 pub use write_slice_stack::{
     layer_file_name, LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManifest, MANIFEST,
 };
 pub use write_svg::write_layer_svg;
+pub use write_stl::write_stl;
 
 /// A mesh file format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -14,6 +14,7 @@ use pyo3::prelude::*;
 
 mod convert;
 mod py_dex_file;
+mod py_export;
 mod py_frame;
 mod py_grid;
 mod py_mesh;

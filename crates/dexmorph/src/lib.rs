@@ -13,6 +13,8 @@
 pub mod bitmap_font;
 pub mod camera;
 pub mod camera_dexelization;
+mod cube_polygons;
+pub mod decimate;
 pub mod depth_map;
 pub mod dexel_grid;
 pub mod dexelize_mesh;
@@ -23,6 +25,7 @@ pub mod lattice_segment;
 pub mod layer_contours;
 pub mod line_window;
 pub mod mesh;
+pub mod mesh_from_dexels;
 pub mod mesh_topology;
 pub mod offset;
 pub mod picture;

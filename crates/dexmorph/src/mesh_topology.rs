@@ -2,8 +2,10 @@
 //! consistently oriented (every edge used exactly twice, once in each direction), and its
 //! volume by the divergence theorem.
 
+use rayon::prelude::*;
+
 use crate::geometry::{cross, dot, sub, Aabb};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, MeshBuffer};
 
 /// A mesh's size, topology and volume.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,5 +78,67 @@ impl MeshInfo {
             oriented,
             volume,
         }
+    }
+}
+
+/// The volume enclosed by the triangles of `buffer` by the divergence theorem (relative to
+/// the centre of its bounding box, to keep the determinants small): the solid's volume for a
+/// closed, outward-oriented mesh. Panics on an index out of range.
+pub fn enclosed_volume(buffer: &MeshBuffer) -> f64 {
+    let mut bbox = Aabb::empty();
+    buffer.vertices.iter().for_each(|&p| bbox.add(p));
+    let c = [0, 1, 2].map(|k| 0.5 * (bbox.min[k] + bbox.max[k]));
+    buffer
+        .triangles
+        .par_iter()
+        .map(|t| {
+            let [a, b, d] = t.map(|v| sub(buffer.vertices[v as usize], c));
+            dot(a, cross(b, d))
+        })
+        .sum::<f64>()
+        / 6.0
+}
+
+/// Test helpers shared by the algorithms that make meshes.
+#[cfg(test)]
+pub(crate) mod checks {
+    use crate::geometry::{cross, norm, sub};
+    use crate::mesh::{Mesh, MeshBuffer};
+
+    use super::MeshInfo;
+
+    /// Closed, oriented, 2-manifold with manifold vertices and no degenerate triangle;
+    /// returns the enclosed volume.
+    pub(crate) fn assert_closed_manifold(mesh: &MeshBuffer) -> f64 {
+        let m = Mesh::new(mesh.clone()).unwrap();
+        assert_eq!(m.dropped_triangles(), 0);
+        assert_eq!(m.vertices().len(), mesh.vertices.len(), "two vertices at one position");
+        let info = MeshInfo::of(&m);
+        assert!(info.closed && info.oriented, "{info:?}");
+        // Each vertex's link (the opposite edges of its triangles, chained) is one cycle.
+        let mut links: std::collections::HashMap<u32, Vec<(u32, u32)>> =
+            std::collections::HashMap::new();
+        for t in &mesh.triangles {
+            for k in 0..3 {
+                links.entry(t[k]).or_default().push((t[(k + 1) % 3], t[(k + 2) % 3]));
+            }
+            let [a, b, c] = t.map(|v| mesh.vertices[v as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            assert!(norm(n) > 0.0, "degenerate triangle {t:?}");
+        }
+        for (v, link) in &links {
+            let next: std::collections::HashMap<u32, u32> = link.iter().copied().collect();
+            assert_eq!(next.len(), link.len(), "vertex {v}: link edges repeat");
+            let (mut at, mut steps) = (link[0].0, 0);
+            loop {
+                at = next[&at];
+                steps += 1;
+                if at == link[0].0 {
+                    break;
+                }
+            }
+            assert_eq!(steps, link.len(), "vertex {v} is not manifold");
+        }
+        info.volume.unwrap()
     }
 }

@@ -197,9 +197,8 @@ fn outputs_that_cannot_be_written_fail_before_the_work() {
     // The input does not exist: an error about the output shows it was checked first.
     let missing = dir.path().join("missing.stl");
     let cases = [
-        ("x.stl", "x.stl: mesh output (.stl) is not available in this build; write a .dex file"),
-        ("x.txt", "x.txt: unknown output format '.txt' (expected .dex)"),
-        ("x", "unknown output format (no extension) (expected .dex)"),
+        ("x.txt", "x.txt: unknown output format '.txt' (expected .dex, .stl, .obj, .ply or .3mf)"),
+        ("x", "unknown output format (no extension) (expected .dex"),
     ];
     for (name, needle) in cases {
         let out = dir.path().join(name);
@@ -218,6 +217,31 @@ fn outputs_that_cannot_be_written_fail_before_the_work() {
         &dexmorph(&["dexelize", s(&cube), "-r", "0.1", "-o", s(&nowhere)]),
         "cannot create",
     );
+}
+
+#[test]
+fn offset_and_dexelize_write_the_closed_mesh_of_their_result() {
+    // `-o part.stl` is the export of the result grid: the report's mesh volume is within
+    // the export's bound of the dexel volume, and the file reads back closed.
+    let dir = tempfile::tempdir().unwrap();
+    let cube = cube_stl(dir.path(), 0.0, 1.0);
+    for (command, name) in [("offset", "o.stl"), ("dexelize", "d.3mf")] {
+        let out = dir.path().join(name);
+        let mut args = vec![command, s(&cube), "-r", "0.05", "-o", s(&out), "--json"];
+        if command == "offset" {
+            args.extend(["--shape", "cube", "--fit", "outside", "--dilate", "0.25"]);
+        }
+        let run = dexmorph(&args);
+        assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        let (mesh, dexels) = (v["mesh"]["volume"].as_f64().unwrap(), v["volume"].as_f64().unwrap());
+        let side: f64 = if command == "offset" { 1.5 } else { 1.0 };
+        assert!((dexels - side.powi(3)).abs() < 1e-4, "{command}: {dexels}");
+        assert!((mesh - dexels).abs() <= 0.02 * dexels, "{command}: {mesh} vs {dexels}");
+        let info = dexmorph(&["info", s(&out), "--json"]);
+        let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+        assert_eq!(info["closed"], true, "{info}");
+    }
 }
 
 #[test]

@@ -2,6 +2,7 @@
 
 mod cli;
 mod dex_files;
+mod export;
 mod models;
 mod render;
 mod slice;

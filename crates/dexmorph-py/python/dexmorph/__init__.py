@@ -6,7 +6,8 @@ intervals of depth inside the solid. Grids dilate and erode by a segment along t
 (:meth:`DexelGrid.dilate_along`, :meth:`DexelGrid.erode_along`), combine ray by ray with
 grids of the same frame (``|``, ``&``, ``-``, ``~``) and resample exactly into any other frame
 (:meth:`DexelGrid.resample`). :meth:`DexelGrid.save` writes a grid to a ``.dex`` file, bit for
-bit, with metadata; :func:`load` reads it back.
+bit, with metadata; :func:`load` reads it back. :meth:`DexelGrid.to_mesh` turns a grid back
+into a closed, oriented triangle mesh, decimated under a bounded error if asked.
 
 :func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
 Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated
