@@ -18,6 +18,7 @@ pub mod frame;
 pub mod geometry;
 pub mod lattice_segment;
 pub mod mesh;
+pub mod mesh_offset;
 pub mod mesh_topology;
 pub mod offset;
 pub mod primitives;

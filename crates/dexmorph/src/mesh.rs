@@ -88,6 +88,38 @@ impl Mesh {
         })
     }
 
+    /// A mesh that keeps the buffer's exact topology: the same validation as [`Mesh::new`]
+    /// (finite coordinates, indices in range, at least one triangle), but no welding, and only
+    /// triangles with a repeated *index* dropped. Vertices at one position stay distinct, as
+    /// the copies of a vertex in an offset surface must ([`crate::mesh_offset`]); dexelizing it
+    /// gives what the welded mesh would, since coverage depends on positions only.
+    pub fn from_surface(buffer: MeshBuffer) -> Result<Mesh> {
+        let MeshBuffer { vertices, triangles } = buffer;
+        if triangles.is_empty() {
+            return Err(Error::InvalidMesh("no triangles".into()));
+        }
+        if u32::try_from(vertices.len()).is_err() {
+            return Err(Error::ResourceLimit(format!("{} vertices exceed 2^32", vertices.len())));
+        }
+        if let Some(i) = vertices.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+            return Err(Error::InvalidMesh(format!("vertex {i} has a non-finite coordinate")));
+        }
+        let n = vertices.len();
+        if let Some(t) = triangles.iter().position(|tri| tri.iter().any(|&i| i as usize >= n)) {
+            return Err(Error::InvalidMesh(format!("triangle {t} has a vertex index out of range")));
+        }
+        let before = triangles.len();
+        let kept: Vec<[u32; 3]> = triangles
+            .into_iter()
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        if kept.is_empty() {
+            return Err(Error::InvalidMesh(format!("all {before} triangles are degenerate")));
+        }
+        let dropped = before - kept.len();
+        Ok(Mesh { vertices, triangles: kept, input_vertices: n, dropped_triangles: dropped })
+    }
+
     /// Welded vertex positions.
     pub fn vertices(&self) -> &[Vec3] {
         &self.vertices

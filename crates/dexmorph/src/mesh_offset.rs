@@ -1,0 +1,404 @@
+//! Exact offsetting of a closed mesh by a chain of segments (paper section 5): a
+//! self-intersecting surface whose positive-winding region is the dilation (or, through the
+//! complement, the erosion), with no resampling until it is dexelized.
+//!
+//! # Dilation by one segment `[-g, g]`
+//!
+//! Let `S` be a closed oriented surface with winding number `w >= 0` everywhere, and
+//! `M = {w > 0}`. Each face `f` (unit normal `n`) is a *back* face when `n . g > 0` and a
+//! *front* face otherwise. Replace every back face by `f + g` and every front face by `f - g`,
+//! and extrude every *silhouette* edge (one back and one front face) into the quad between its
+//! two displaced copies. As chains, the new surface is `S' = S + sum_f boundary(P_f)` where
+//! `P_f = f (+) [0, g]` for a back face and `f (+) [-g, 0]` for a front face, oriented
+//! outward: the prisms' bottoms cancel the original faces, their tops are the displaced faces,
+//! and their side walls cancel in pairs on every edge whose two faces are of one kind, leaving
+//! the silhouette quads. A prism sweeps its face towards the side its normal points to
+//! (`n . (+-g) >= 0`), so it enters the winding with `+1`:
+//!
+//! `w' = w + sum_f 1[P_f]`, hence `w' >= w >= 0`, and `{w' > 0} = M (+) [-g, g]`:
+//!
+//! - each prism lies in `M (+) [-g, g]`: a face bounds a region of positive winding (crossing
+//!   it changes `w` by one and `w >= 0`), so `f` lies in the closure of `M`;
+//! - a point `p = m + t g` of `M (+) [-g, g]` outside `M` (`|t| <= 1`, `w(m) > 0 = w(p)`) has,
+//!   on the segment from `m`, a last crossing where `w` drops to 0; there the segment leaves
+//!   through a face with `n . t g > 0`, a back face when `t > 0` and a front face when `t < 0`,
+//!   and `p` lies in that face's prism.
+//!
+//! (Up to sets of measure zero: the results are regularized, as the dexelization is.) The new
+//! winding is again `>= 0`, so chains of dilations stay exact: `M (+) Z` for the whole chain.
+//! Faces parallel to `g` have flat prisms, which add nothing whichever side they are put on:
+//! they are classified by a symbolic perturbation of the generator,
+//! `g + eps e_x + eps^2 e_y + eps^3 e_z`, i.e. by the first non-zero component of the normal
+//! (exact signs from `orient2d` on the coordinate planes); a face of zero area is a back face.
+//! `n . g` itself is the exact sign of `orient3d(a, b, c, a - g)`, i.e. of the generator moved
+//! by less than the rounding of `a - g`, the same rounding that places displaced vertices at
+//! `fl(v +- g)`: the surface is exactly the one of its rounded vertices.
+//!
+//! # Keeping the surface closed and oriented
+//!
+//! The surface is stored with its half-edges: half-edge `3 t + k` runs from corner `k` to
+//! corner `k + 1` of triangle `t`, and `twins` pairs it with the half-edge running back. Around
+//! an old vertex `a`, the faces form one cycle per *umbrella* (walked by
+//! `h -> twin(prev(h))`; a pinched vertex shared by several shells has several), and each
+//! cycle alternates between maximal *runs* of back and of front faces, separated by silhouette
+//! edges. Copies of `a`: one at `a + g` per back run, one at `a - g` for all the front faces of
+//! the cycle (one per cycle when the cycle is of one kind). The quad of a silhouette edge
+//! `a -> b` (half-edge of the back face, its twin `b -> a` in the front face) is
+//! `(a-, b-, b+, a+)`, split into `(a-, b-, b+)` and `(a-, b+, a+)`; its edge `b+ -> a+` is the
+//! twin of the back face's edge, `a- -> b-` of the front face's, and the diagonal is internal.
+//! The vertical edge `a+ -> a-` of the quad that opens a back run at `a` is the twin of the
+//! vertical edge `a- -> a+` of the quad that closes it (the run's two bounding silhouette
+//! edges), and both join the run's copy `a+` to the cycle's copy `a-`. Every half-edge thus
+//! gets exactly one twin running the other way: the surface stays closed and oriented, and
+//! each new vertex has a single umbrella (a back copy: its run between two quads; the front
+//! copy: the front runs and quads of the cycle in one ring). This is why one side is split per
+//! run and the other shared: the `2 k` quads of a cycle with `k` back runs meet along the one
+//! segment `[a - g, a + g]`, and they pair up only if one side of them shares a vertex.
+//!
+//! # Erosion
+//!
+//! `M (-) Z` is the complement of `M^c (+) Z` (`Z` is centrally symmetric). Inside a box `B`
+//! containing `M (+) Z`, the complement is bounded by `S` reversed plus `B`: winding
+//! `c = 1[B] - w`, which is `>= 0` and positive exactly on `B - M` when `w` only takes the
+//! values 0 and 1 (no overlapping shells; callers check this, [`crate::offset`]). Dilating that
+//! surface by the chain gives `c' >= 0` with `{c' > 0} = (B - M) (+) Z`, which contains every
+//! point of `M` within `Z` of `M^c` because `B` holds `M (+) Z`. The erosion is `{c' = 0}`
+//! inside `B`: the final surface is the dilated one reversed plus `B` once more, of winding
+//! `1[B] - c'`, positive exactly there.
+
+use rayon::prelude::*;
+use robust::{orient2d, orient3d, Coord, Coord3D};
+
+use crate::error::{Error, Result};
+use crate::geometry::{Aabb, Vec3};
+use crate::mesh::{Mesh, MeshBuffer};
+use crate::primitives::cuboid;
+
+/// No half-edge (an unassigned slot).
+const NONE: u32 = u32::MAX;
+
+/// A closed, oriented triangle surface with its half-edge pairing, dilated in place by
+/// segments; see the module documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OffsetSurface {
+    vertices: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    twins: Vec<u32>,
+}
+
+impl OffsetSurface {
+    /// The boundary of `mesh`, which must be closed and consistently oriented: every edge
+    /// used by exactly two triangles, once in each direction.
+    pub fn new(mesh: &Mesh) -> Result<OffsetSurface> {
+        Self::from_parts(mesh.vertices().to_vec(), mesh.triangles().to_vec())
+    }
+
+    /// The boundary of the complement of `mesh` inside `bbox`: the mesh's triangles reversed
+    /// plus the box (which must contain the mesh). Same requirements as [`OffsetSurface::new`].
+    pub fn complement(mesh: &Mesh, bbox: &Aabb) -> Result<OffsetSurface> {
+        let mut vertices = mesh.vertices().to_vec();
+        let mut triangles: Vec<[u32; 3]> =
+            mesh.triangles().iter().map(|&[a, b, c]| [a, c, b]).collect();
+        append(&mut vertices, &mut triangles, &cuboid(bbox.min, bbox.max));
+        Self::from_parts(vertices, triangles)
+    }
+
+    fn from_parts(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<OffsetSurface> {
+        if u32::try_from(3 * triangles.len()).is_err() {
+            return Err(Error::ResourceLimit(format!(
+                "{} triangles exceed what the half-edge indices can address",
+                triangles.len()
+            )));
+        }
+        let twins = pair_half_edges(&triangles)?;
+        Ok(OffsetSurface { vertices, triangles, twins })
+    }
+
+    /// Vertex positions (copies of one vertex are distinct entries).
+    pub fn vertices(&self) -> &[Vec3] {
+        &self.vertices
+    }
+
+    /// Triangles, indices into [`OffsetSurface::vertices`].
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// Replaces the surface by its dilation by the segment `[-g, g]` (module documentation).
+    ///
+    /// Fails only when the grown surface would exceed the index range.
+    pub fn dilate(&mut self, g: Vec3) -> Result<()> {
+        let nt = self.triangles.len();
+        let back = self.classify(g);
+        let is_back = |h: usize| back[h / 3];
+        let twins = &self.twins;
+        // Quads, one per silhouette edge, numbered by its back-face half-edge.
+        let mut quad_of = vec![NONE; 3 * nt];
+        let mut quads = 0u32;
+        for h in 0..3 * nt {
+            if is_back(h) && !is_back(twins[h] as usize) {
+                quad_of[h] = quads;
+                quads += 1;
+            }
+        }
+        let total = nt + 2 * quads as usize;
+        if u32::try_from(3 * total).is_err() {
+            return Err(Error::ResourceLimit(format!(
+                "the offset surface would have {total} triangles, more than the half-edge \
+                 indices can address"
+            )));
+        }
+        let t1 = |q: u32| nt + 2 * q as usize;
+        let mut new_twins = vec![NONE; 3 * total];
+        new_twins[..3 * nt].copy_from_slice(twins);
+
+        // Copies of every vertex, corner by corner, walking each umbrella once.
+        let mut copy = vec![NONE; 3 * nt];
+        let mut vertices: Vec<Vec3> = Vec::with_capacity(self.vertices.len() + 2 * quads as usize);
+        let mut ring: Vec<usize> = Vec::new();
+        let prev = |h: usize| 3 * (h / 3) + (h + 2) % 3;
+        let next = |h: usize| 3 * (h / 3) + (h + 1) % 3;
+        let origin = |h: usize| self.triangles[h / 3][h % 3];
+        for h0 in 0..3 * nt {
+            if copy[h0] != NONE {
+                continue;
+            }
+            ring.clear();
+            let mut h = h0;
+            loop {
+                ring.push(h);
+                h = twins[prev(h)] as usize;
+                if h == h0 {
+                    break;
+                }
+            }
+            let p = self.vertices[origin(h0) as usize];
+            let plus = [p[0] + g[0], p[1] + g[1], p[2] + g[2]];
+            let minus = [p[0] - g[0], p[1] - g[1], p[2] - g[2]];
+            let m = ring.len();
+            let at = |i: usize| ring[i % m];
+            let Some(start) = (0..m).find(|&i| is_back(at(i)) && !is_back(at(i + m - 1))) else {
+                vertices.push(if is_back(h0) { plus } else { minus });
+                let v = (vertices.len() - 1) as u32;
+                ring.iter().for_each(|&h| copy[h] = v);
+                continue;
+            };
+            vertices.push(minus);
+            let front = (vertices.len() - 1) as u32;
+            let (mut run, mut first) = (NONE, 0usize);
+            for i in start..start + m {
+                let h = at(i);
+                if !is_back(h) {
+                    copy[h] = front;
+                    continue;
+                }
+                if !is_back(at(i + m - 1)) {
+                    vertices.push(plus);
+                    run = (vertices.len() - 1) as u32;
+                    first = h;
+                }
+                copy[h] = run;
+                if !is_back(at(i + 1)) {
+                    // The run ends: the quad that opened it (on `first`, leaving this vertex)
+                    // and the one that closes it (on `prev(h)`, entering it) share the
+                    // vertical edge between this run's copy and the cycle's front copy.
+                    let opened = t1(quad_of[first]) + 1;
+                    let closed = t1(quad_of[prev(h)]);
+                    new_twins[3 * opened + 2] = (3 * closed + 1) as u32;
+                    new_twins[3 * closed + 1] = (3 * opened + 2) as u32;
+                }
+            }
+        }
+        if u32::try_from(vertices.len()).is_err() {
+            return Err(Error::ResourceLimit(format!(
+                "the offset surface would have {} vertices, more than 2^32",
+                vertices.len()
+            )));
+        }
+
+        let mut triangles = Vec::with_capacity(total);
+        triangles.extend((0..nt).map(|t| [copy[3 * t], copy[3 * t + 1], copy[3 * t + 2]]));
+        triangles.resize(total, [0; 3]);
+        for h in 0..3 * nt {
+            let q = quad_of[h];
+            if q == NONE {
+                continue;
+            }
+            let f = twins[h] as usize;
+            let (a_back, b_back) = (copy[h], copy[next(h)]);
+            let (b_front, a_front) = (copy[f], copy[next(f)]);
+            let (lower, upper) = (t1(q), t1(q) + 1);
+            triangles[lower] = [a_front, b_front, b_back];
+            triangles[upper] = [a_front, b_back, a_back];
+            let link = |tw: &mut Vec<u32>, x: usize, y: usize| {
+                tw[x] = y as u32;
+                tw[y] = x as u32;
+            };
+            link(&mut new_twins, 3 * lower, f);
+            link(&mut new_twins, 3 * lower + 2, 3 * upper);
+            link(&mut new_twins, 3 * upper + 1, h);
+        }
+        debug_assert!(new_twins.iter().all(|&t| t != NONE));
+        self.vertices = vertices;
+        self.triangles = triangles;
+        self.twins = new_twins;
+        Ok(())
+    }
+
+    /// Per triangle: whether it is a back face for `g` (module documentation).
+    fn classify(&self, g: Vec3) -> Vec<bool> {
+        let c3 = |p: Vec3| Coord3D { x: p[0], y: p[1], z: p[2] };
+        self.triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.vertices[i as usize]);
+                let d = [a[0] - g[0], a[1] - g[1], a[2] - g[2]];
+                let s = orient3d(c3(a), c3(b), c3(c), c3(d));
+                if s != 0.0 {
+                    return s > 0.0;
+                }
+                // The normal's components along x, y, z: orientations in the planes yz, zx, xy.
+                for (i, j) in [(1, 2), (2, 0), (0, 1)] {
+                    let c2 = |p: Vec3| Coord { x: p[i], y: p[j] };
+                    let o = orient2d(c2(a), c2(b), c2(c));
+                    if o != 0.0 {
+                        return o > 0.0;
+                    }
+                }
+                true
+            })
+            .collect()
+    }
+
+    /// The surface as a [`Mesh`] with its exact topology, for dexelization.
+    pub fn to_mesh(&self) -> Result<Mesh> {
+        Mesh::from_surface(MeshBuffer {
+            vertices: self.vertices.clone(),
+            triangles: self.triangles.clone(),
+        })
+    }
+
+    /// The final surface of an erosion: this one (the dilated complement inside `bbox`)
+    /// reversed, plus the box `bbox` (module documentation).
+    pub fn eroded_mesh(&self, bbox: &Aabb) -> Result<Mesh> {
+        let mut vertices = self.vertices.clone();
+        let mut triangles: Vec<[u32; 3]> =
+            self.triangles.iter().map(|&[a, b, c]| [a, c, b]).collect();
+        append(&mut vertices, &mut triangles, &cuboid(bbox.min, bbox.max));
+        Mesh::from_surface(MeshBuffer { vertices, triangles })
+    }
+}
+
+/// Appends a buffer's vertices and triangles.
+fn append(vertices: &mut Vec<Vec3>, triangles: &mut Vec<[u32; 3]>, part: &MeshBuffer) {
+    let base = vertices.len() as u32;
+    vertices.extend_from_slice(&part.vertices);
+    triangles.extend(part.triangles.iter().map(|t| t.map(|i| i + base)));
+}
+
+/// The twin of every half-edge, found by sorting the edges; fails unless every edge is used
+/// exactly twice, once in each direction.
+fn pair_half_edges(triangles: &[[u32; 3]]) -> Result<Vec<u32>> {
+    let mut keyed: Vec<(u64, u32)> = triangles
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(t, tri)| {
+            (0..3).map(move |k| {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
+                (key, (3 * t + k) as u32)
+            })
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    let mut twins = vec![NONE; keyed.len()];
+    let forward = |h: u32| {
+        let t = &triangles[h as usize / 3];
+        let k = h as usize % 3;
+        t[k] < t[(k + 1) % 3]
+    };
+    let mut bad = 0usize;
+    for run in keyed.chunk_by(|x, y| x.0 == y.0) {
+        match run {
+            [(_, x), (_, y)] if forward(*x) != forward(*y) => {
+                twins[*x as usize] = *y;
+                twins[*y as usize] = *x;
+            }
+            _ => bad += 1,
+        }
+    }
+    if bad > 0 {
+        return Err(Error::InvalidMesh(format!(
+            "the mesh path needs a closed, consistently oriented mesh, but {bad} edges are not \
+             used exactly twice in opposite directions"
+        )));
+    }
+    Ok(twins)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dexelize_mesh::{dexelize, DexelizeOptions};
+    use crate::frame::{Axis, Frame};
+    use crate::mesh_topology::MeshInfo;
+    use crate::primitives::{icosphere, merge, torus};
+    use crate::progress::Progress;
+    use crate::stats::GridStats;
+
+    /// Every directed edge once and its reverse once, by vertex index (independent of twins).
+    fn assert_oriented_manifold(s: &OffsetSurface) {
+        let info = MeshInfo::of(&s.to_mesh().unwrap());
+        assert!(info.oriented, "{info:?}");
+        assert_eq!(info.dropped_triangles, 0);
+        for (h, &t) in s.twins.iter().enumerate() {
+            assert_eq!(s.twins[t as usize] as usize, h);
+        }
+    }
+
+    #[test]
+    fn surfaces_stay_closed_and_oriented_on_primitives() {
+        let meshes = [
+            cuboid([0.0; 3], [2.0, 1.0, 1.5]),
+            icosphere([0.1, 0.2, 0.3], 1.0, 2),
+            torus([0.0; 3], 2.0, 0.5, 24, 12),
+            merge(&[cuboid([0.0; 3], [1.0; 3]), cuboid([1.0; 3], [2.0; 3])]),
+        ];
+        let gens = [[0.3, 0.0, 0.0], [0.0, 0.2, 0.2], [0.1, -0.2, 0.25], [0.0, 0.0, 0.4]];
+        for m in meshes {
+            let mesh = Mesh::new(m).unwrap();
+            let mut s = OffsetSurface::new(&mesh).unwrap();
+            for g in gens {
+                s.dilate(g).unwrap();
+                assert_oriented_manifold(&s);
+            }
+        }
+    }
+
+    #[test]
+    fn a_box_dilated_by_axis_segments_is_the_grown_box() {
+        let mesh = Mesh::new(cuboid([0.0; 3], [2.0, 1.0, 1.5])).unwrap();
+        let mut s = OffsetSurface::new(&mesh).unwrap();
+        for g in [[0.25, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 0.75]] {
+            s.dilate(g).unwrap();
+        }
+        let grown = Mesh::new(cuboid([-0.25, -0.5, -0.75], [2.25, 1.5, 2.25])).unwrap();
+        let frame = Frame::axis_covering(&grown.bbox(), Axis::Z, 0.125, 0.25).unwrap();
+        let opts = DexelizeOptions::default();
+        let ours = dexelize(&s.to_mesh().unwrap(), &frame, &opts, &Progress::new()).unwrap();
+        let exact = dexelize(&grown, &frame, &opts, &Progress::new()).unwrap();
+        assert_eq!(ours.grid, exact.grid);
+        assert_eq!(GridStats::of(&ours.grid).volume, 2.5 * 2.0 * 3.0);
+    }
+
+    #[test]
+    fn open_and_inconsistent_meshes_are_refused() {
+        let mut open = cuboid([0.0; 3], [1.0; 3]);
+        open.triangles.pop();
+        let e = OffsetSurface::new(&Mesh::new(open).unwrap()).unwrap_err();
+        assert!(e.to_string().contains("closed, consistently oriented"), "{e}");
+        let mut flipped = cuboid([0.0; 3], [1.0; 3]);
+        flipped.triangles[0].swap(0, 1);
+        assert!(OffsetSurface::new(&Mesh::new(flipped).unwrap()).is_err());
+    }
+}
