@@ -51,6 +51,9 @@ pub struct Dexelization {
     pub negative_winding_rays: u64,
     /// Triangles reaching outside the frame's cells: the part outside was not sampled.
     pub clipped_triangles: u64,
+    /// Rays whose winding count rose above one somewhere (overlapping or nested shells of
+    /// one orientation); kept, as the union.
+    pub overlapping_rays: u64,
 }
 
 /// A fragment packed in one word: the ray within its band (high 31 bits), then a sort key
@@ -104,7 +107,7 @@ pub fn dexelize(
         .filter(|t| t.iter().any(|&v| outside(&projected[v as usize])))
         .count() as u64;
 
-    let rows_per_band = band_height(nw).min(MAX_BAND_RAYS / nu).max(1);
+    let rows_per_band = band_rows(nu, nw);
     let bands = nw.div_ceil(rows_per_band);
     let binned = bin_triangles(mesh, &projected, nw, rows_per_band, bands);
     let domain = depth_domain(&projected);
@@ -122,28 +125,36 @@ pub fn dexelize(
         })
         .collect();
 
-    let (mut unbalanced_rays, mut negative_winding_rays) = (0, 0);
+    let (mut unbalanced_rays, mut negative_winding_rays, mut overlapping_rays) = (0, 0, 0);
     let mut chunks = Vec::with_capacity(bands);
     for r in results {
         let band = r?;
         unbalanced_rays += band.unbalanced;
         negative_winding_rays += band.negative;
+        overlapping_rays += band.overlapping;
         chunks.push((band.counts, band.depths));
     }
     if unbalanced_rays > 0 && !options.allow_unbalanced {
         return Err(Error::Unbalanced { rays: unbalanced_rays });
     }
     let grid = assemble(*frame, domain, chunks)?;
-    Ok(Dexelization { grid, unbalanced_rays, negative_winding_rays, clipped_triangles })
+    Ok(Dexelization {
+        grid,
+        unbalanced_rays,
+        negative_winding_rays,
+        clipped_triangles,
+        overlapping_rays,
+    })
 }
 
 /// Rays in one band must fit the 31 bits a [`Fragment`] gives them.
 const MAX_BAND_RAYS: usize = (1 << 31) - 1;
 
-/// Rows per band: enough bands to balance the threads, few enough to keep per-band setup cheap.
-fn band_height(nw: usize) -> usize {
+/// Rows per band: enough bands to balance the threads, few enough to keep per-band setup
+/// cheap, and at most the rays a [`Fragment`] can address.
+pub(crate) fn band_rows(nu: usize, nw: usize) -> usize {
     let threads = rayon::current_num_threads().max(1);
-    (nw / (8 * threads)).clamp(4, 64)
+    (nw / (8 * threads)).clamp(4, 64).min(MAX_BAND_RAYS / nu).max(1)
 }
 
 /// The depth range of the vertices, widened to the enclosing `f32` values.
@@ -249,6 +260,7 @@ struct Band {
     depths: Vec<f32>,
     unbalanced: u64,
     negative: u64,
+    overlapping: u64,
 }
 
 /// Rasterizes the band's triangles on `rows` and resolves each ray of the band into intervals.
@@ -393,7 +405,7 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
 
     let mut counts = Vec::with_capacity(rays);
     let mut depths = Vec::with_capacity(sorted.len());
-    let (mut unbalanced, mut negative) = (0, 0);
+    let (mut unbalanced, mut negative, mut overlapping) = (0, 0, 0);
     for r in 0..rays {
         let ray = &mut sorted[starts[r] as usize..starts[r + 1] as usize];
         let before = depths.len();
@@ -402,12 +414,13 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
             continue;
         }
         ray.sort_unstable();
-        let (mut count, mut start, mut dipped) = (0i32, 0f32, false);
+        let (mut count, mut start, mut dipped, mut above) = (0i32, 0f32, false, false);
         for &key in ray.iter() {
             let (depth, entry) = from_key(key);
             let was = count;
             count += if entry { 1 } else { -1 };
             dipped |= count < 0;
+            above |= count > 1;
             if was <= 0 && count > 0 {
                 start = depth;
             } else if was > 0 && count <= 0 && depth > start {
@@ -418,12 +431,13 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
         if count != 0 {
             depths.truncate(before);
             unbalanced += 1;
-        } else if dipped {
-            negative += 1;
+        } else {
+            negative += u64::from(dipped);
+            overlapping += u64::from(above);
         }
         counts.push((depths.len() - before) as u32);
     }
-    Band { counts, depths, unbalanced, negative }
+    Band { counts, depths, unbalanced, negative, overlapping }
 }
 
 #[cfg(test)]
@@ -550,12 +564,14 @@ mod tests {
         let d = run(merge(&[a, b]), Axis::X.unit(), 0.25).unwrap();
         assert_eq!(GridStats::of(&d.grid).volume, 3.0);
         assert_eq!(d.grid.intervals(), 16);
+        assert_eq!(d.overlapping_rays, 16, "every ray crosses the overlap");
 
         let outer = cuboid([0.0; 3], [4.0, 4.0, 4.0]);
         let mut inner = cuboid([1.0; 3], [3.0, 3.0, 3.0]);
         inner.triangles.iter_mut().for_each(|t| t.swap(1, 2));
         let d = run(merge(&[outer, inner]), Axis::Z.unit(), 0.5).unwrap();
         assert_eq!(GridStats::of(&d.grid).volume, 64.0 - 8.0);
+        assert_eq!((d.overlapping_rays, d.negative_winding_rays), (0, 0));
         assert_eq!(
             d.grid.ray(4 * d.grid.frame().nu() + 4).len(),
             4,

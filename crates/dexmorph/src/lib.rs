@@ -17,6 +17,7 @@ pub mod error;
 pub mod frame;
 pub mod geometry;
 pub mod lattice_segment;
+pub mod memory_estimate;
 pub mod mesh;
 pub mod mesh_offset;
 pub mod mesh_topology;

@@ -1,0 +1,190 @@
+//! The memory a dexelization will need, bounded before it starts, and the memory the machine
+//! has: the offset surfaces of the mesh path cover each ray many times over (tens of millions
+//! of fragments, paper Table 2), and running out must be a clear error, not an allocation
+//! failure.
+//!
+//! The fragments of a triangle are the ray centres its projection covers: lattice points of a
+//! triangle of area `A` and perimeter `P` in ray units. For a convex set, the count of lattice
+//! points is at most `A + P / 2 + 1` (Nosarzewska 1948), and at most the rays of its bounding
+//! box inside the frame; the smaller of the two bounds each triangle. The dexelization
+//! ([`crate::dexelize_mesh`]) holds, besides the mesh and its projected vertices: per band of
+//! rows in flight (one per thread), the band's fragments twice (8 bytes each, packed and
+//! sorted); for every band, its resolved endpoints (4 bytes each, at most one per fragment),
+//! and the assembled grid, a copy of them, with its offsets. The estimate adds these up from
+//! the fragment bounds, with each triangle's bound counted in every band its rows reach.
+
+use rayon::prelude::*;
+
+use crate::dexelize_mesh::band_rows;
+use crate::error::{Error, Result};
+use crate::frame::Frame;
+use crate::mesh::Mesh;
+
+/// An upper bound of what dexelizing a mesh in a frame takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    /// Fragments the triangles can produce (before the winding rule resolves them).
+    pub fragments: u64,
+    /// Bytes of the mesh, the work buffers and the result together.
+    pub bytes: u64,
+}
+
+/// Bounds the fragments and the memory of [`crate::dexelize`] of `mesh` in `frame` (module
+/// documentation), in one parallel pass over the triangles.
+pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
+    let (nu, nw) = (frame.nu(), frame.nw());
+    let rows = band_rows(nu, nw);
+    let bands = nw.div_ceil(rows);
+    let projected: Vec<[f64; 2]> = mesh
+        .vertices()
+        .par_iter()
+        .map(|&p| {
+            let (x, y, _) = frame.to_local(p);
+            [x, y]
+        })
+        .collect();
+    // Per triangle: its fragment bound and the bands it reaches.
+    let per_triangle: Vec<(u64, usize, usize)> = mesh
+        .triangles()
+        .par_iter()
+        .filter_map(|t| {
+            let [a, b, c] = t.map(|i| projected[i as usize]);
+            let lo = |k: usize| a[k].min(b[k]).min(c[k]).ceil().max(0.0);
+            let hi = |k: usize, n: usize| a[k].max(b[k]).max(c[k]).floor().min(n as f64 - 1.0);
+            let (x0, x1, y0, y1) = (lo(0), hi(0, nu), lo(1), hi(1, nw));
+            if x0 > x1 || y0 > y1 {
+                return None;
+            }
+            let in_box = (x1 - x0 + 1.0) * (y1 - y0 + 1.0);
+            let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).abs();
+            let side = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+            let perimeter = side(a, b) + side(b, c) + side(c, a);
+            let bound = in_box.min((area + 0.5 * perimeter + 1.0).floor());
+            Some((bound as u64, y0 as usize / rows, y1 as usize / rows))
+        })
+        .collect();
+    let mut band_fragments = vec![0u64; bands];
+    let mut binned = 0u64;
+    let mut fragments = 0u64;
+    for &(f, b0, b1) in &per_triangle {
+        fragments += f;
+        binned += (b1 - b0 + 1) as u64;
+        band_fragments[b0..=b1].iter_mut().for_each(|x| *x += f);
+    }
+    band_fragments.sort_unstable_by(|x, y| y.cmp(x));
+    let threads = rayon::current_num_threads().max(1);
+    let in_flight: u64 = band_fragments.iter().take(threads).sum();
+    let (v, t, rays) = (mesh.vertices().len() as u64, mesh.triangles().len() as u64, frame.rays());
+    let bytes = 24 * v + 12 * t // the mesh
+        + 24 * v + 24 * t + 4 * binned // projected vertices, row spans, bins
+        + 16 * in_flight + 4 * (threads * rows * nu) as u64 // band scratch
+        + 8 * fragments // resolved endpoints, then the assembled grid
+        + 8 * rays as u64; // counts and offsets
+    MemoryEstimate { fragments, bytes }
+}
+
+/// The memory the system can still give without swapping: `MemAvailable` of `/proc/meminfo`,
+/// in bytes; `None` where it cannot be read (other systems).
+pub fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// The default memory limit: four fifths of [`available_memory`] (`None`, no limit, where it
+/// is unknown).
+pub fn default_limit() -> Option<u64> {
+    available_memory().map(|m| m / 5 * 4)
+}
+
+/// Fails with [`Error::ResourceLimit`], naming the estimate and the limit, when `estimate`
+/// exceeds `limit` bytes.
+pub fn check(estimate: &MemoryEstimate, limit: Option<u64>, what: &str) -> Result<()> {
+    match limit {
+        Some(limit) if estimate.bytes > limit => Err(Error::ResourceLimit(format!(
+            "{what} would need up to {} ({} fragments), more than the memory limit of {} \
+             (--max-memory)",
+            human_bytes(estimate.bytes),
+            estimate.fragments,
+            human_bytes(limit)
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Bytes with a binary suffix, e.g. `1.5 GiB`.
+pub fn human_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut x = bytes as f64;
+    let mut unit = 0;
+    while x >= 1024.0 && unit + 1 < UNITS.len() {
+        x /= 1024.0;
+        unit += 1;
+    }
+    if unit == 0 {
+        format!("{bytes} B")
+    } else {
+        format!("{x:.1} {}", UNITS[unit])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dexelize_mesh::{dexelize, DexelizeOptions};
+    use crate::frame::Axis;
+    use crate::mesh::MeshBuffer;
+    use crate::primitives::{icosphere, merge, torus};
+    use crate::progress::Progress;
+
+    #[test]
+    fn the_fragment_bound_holds_and_is_within_half_on_fine_grids() {
+        // Ten overlapping spheres: no fragment is lost to the winding rule on the raw count,
+        // which is twice the rays covered per sphere.
+        let spheres: Vec<MeshBuffer> =
+            (0..10).map(|k| icosphere([0.1 * f64::from(k), 0.0, 0.0], 1.0, 3)).collect();
+        let mesh = Mesh::new(merge(&spheres)).unwrap();
+        for delta in [0.2, 0.05, 0.01] {
+            let frame = Frame::axis_covering(&mesh.bbox(), Axis::Z, delta, delta).unwrap();
+            let e = estimate_dexelization(&mesh, &frame);
+            let single = Mesh::new(icosphere([0.0; 3], 1.0, 3)).unwrap();
+            let covered: u64 = (0..10)
+                .map(|k| {
+                    let m = single.map_vertices(|p| [p[0] + 0.1 * f64::from(k), p[1], p[2]]);
+                    let d = dexelize(
+                        &m.unwrap(),
+                        &frame,
+                        &DexelizeOptions::default(),
+                        &Progress::new(),
+                    );
+                    d.unwrap().grid.fragments() as u64
+                })
+                .sum();
+            assert!(e.fragments >= covered, "{delta}: {} < {covered}", e.fragments);
+            assert!(e.bytes > 8 * e.fragments);
+            if delta == 0.01 {
+                assert!(
+                    (e.fragments as f64) < 1.5 * covered as f64,
+                    "{} vs {covered}",
+                    e.fragments
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn limits_are_checked_with_a_clear_message() {
+        let mesh = Mesh::new(torus([0.0; 3], 2.0, 0.5, 32, 16)).unwrap();
+        let frame = Frame::axis_covering(&mesh.bbox(), Axis::Z, 0.01, 0.0).unwrap();
+        let e = estimate_dexelization(&mesh, &frame);
+        assert!(check(&e, None, "x").is_ok());
+        assert!(check(&e, Some(e.bytes), "x").is_ok());
+        let err = check(&e, Some(1 << 20), "dexelizing the surface").unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("1.0 MiB") && msg.contains("--max-memory"), "{msg}");
+        assert!(available_memory().is_none_or(|m| m > 0));
+        assert_eq!(human_bytes(512), "512 B");
+        assert_eq!(human_bytes(3 << 29), "1.5 GiB");
+    }
+}
