@@ -271,19 +271,16 @@ impl OffsetSurface {
     }
 
     /// The surface as a [`Mesh`] with its exact topology, for dexelization.
-    pub fn to_mesh(&self) -> Result<Mesh> {
-        Mesh::from_surface(MeshBuffer {
-            vertices: self.vertices.clone(),
-            triangles: self.triangles.clone(),
-        })
+    pub fn into_mesh(self) -> Result<Mesh> {
+        Mesh::from_surface(MeshBuffer { vertices: self.vertices, triangles: self.triangles })
     }
 
     /// The final surface of an erosion: this one (the dilated complement inside `bbox`)
     /// reversed, plus the box `bbox` (module documentation).
-    pub fn eroded_mesh(&self, bbox: &Aabb) -> Result<Mesh> {
-        let mut vertices = self.vertices.clone();
+    pub fn into_eroded_mesh(self, bbox: &Aabb) -> Result<Mesh> {
+        let mut vertices = self.vertices;
         let mut triangles: Vec<[u32; 3]> =
-            self.triangles.iter().map(|&[a, b, c]| [a, c, b]).collect();
+            self.triangles.into_iter().map(|[a, b, c]| [a, c, b]).collect();
         append(&mut vertices, &mut triangles, &cuboid(bbox.min, bbox.max));
         Mesh::from_surface(MeshBuffer { vertices, triangles })
     }
@@ -341,6 +338,7 @@ mod tests {
     use super::*;
     use crate::dexelize_mesh::{dexelize, DexelizeOptions};
     use crate::frame::{Axis, Frame};
+    use crate::mesh::MeshBuffer;
     use crate::mesh_topology::MeshInfo;
     use crate::primitives::{icosphere, merge, torus};
     use crate::progress::Progress;
@@ -348,7 +346,7 @@ mod tests {
 
     /// Every directed edge once and its reverse once, by vertex index (independent of twins).
     fn assert_oriented_manifold(s: &OffsetSurface) {
-        let info = MeshInfo::of(&s.to_mesh().unwrap());
+        let info = MeshInfo::of(&s.clone().into_mesh().unwrap());
         assert!(info.oriented, "{info:?}");
         assert_eq!(info.dropped_triangles, 0);
         for (h, &t) in s.twins.iter().enumerate() {
@@ -385,7 +383,8 @@ mod tests {
         let grown = Mesh::new(cuboid([-0.25, -0.5, -0.75], [2.25, 1.5, 2.25])).unwrap();
         let frame = Frame::axis_covering(&grown.bbox(), Axis::Z, 0.125, 0.25).unwrap();
         let opts = DexelizeOptions::default();
-        let ours = dexelize(&s.to_mesh().unwrap(), &frame, &opts, &Progress::new()).unwrap();
+        let ours =
+            dexelize(&s.clone().into_mesh().unwrap(), &frame, &opts, &Progress::new()).unwrap();
         let exact = dexelize(&grown, &frame, &opts, &Progress::new()).unwrap();
         assert_eq!(ours.grid, exact.grid);
         assert_eq!(GridStats::of(&ours.grid).volume, 2.5 * 2.0 * 3.0);
@@ -400,5 +399,87 @@ mod tests {
         let mut flipped = cuboid([0.0; 3], [1.0; 3]);
         flipped.triangles[0].swap(0, 1);
         assert!(OffsetSurface::new(&Mesh::new(flipped).unwrap()).is_err());
+    }
+
+    /// The grids of two dexelizations agree: the same interval counts on every ray, and
+    /// endpoints within `tol`.
+    fn assert_same_grid(a: &crate::DexelGrid, b: &crate::DexelGrid, tol: f32) {
+        assert_eq!(a.frame(), b.frame());
+        for r in 0..a.rays() {
+            let (x, y) = (a.ray(r), b.ray(r));
+            assert_eq!(x.len(), y.len(), "ray {r}: {x:?} vs {y:?}");
+            assert!(x.iter().zip(y).all(|(p, q)| (p - q).abs() <= tol), "ray {r}: {x:?} vs {y:?}");
+        }
+    }
+
+    fn grid(mesh: &Mesh, frame: &Frame) -> crate::DexelGrid {
+        dexelize(mesh, frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+
+        /// A box dilated by random generators is the zonotope of the box's half-extents and
+        /// the generators, translated to the box's centre (closed form), ray by ray.
+        #[test]
+        fn random_boxes_dilate_to_their_exact_zonotope(
+            lo in proptest::array::uniform3(-1.0f64..1.0),
+            size in proptest::array::uniform3(0.2f64..1.5),
+            gens in proptest::collection::vec(proptest::array::uniform3(-0.4f64..0.4), 1..5),
+        ) {
+            let gens: Vec<Vec3> = gens.into_iter().filter(|g| g.iter().any(|c| c.abs() > 1e-3)).collect();
+            proptest::prop_assume!(!gens.is_empty());
+            let hi = [0, 1, 2].map(|k| lo[k] + size[k]);
+            let mut s = OffsetSurface::new(&Mesh::new(cuboid(lo, hi)).unwrap()).unwrap();
+            for &g in &gens {
+                s.dilate(g).unwrap();
+                assert_oriented_manifold(&s);
+            }
+            let mut all = gens.clone();
+            all.extend([[0.5 * size[0], 0.0, 0.0], [0.0, 0.5 * size[1], 0.0], [0.0, 0.0, 0.5 * size[2]]]);
+            let centre = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+            let z = crate::zonotope::Zonotope::from_generators(all).unwrap();
+            let exact = Mesh::new(z.mesh()).unwrap().map_vertices(|p| [0, 1, 2].map(|k| p[k] + centre[k])).unwrap();
+            let ours = s.into_mesh().unwrap();
+            for dir in [Axis::Z.unit(), [0.3, -0.5, 0.8]] {
+                let frame = Frame::covering(&exact.bbox(), dir, 0.05, 0.1).unwrap();
+                assert_same_grid(&grid(&ours, &frame), &grid(&exact, &frame), 2e-5);
+            }
+        }
+
+        /// Unions of random boxes (overlapping, touching, sharing faces or edges) stay closed
+        /// and oriented under random generators, and their dilation is the union of the
+        /// dilations of the boxes.
+        #[test]
+        fn random_box_unions_stay_manifold_and_distribute(
+            boxes in proptest::collection::vec(
+                (proptest::array::uniform3(0i32..4), proptest::array::uniform3(1i32..3)), 1..4),
+            gens in proptest::collection::vec(proptest::array::uniform3(-2i32..3), 1..4),
+        ) {
+            // Coordinates on a half-unit lattice, so faces coincide and generators are parallel
+            // to faces and edges: the degenerate cases.
+            let parts: Vec<MeshBuffer> = boxes.iter().map(|(o, e)| {
+                let lo = o.map(|c| 0.5 * f64::from(c));
+                cuboid(lo, [0, 1, 2].map(|k| lo[k] + 0.5 * f64::from(e[k])))
+            }).collect();
+            let gens: Vec<Vec3> = gens.iter().filter(|g| g.iter().any(|&c| c != 0))
+                .map(|g| g.map(|c| 0.25 * f64::from(c))).collect();
+            proptest::prop_assume!(!gens.is_empty());
+            let dilated = |m: MeshBuffer| {
+                let mut s = OffsetSurface::new(&Mesh::from_surface(m).unwrap()).unwrap();
+                for &g in &gens {
+                    s.dilate(g).unwrap();
+                    assert_oriented_manifold(&s);
+                }
+                s.into_mesh().unwrap()
+            };
+            let union = dilated(merge(&parts));
+            let each: Vec<Mesh> = parts.into_iter().map(dilated).collect();
+            let buffer = merge(&each.iter().map(|m| MeshBuffer {
+                vertices: m.vertices().to_vec(), triangles: m.triangles().to_vec() }).collect::<Vec<_>>());
+            let separate = Mesh::from_surface(buffer).unwrap();
+            let frame = Frame::covering(&separate.bbox(), [0.2, 0.3, 0.9], 0.1, 0.1).unwrap();
+            assert_same_grid(&grid(&union, &frame), &grid(&separate, &frame), 0.0);
+        }
     }
 }

@@ -12,6 +12,17 @@
 //!
 //! Every intermediate frame covers the current solid grown by what the remaining generators
 //! can still add, so nothing is clipped (exactness rule 4).
+//!
+//! The mesh path ([`Method::Mesh`], paper section 5) takes the leading run of elementary
+//! operations of one kind (all dilations or all erosions, e.g. the dilation of a closing) on a
+//! closed mesh and builds its exact offset surface ([`crate::mesh_offset`]), with no
+//! resampling; the rest of the sequence continues on the dexel path from that surface, which
+//! is dexelized where the chain first needs a grid, as an input mesh would be. Its
+//! requirements are checked first: a closed, consistently oriented mesh whose winding number
+//! is never negative (and, for an erosion, never above one: shells that overlap are eroded on
+//! the dexel path), and a dexelization whose memory bound ([`crate::memory_estimate`]) fits the
+//! limit. [`Method::Auto`] takes the mesh path when all of them hold and says why not
+//! otherwise; [`Method::Mesh`] fails instead.
 
 use std::time::Instant;
 
@@ -21,7 +32,9 @@ use crate::error::{Error, Result};
 use crate::frame::{Axis, Frame};
 use crate::geometry::{dot, norm, Aabb, Vec3};
 use crate::lattice_segment::{dilate_lattice, erode_lattice, LatticeStep};
+use crate::memory_estimate::{self, estimate_dexelization, MemoryEstimate};
 use crate::mesh::Mesh;
+use crate::mesh_offset::OffsetSurface;
 use crate::progress::Progress;
 use crate::resample::resample;
 use crate::segment_morphology::{dilate_along, erode_along};
@@ -72,6 +85,31 @@ pub enum SegmentMethod {
     Lattice,
     /// In a frame aligned with the generator, reached by resampling.
     Resampled,
+    /// On the offset surface of the mesh path.
+    Mesh,
+}
+
+/// Which path offsets a mesh (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// The leading run of operations of one kind on the exact offset surface, the rest on
+    /// dexels; fails when the mesh path's requirements do not hold.
+    Mesh,
+    /// Every operation on dexels.
+    Dexel,
+    /// The mesh path when its requirements hold, the dexel path otherwise.
+    Auto,
+}
+
+impl Method {
+    /// `"mesh"`, `"dexel"` or `"auto"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Mesh => "mesh",
+            Method::Dexel => "dexel",
+            Method::Auto => "auto",
+        }
+    }
 }
 
 /// Options of [`offset`].
@@ -90,10 +128,16 @@ pub struct OffsetOptions {
     pub lattice_shortcut: bool,
     /// Passed to the first dexelization of a mesh.
     pub dexelize: DexelizeOptions,
+    /// Mesh path, dexel path, or the mesh path where it applies.
+    pub method: Method,
+    /// Bytes a dexelization may take (its bound, [`crate::memory_estimate`]); `None` for
+    /// [`memory_estimate::default_limit`].
+    pub max_memory: Option<u64>,
 }
 
 impl OffsetOptions {
-    /// Output along z at `resolution`, no oversampling, lattice shortcut on.
+    /// Output along z at `resolution`, no oversampling, lattice shortcut on, dexel path,
+    /// default memory limit.
     pub fn new(resolution: f64) -> OffsetOptions {
         OffsetOptions {
             resolution,
@@ -101,7 +145,14 @@ impl OffsetOptions {
             oversample: 1.0,
             lattice_shortcut: true,
             dexelize: DexelizeOptions::default(),
+            method: Method::Dexel,
+            max_memory: None,
         }
+    }
+
+    /// The memory limit in force: [`OffsetOptions::max_memory`] or the default.
+    pub fn memory_limit(&self) -> Option<u64> {
+        self.max_memory.or_else(memory_estimate::default_limit)
     }
 }
 
@@ -119,6 +170,17 @@ pub struct ChainStep {
     pub rounding: f64,
 }
 
+/// A run of consecutive segment operations on one path, for reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// [`Method::Mesh`] or [`Method::Dexel`].
+    pub method: Method,
+    /// Segment operations in the run (entries of [`Offset::chain`]).
+    pub segments: usize,
+    /// Mesh path: triangles of the offset surface; 0 otherwise.
+    pub surface_triangles: usize,
+}
+
 /// The result of [`offset`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Offset {
@@ -130,8 +192,15 @@ pub struct Offset {
     pub resamplings: usize,
     /// Rays of the first dexelization that ended unbalanced (dropped).
     pub unbalanced_rays: u64,
-    /// Seconds spent per phase: `dexelize`, `resample`, `morphology`.
+    /// Seconds spent per phase: `surface` (the mesh path's construction), `dexelize`,
+    /// `resample`, `morphology`.
     pub seconds: Vec<(&'static str, f64)>,
+    /// The runs of the chain, in order, with the path each took.
+    pub runs: Vec<Run>,
+    /// Mesh path: the bound of its surface's dexelization.
+    pub memory_estimate: Option<MemoryEstimate>,
+    /// [`Method::Auto`]: why the mesh path was not taken, when it was not.
+    pub mesh_declined: Option<String>,
 }
 
 /// The solid to offset: a mesh, dexelized by the chain where it suits it, or a grid.
@@ -176,7 +245,7 @@ struct Chain<'a> {
     chain: Vec<ChainStep>,
     resamplings: usize,
     unbalanced: u64,
-    seconds: [f64; 3],
+    seconds: [f64; 4],
 }
 
 impl Chain<'_> {
@@ -208,6 +277,8 @@ impl Chain<'_> {
                 Ok(r.grid)
             }
             (None, Some(m)) => {
+                let estimate = estimate_dexelization(m, frame);
+                memory_estimate::check(&estimate, self.options.memory_limit(), "dexelizing")?;
                 let (opts, progress) = (self.options.dexelize, self.progress);
                 let d = self.timed(0, || dexelize(m, frame, &opts, progress))?;
                 self.unbalanced += d.unbalanced_rays;
@@ -293,11 +364,43 @@ pub fn offset(
         chain: Vec::new(),
         resamplings: 0,
         unbalanced: 0,
-        seconds: [0.0; 3],
+        seconds: [0.0; 4],
     };
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
-    for (s, (dilate, z)) in steps.iter().enumerate() {
+    // The mesh path, for the leading run of one kind.
+    let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
+    let mut surface: Option<Mesh> = None;
+    let (mut runs, mut memory, mut mesh_declined) = (Vec::new(), None, None);
+    match (options.method, mesh) {
+        (Method::Dexel, _) => {}
+        (Method::Mesh, None) => {
+            return Err(Error::InvalidParameter("the mesh path needs a mesh, not a grid".into()))
+        }
+        (_, Some(m)) if leading > 0 => match mesh_run(m, &steps[..leading], &mut chain) {
+            Ok((s, estimate)) => {
+                runs.push(Run {
+                    method: Method::Mesh,
+                    segments: chain.chain.len(),
+                    surface_triangles: s.triangles().len(),
+                });
+                memory = Some(estimate);
+                surface = Some(s);
+                for (dilate, z) in &steps[..leading] {
+                    for g in z.generators().iter().filter(|_| *dilate) {
+                        bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
+                    }
+                }
+            }
+            Err(Error::Cancelled) => return Err(Error::Cancelled),
+            Err(e) if options.method == Method::Auto => mesh_declined = Some(e.to_string()),
+            Err(e) => return Err(e),
+        },
+        _ => {}
+    }
+    let first = if surface.is_some() { leading } else { 0 };
+    let mesh = surface.as_ref().or(mesh);
+    for (s, (dilate, z)) in steps.iter().enumerate().skip(first) {
         // What the rest of the sequence can still add: this step's and later dilations.
         let later: Vec<Vec3> =
             steps[s..].iter().filter(|t| t.0).flat_map(|t| t.1.generators().to_vec()).collect();
@@ -352,6 +455,10 @@ pub fn offset(
         }
         chain.progress.check()?;
     }
+    let dexel_segments = chain.chain.len() - runs.first().map_or(0, |r: &Run| r.segments);
+    if dexel_segments > 0 {
+        runs.push(Run { method: Method::Dexel, segments: dexel_segments, surface_triangles: 0 });
+    }
     let output = chain.output;
     let grid = chain.grid_in(&mut current, mesh, &output)?;
     let grid = if k == 1 { grid } else { coarse_centres(&grid, &coarse, k)? };
@@ -366,11 +473,79 @@ pub fn offset(
         resamplings: chain.resamplings,
         unbalanced_rays: chain.unbalanced,
         seconds: vec![
+            ("surface", chain.seconds[3]),
             ("dexelize", chain.seconds[0]),
             ("resample", chain.seconds[1]),
             ("morphology", chain.seconds[2]),
         ],
+        runs,
+        memory_estimate: memory,
+        mesh_declined,
     })
+}
+
+/// The mesh path for `run`, elementary operations all of one kind: checks its requirements
+/// (module documentation), builds the offset surface and bounds its dexelization in the
+/// output frame. Errors say which requirement failed.
+fn mesh_run(
+    mesh: &Mesh,
+    run: &[(bool, Zonotope)],
+    chain: &mut Chain<'_>,
+) -> Result<(Mesh, MemoryEstimate)> {
+    let dilate = run[0].0;
+    let generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
+    let (output, progress, resolution) = (chain.output, chain.progress, chain.options.resolution);
+    // Erosion: the complement inside a box holding M (+) Z with a cell to spare.
+    let complement_box = (!dilate).then(|| {
+        let reach =
+            generators.iter().fold([resolution; 3], |e, g| [0, 1, 2].map(|k| e[k] + g[k].abs()));
+        grow(&mesh.bbox(), reach)
+    });
+    let t = Instant::now();
+    let mut surface = match &complement_box {
+        None => OffsetSurface::new(mesh)?,
+        Some(b) => OffsetSurface::complement(mesh, b)?,
+    };
+    chain.seconds[3] += t.elapsed().as_secs_f64();
+    let probe_options = DexelizeOptions { allow_unbalanced: true };
+    let probe = chain.timed(0, || dexelize(mesh, &output, &probe_options, progress))?;
+    if probe.negative_winding_rays > 0 {
+        return Err(Error::InvalidMesh(format!(
+            "the mesh path needs a winding number >= 0 everywhere, but {} rays of the output \
+             frame cross inside-out regions of the mesh",
+            probe.negative_winding_rays
+        )));
+    }
+    if !dilate && probe.overlapping_rays > 0 {
+        return Err(Error::InvalidMesh(format!(
+            "the mesh path erodes only meshes whose shells do not overlap, but {} rays of the \
+             output frame cross overlapping shells",
+            probe.overlapping_rays
+        )));
+    }
+    let t = Instant::now();
+    for &g in &generators {
+        progress.check()?;
+        surface.dilate(g)?;
+        chain.chain.push(ChainStep {
+            dilate,
+            generator: g,
+            method: SegmentMethod::Mesh,
+            rounding: 0.0,
+        });
+    }
+    let result = match complement_box {
+        None => surface.into_mesh()?,
+        Some(b) => surface.into_eroded_mesh(&b)?,
+    };
+    chain.seconds[3] += t.elapsed().as_secs_f64();
+    let estimate = estimate_dexelization(&result, &output);
+    memory_estimate::check(
+        &estimate,
+        chain.options.memory_limit(),
+        "dexelizing the offset surface",
+    )?;
+    Ok((result, estimate))
 }
 
 /// The odd refinement of the output lattice for an oversampling factor.
@@ -526,5 +701,154 @@ mod tests {
                 offset(Solid::Mesh(&mesh), &[Operation::Dilate(r)], &unit_cube_tool, &options, &p);
             assert!(matches!(e, Err(Error::InvalidParameter(_))), "{r}");
         }
+    }
+
+    /// Same interval counts on every ray and endpoints within `tol`.
+    fn close_to(a: &DexelGrid, b: &DexelGrid, tol: f32) -> bool {
+        a.frame() == b.frame()
+            && (0..a.rays()).all(|r| {
+                let (x, y) = (a.ray(r), b.ray(r));
+                x.len() == y.len() && x.iter().zip(y).all(|(p, q)| (p - q).abs() <= tol)
+            })
+    }
+
+    fn mesh_options(resolution: f64) -> OffsetOptions {
+        OffsetOptions { method: Method::Mesh, ..OffsetOptions::new(resolution) }
+    }
+
+    #[test]
+    fn mesh_path_box_offsets_are_their_closed_forms() {
+        // Dilation: the zonotope of Z's generators and the box's half-extents, at the box's
+        // centre. Erosion: the box shrunk by the support of Z along each axis.
+        let (lo, hi) = ([0.1, -0.2, 0.05], [2.1, 1.3, 1.05]);
+        let mesh = Mesh::new(cuboid(lo, hi)).unwrap();
+        let centre = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+        let p = Progress::new();
+        let families: [fn(f64, Fit) -> Result<Zonotope>; 4] = [
+            Zonotope::cube,
+            Zonotope::rhombic_dodecahedron,
+            Zonotope::truncated_octahedron,
+            Zonotope::truncated_cuboctahedron,
+        ];
+        for family in families {
+            let shape = |r| family(r, Fit::Best);
+            let z = shape(0.3).unwrap();
+            let d = offset(
+                Solid::Mesh(&mesh),
+                &[Operation::Dilate(0.3)],
+                &shape,
+                &mesh_options(0.05),
+                &p,
+            )
+            .unwrap();
+            assert_eq!(d.runs.len(), 1);
+            assert_eq!((d.runs[0].method, d.resamplings), (Method::Mesh, 0));
+            assert!(d.chain.iter().all(|s| s.method == SegmentMethod::Mesh && s.dilate));
+            let mut gens = z.generators().to_vec();
+            gens.extend([0, 1, 2].map(|k| {
+                let mut g = [0.0; 3];
+                g[k] = 0.5 * (hi[k] - lo[k]);
+                g
+            }));
+            let exact = Mesh::new(Zonotope::from_generators(gens).unwrap().mesh())
+                .unwrap()
+                .map_vertices(|q| [0, 1, 2].map(|k| q[k] + centre[k]))
+                .unwrap();
+            assert!(close_to(&d.grid, &grid_of(&exact, d.grid.frame()), 2e-5), "{z:?}");
+
+            let e = offset(
+                Solid::Mesh(&mesh),
+                &[Operation::Erode(0.3)],
+                &shape,
+                &mesh_options(0.05),
+                &p,
+            )
+            .unwrap();
+            assert_eq!(e.runs[0].method, Method::Mesh);
+            let h = [0, 1, 2].map(|k| {
+                let mut n = [0.0; 3];
+                n[k] = 1.0;
+                z.support(n)
+            });
+            let shrunk =
+                Mesh::new(cuboid([0, 1, 2].map(|k| lo[k] + h[k]), [0, 1, 2].map(|k| hi[k] - h[k])))
+                    .unwrap();
+            assert!(close_to(&e.grid, &grid_of(&shrunk, e.grid.frame()), 2e-5), "{z:?}");
+        }
+    }
+
+    #[test]
+    fn mixed_sequences_run_the_leading_run_on_the_mesh() {
+        let mesh = Mesh::new(merge(&[
+            icosphere([0.0; 3], 1.0, 3),
+            cuboid([0.8, -0.3, -0.3], [1.6, 0.3, 0.3]),
+        ]))
+        .unwrap();
+        let shape = |r| Zonotope::truncated_octahedron(r, Fit::Best);
+        let p = Progress::new();
+        let dexel = OffsetOptions::new(0.05);
+        let auto = OffsetOptions { method: Method::Auto, ..dexel.clone() };
+        let run = |ops: &[Operation], o: &OffsetOptions| {
+            offset(Solid::Mesh(&mesh), ops, &shape, o, &p).unwrap()
+        };
+        let closed = run(&[Operation::Close(0.2)], &auto);
+        let kinds: Vec<Method> = closed.runs.iter().map(|r| r.method).collect();
+        assert_eq!(kinds, [Method::Mesh, Method::Dexel]);
+        assert_eq!((closed.runs[0].segments, closed.runs[1].segments), (6, 6));
+        assert_eq!(closed.mesh_declined, None);
+        // Z(0.1) (+) Z(0.1) = Z(0.2): two dilations on the mesh are the one, exactly.
+        let twice =
+            run(&[Operation::Dilate(0.1), Operation::Dilate(0.1), Operation::Erode(0.2)], &auto);
+        assert_eq!(twice.runs[0].segments, 12);
+        let same_frame = resample(&twice.grid, closed.grid.frame(), &p).unwrap().grid;
+        assert!(close_to(&same_frame, &closed.grid, 1e-5));
+        // Against the pure dexel path: the same frame, and within its lattice rounding (6
+        // generators, half a face-diagonal step each at most) in depth on this smooth solid.
+        let d = run(&[Operation::Close(0.2)], &dexel);
+        assert_eq!((d.runs.len(), d.runs[0].method), (1, Method::Dexel));
+        assert_eq!(closed.grid.frame(), d.grid.frame());
+        let bound = 6.0 * 0.5 * 0.05 * 2f32.sqrt();
+        assert!(longest(&closed.grid, &d.grid) <= bound && longest(&d.grid, &closed.grid) <= bound);
+    }
+
+    #[test]
+    fn the_mesh_path_declines_what_it_cannot_do_exactly() {
+        // Two overlapping spheres: dilation is exact on the mesh (winding >= 0), erosion is
+        // not (the overlap has winding 2), so auto erodes on dexels and mesh refuses.
+        let mesh =
+            Mesh::new(merge(&[icosphere([0.0; 3], 1.0, 3), icosphere([0.9, 0.0, 0.0], 1.0, 3)]))
+                .unwrap();
+        let shape = |r| Zonotope::cube(r, Fit::Best);
+        let p = Progress::new();
+        let auto = OffsetOptions { method: Method::Auto, ..OffsetOptions::new(0.05) };
+        let d = offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &auto, &p).unwrap();
+        assert_eq!(d.runs[0].method, Method::Mesh);
+        let e = offset(Solid::Mesh(&mesh), &[Operation::Erode(0.2)], &shape, &auto, &p).unwrap();
+        assert_eq!(e.runs[0].method, Method::Dexel);
+        assert!(e.mesh_declined.as_deref().unwrap().contains("overlapping shells"));
+        let err =
+            offset(Solid::Mesh(&mesh), &[Operation::Erode(0.2)], &shape, &mesh_options(0.05), &p)
+                .unwrap_err();
+        assert!(err.to_string().contains("overlapping shells"), "{err}");
+        // A grid is no mesh; a memory limit below the bound is a resource limit.
+        let g = grid_of(&mesh, d.grid.frame());
+        let err =
+            offset(Solid::Grid(&g), &[Operation::Dilate(0.2)], &shape, &mesh_options(0.05), &p)
+                .unwrap_err();
+        assert!(matches!(err, Error::InvalidParameter(_)), "{err}");
+        let estimate = d.memory_estimate.unwrap();
+        assert!(estimate.fragments as usize >= d.grid.fragments());
+        let input = estimate_dexelization(&mesh, d.grid.frame());
+        assert!(input.bytes < estimate.bytes);
+        let limit = (input.bytes + estimate.bytes) / 2;
+        let tight = OffsetOptions { max_memory: Some(limit), ..mesh_options(0.05) };
+        let err =
+            offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &tight, &p).unwrap_err();
+        assert!(matches!(&err, Error::ResourceLimit(m) if m.contains("--max-memory")), "{err}");
+        let tight_auto = OffsetOptions { method: Method::Auto, ..tight };
+        let r =
+            offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &tight_auto, &p).unwrap();
+        assert_eq!(r.runs[0].method, Method::Dexel);
+        assert!(r.mesh_declined.unwrap().contains("memory limit"));
     }
 }
