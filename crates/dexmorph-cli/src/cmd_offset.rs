@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::ArgMatches;
-use dexmorph::offset::{offset, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
+use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
 use dexmorph::zonotope::{Fit, Zonotope};
 use serde_json::{json, Value};
 
@@ -41,6 +41,14 @@ pub struct Args {
     /// Resample for every generator, even those on the output lattice.
     #[arg(long)]
     pub no_lattice_shortcut: bool,
+    /// Mesh: the leading run of dilations (or erosions) exactly on the mesh, then dexels;
+    /// dexel: every operation on dexels; auto: mesh where it applies, dexel otherwise.
+    #[arg(long, default_value = "dexel", value_parser = ["mesh", "dexel", "auto"])]
+    pub method: String,
+    /// Memory a dexelization may take, in bytes or with a suffix (512M, 8G)
+    /// [default: 4/5 of the available memory].
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    pub max_memory: Option<u64>,
     /// Dilate by the zonotope of radius R (repeatable; operations run in the order given).
     #[arg(long, value_name = "R")]
     pub dilate: Vec<f64>,
@@ -169,6 +177,38 @@ fn method_name(m: SegmentMethod) -> &'static str {
         SegmentMethod::AlongRays => "along-rays",
         SegmentMethod::Lattice => "lattice",
         SegmentMethod::Resampled => "resampled",
+        SegmentMethod::Mesh => "mesh",
+    }
+}
+
+/// Parses a byte count: digits, optionally with a suffix K, M, G or T (powers of 1024; `B`,
+/// `iB` and lower case accepted).
+pub fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
+    let t = s.trim();
+    let digits = t.find(|c: char| !c.is_ascii_digit() && c != '.').unwrap_or(t.len());
+    let (number, suffix) = t.split_at(digits);
+    let shift = match suffix.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 0,
+        "k" | "kb" | "kib" => 10,
+        "m" | "mb" | "mib" => 20,
+        "g" | "gb" | "gib" => 30,
+        "t" | "tb" | "tib" => 40,
+        _ => return Err(format!("'{s}' is not a byte count (e.g. 512M, 8G)")),
+    };
+    let value: f64 =
+        number.parse().map_err(|_| format!("'{s}' is not a byte count (e.g. 512M, 8G)"))?;
+    let bytes = value * (1u64 << shift) as f64;
+    if !(bytes >= 1.0 && bytes < u64::MAX as f64) {
+        return Err(format!("'{s}' must be at least one byte"));
+    }
+    Ok(bytes as u64)
+}
+
+fn parse_method(s: &str) -> Method {
+    match s {
+        "mesh" => Method::Mesh,
+        "auto" => Method::Auto,
+        _ => Method::Dexel,
     }
 }
 
@@ -188,14 +228,24 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     options.oversample = args.oversample;
     options.lattice_shortcut = !args.no_lattice_shortcut;
     options.dexelize.allow_unbalanced = args.common.allow_unbalanced;
+    options.method = parse_method(&args.method);
+    options.max_memory = args.max_memory;
 
     let mut timer = Timer::start();
     let model = model::load(&args.model)?;
     timer.lap("load");
     let result = offset(Solid::Mesh(&model.mesh), &ops, &*shape, &options, ui.progress());
     ui.clear();
-    let Offset { grid, chain, resamplings, unbalanced_rays, seconds } =
-        result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
+    let Offset {
+        grid,
+        chain,
+        resamplings,
+        unbalanced_rays,
+        seconds,
+        runs,
+        memory_estimate,
+        mesh_declined,
+    } = result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
     let mut phases = serde_json::Map::new();
     for (name, s) in &seconds {
         phases.insert((*name).into(), json!(s));
@@ -214,6 +264,25 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         Value::Array(ops.iter().zip(&zonotopes).map(|(&o, z)| op_json(o, z.as_ref())).collect()),
     );
     out.insert("resamplings".into(), json!(resamplings));
+    out.insert("method".into(), json!(args.method));
+    out.insert(
+        "runs".into(),
+        Value::Array(
+            runs.iter()
+                .map(|r| {
+                    json!({"method": r.method.name(), "segments": r.segments,
+                           "surface_triangles": r.surface_triangles})
+                })
+                .collect(),
+        ),
+    );
+    out.insert(
+        "memory_estimate".into(),
+        memory_estimate
+            .map_or(Value::Null, |e| json!({"fragments": e.fragments, "bytes": e.bytes})),
+    );
+    out.insert("max_memory".into(), json!(options.memory_limit()));
+    out.insert("mesh_declined".into(), json!(mesh_declined));
     out.insert(
         "chain".into(),
         Value::Array(
@@ -253,6 +322,12 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             s.intervals, s.fragments, s.volume
         );
         println!("  resamplings {resamplings}");
+        for r in &runs {
+            println!("  {:<11} {} segment operations", r.method.name(), r.segments);
+        }
+        if let Some(reason) = &mesh_declined {
+            println!("  mesh path not taken: {reason}");
+        }
     }
     Ok(())
 }

@@ -106,7 +106,9 @@ impl Mesh {
         }
         let n = vertices.len();
         if let Some(t) = triangles.iter().position(|tri| tri.iter().any(|&i| i as usize >= n)) {
-            return Err(Error::InvalidMesh(format!("triangle {t} has a vertex index out of range")));
+            return Err(Error::InvalidMesh(format!(
+                "triangle {t} has a vertex index out of range"
+            )));
         }
         let before = triangles.len();
         let kept: Vec<[u32; 3]> = triangles
