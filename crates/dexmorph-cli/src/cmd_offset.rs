@@ -181,27 +181,9 @@ fn method_name(m: SegmentMethod) -> &'static str {
     }
 }
 
-/// Parses a byte count: digits, optionally with a suffix K, M, G or T (powers of 1024; `B`,
-/// `iB` and lower case accepted).
-pub fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
-    let t = s.trim();
-    let digits = t.find(|c: char| !c.is_ascii_digit() && c != '.').unwrap_or(t.len());
-    let (number, suffix) = t.split_at(digits);
-    let shift = match suffix.trim().to_ascii_lowercase().as_str() {
-        "" | "b" => 0,
-        "k" | "kb" | "kib" => 10,
-        "m" | "mb" | "mib" => 20,
-        "g" | "gb" | "gib" => 30,
-        "t" | "tb" | "tib" => 40,
-        _ => return Err(format!("'{s}' is not a byte count (e.g. 512M, 8G)")),
-    };
-    let value: f64 =
-        number.parse().map_err(|_| format!("'{s}' is not a byte count (e.g. 512M, 8G)"))?;
-    let bytes = value * (1u64 << shift) as f64;
-    if !(bytes >= 1.0 && bytes < u64::MAX as f64) {
-        return Err(format!("'{s}' must be at least one byte"));
-    }
-    Ok(bytes as u64)
+/// `--max-memory`: [`dexmorph::memory_estimate::parse_bytes`], its error as clap wants it.
+fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
+    dexmorph::memory_estimate::parse_bytes(s).map_err(|e| e.to_string())
 }
 
 fn parse_method(s: &str) -> Method {

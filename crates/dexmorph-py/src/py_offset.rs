@@ -3,7 +3,9 @@
 
 use std::time::Instant;
 
-use dexmorph::offset::{offset as core_offset, OffsetOptions, Operation, SegmentMethod, Solid};
+use dexmorph::offset::{
+    offset as core_offset, Method, OffsetOptions, Operation, SegmentMethod, Solid,
+};
 use dexmorph::zonotope::Zonotope;
 use dexmorph::{Error, Fit};
 use pyo3::exceptions::PyTypeError;
@@ -159,12 +161,47 @@ fn method_name(m: SegmentMethod) -> &'static str {
         SegmentMethod::AlongRays => "along-rays",
         SegmentMethod::Lattice => "lattice",
         SegmentMethod::Resampled => "resampled",
+        SegmentMethod::Mesh => "mesh",
     }
+}
+
+/// Parses `method`: 'mesh', 'dexel' or 'auto'.
+fn parse_method(method: &str) -> PyResult<Method> {
+    match method {
+        "mesh" => Ok(Method::Mesh),
+        "dexel" => Ok(Method::Dexel),
+        "auto" => Ok(Method::Auto),
+        other => Err(core_error(Error::InvalidParameter(format!(
+            "method '{other}' must be 'mesh', 'dexel' or 'auto'"
+        )))),
+    }
+}
+
+/// Parses `max_memory`: None, a number of bytes or a string with a suffix ('512M', '8G').
+fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
+    let Some(m) = max_memory else { return Ok(None) };
+    if m.is_none() {
+        return Ok(None);
+    }
+    if let Ok(s) = m.cast::<PyString>() {
+        return dexmorph::memory_estimate::parse_bytes(&s.to_cow()?).map(Some).map_err(core_error);
+    }
+    let bytes: u64 = m.extract().map_err(|_| {
+        core_error(Error::InvalidParameter(
+            "max_memory must be a positive number of bytes or a string such as '8G'".into(),
+        ))
+    })?;
+    if bytes == 0 {
+        return Err(core_error(Error::InvalidParameter("max_memory must be positive".into())));
+    }
+    Ok(Some(bytes))
 }
 
 /// Applies `ops` in order to `solid` (a Mesh or a DexelGrid) by the zonotope `shape` scaled to
 /// each radius; the result is a DexelGrid whose rays along `direction` are `resolution` apart,
 /// covering the input grown by every dilation. With `report`, also returns the chain report.
+/// `method` picks the dexel path, the exact mesh path for the leading run of one kind, or the
+/// mesh path where it applies (`auto`); `max_memory` bounds a dexelization (bytes or '8G').
 ///
 /// Runs without the GIL; Ctrl-C cancels it.
 #[pyfunction]
@@ -172,11 +209,11 @@ fn method_name(m: SegmentMethod) -> &'static str {
     signature = (
         solid, ops, resolution, shape = None, fit = FitArg::BEST, tolerance = None,
         oversample = 1.0, direction = Direction::Z, lattice_shortcut = true,
-        allow_unbalanced = false, report = false,
+        allow_unbalanced = false, report = false, method = "dexel", max_memory = None,
     ),
     text_signature = "(solid, ops, resolution, shape='ball', fit='best', tolerance=None, \
                       oversample=1.0, direction='z', lattice_shortcut=True, \
-                      allow_unbalanced=False, report=False)"
+                      allow_unbalanced=False, report=False, method='dexel', max_memory=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn offset<'py>(
@@ -192,9 +229,13 @@ pub fn offset<'py>(
     lattice_shortcut: bool,
     allow_unbalanced: bool,
     report: bool,
+    method: &str,
+    max_memory: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let start = Instant::now();
     let ops = parse_ops(ops)?;
+    let method = parse_method(method)?;
+    let max_memory = parse_max_memory(max_memory)?;
     if let Some(t) = tolerance {
         if !(t > 0.0 && t.is_finite()) {
             return Err(core_error(Error::InvalidParameter(format!(
@@ -223,6 +264,8 @@ pub fn offset<'py>(
     options.oversample = oversample;
     options.lattice_shortcut = lattice_shortcut;
     options.dexelize.allow_unbalanced = allow_unbalanced;
+    options.method = method;
+    options.max_memory = max_memory;
 
     let (zonotopes, result) = cancellable(py, |progress| {
         let zonotopes = ops
@@ -277,6 +320,27 @@ pub fn offset<'py>(
     }
     d.set_item("chain", chain)?;
     d.set_item("resamplings", result.resamplings)?;
+    d.set_item("method", method.name())?;
+    let runs = PyList::empty(py);
+    for run in &result.runs {
+        let r = PyDict::new(py);
+        r.set_item("method", run.method.name())?;
+        r.set_item("segments", run.segments)?;
+        r.set_item("surface_triangles", run.surface_triangles)?;
+        runs.append(r)?;
+    }
+    d.set_item("runs", runs)?;
+    match result.memory_estimate {
+        Some(e) => {
+            let m = PyDict::new(py);
+            m.set_item("fragments", e.fragments)?;
+            m.set_item("bytes", e.bytes)?;
+            d.set_item("memory_estimate", m)?;
+        }
+        None => d.set_item("memory_estimate", py.None())?,
+    }
+    d.set_item("max_memory", options.memory_limit())?;
+    d.set_item("mesh_declined", &result.mesh_declined)?;
     d.set_item("unbalanced_rays", result.unbalanced_rays)?;
     let seconds = PyDict::new(py);
     for (name, s) in &result.seconds {

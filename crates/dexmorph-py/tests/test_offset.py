@@ -74,7 +74,7 @@ def test_report_describes_the_chain(sphere: Mesh) -> None:
     assert all(0 <= s["rounding"] <= 0.5 for s in report["chain"])
     assert report["resamplings"] == 0
     assert report["unbalanced_rays"] == 0
-    assert set(report["seconds"]) == {"dexelize", "resample", "morphology", "total"}
+    assert set(report["seconds"]) == {"surface", "dexelize", "resample", "morphology", "total"}
     assert grid.frame.delta == 0.05
     assert grid.frame.direction == (0.0, 0.0, 1.0)
     # The ball of tolerance r / 10 has generators off the lattice: they are resampled.

@@ -113,6 +113,31 @@ pub fn check(estimate: &MemoryEstimate, limit: Option<u64>, what: &str) -> Resul
     }
 }
 
+/// Parses a byte count: a number, optionally with a suffix K, M, G or T (powers of 1024;
+/// `B`, `iB` and lower case accepted), e.g. `512M`, `8G`, `1.5 GiB`.
+pub fn parse_bytes(s: &str) -> Result<u64> {
+    let bad = || Error::InvalidParameter(format!("'{s}' is not a byte count (e.g. 512M, 8G)"));
+    let t = s.trim();
+    let digits = t.find(|c: char| !c.is_ascii_digit() && c != '.').unwrap_or(t.len());
+    let (number, suffix) = t.split_at(digits);
+    let shift = match suffix.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 0,
+        "k" | "kb" | "kib" => 10,
+        "m" | "mb" | "mib" => 20,
+        "g" | "gb" | "gib" => 30,
+        "t" | "tb" | "tib" => 40,
+        _ => return Err(bad()),
+    };
+    let value: f64 = number.parse().map_err(|_| bad())?;
+    let bytes = value * (1u64 << shift) as f64;
+    if !(bytes >= 1.0 && bytes < u64::MAX as f64) {
+        return Err(Error::InvalidParameter(format!(
+            "memory limit '{s}' must be at least one byte"
+        )));
+    }
+    Ok(bytes as u64)
+}
+
 /// Bytes with a binary suffix, e.g. `1.5 GiB`.
 pub fn human_bytes(bytes: u64) -> String {
     const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
@@ -186,5 +211,17 @@ mod tests {
         assert!(available_memory().is_none_or(|m| m > 0));
         assert_eq!(human_bytes(512), "512 B");
         assert_eq!(human_bytes(3 << 29), "1.5 GiB");
+    }
+
+    #[test]
+    fn byte_counts_take_binary_suffixes() {
+        assert_eq!(parse_bytes("4096"), Ok(4096));
+        assert_eq!(parse_bytes("512M"), Ok(512 << 20));
+        assert_eq!(parse_bytes("8G"), Ok(8 << 30));
+        assert_eq!(parse_bytes("1.5 GiB"), Ok(3 << 29));
+        assert_eq!(parse_bytes("64kb"), Ok(64 << 10));
+        for bad in ["", "G", "12Q", "-1", "0", "1e400"] {
+            assert!(parse_bytes(bad).is_err(), "{bad}");
+        }
     }
 }

@@ -10,7 +10,9 @@ grids of the same frame (``|``, ``&``, ``-``, ``~``) and resample exactly into a
 :func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
 Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated
 cuboctahedron families, a ball approximation within a tolerance, or any generators), as the
-chain of segment operations of Martinez et al. (2015), and says how each step ran.
+chain of segment operations of Martinez et al. (2015), and says how each step ran; with
+``method="mesh"`` (or ``"auto"``) the leading run of dilations or erosions of a closed mesh is
+computed exactly on the mesh (the paper's section 5) before the dexel path takes over.
 
 Every failure of the core raises :class:`DexmorphError`, a :class:`ValueError` whose message
 is the core's one line. Long operations release the GIL; dexelization, resampling and offsets
@@ -43,11 +45,14 @@ from dexmorph._types import (
     ChainStep,
     Direction,
     Fit,
+    MemoryEstimate,
+    MethodName,
     OffsetReport,
     OffsetSeconds,
     OperationName,
     OperationReport,
     ResampleMethod,
+    RunReport,
     SegmentMethod,
     ShapeName,
 )
@@ -59,12 +64,15 @@ __all__ = [
     "Direction",
     "Fit",
     "Frame",
+    "MemoryEstimate",
     "Mesh",
+    "MethodName",
     "OffsetReport",
     "OffsetSeconds",
     "OperationName",
     "OperationReport",
     "ResampleMethod",
+    "RunReport",
     "SegmentMethod",
     "ShapeName",
     "Zonotope",

@@ -8,7 +8,14 @@ import numpy as np
 import numpy.typing as npt
 from typing_extensions import TypeAlias
 
-from dexmorph._types import Fit, OffsetReport, OperationName, ResampleMethod, ShapeName
+from dexmorph._types import (
+    Fit,
+    MethodName,
+    OffsetReport,
+    OperationName,
+    ResampleMethod,
+    ShapeName,
+)
 
 _Vec3: TypeAlias = tuple[float, float, float]
 _Direction: TypeAlias = Literal["x", "y", "z"] | Iterable[float]
@@ -288,6 +295,8 @@ def offset(
     lattice_shortcut: bool = True,
     allow_unbalanced: bool = False,
     report: Literal[False] = False,
+    method: MethodName = "dexel",
+    max_memory: int | str | None = None,
 ) -> DexelGrid: ...
 @overload
 def offset(
@@ -303,6 +312,8 @@ def offset(
     allow_unbalanced: bool = False,
     *,
     report: Literal[True],
+    method: MethodName = "dexel",
+    max_memory: int | str | None = None,
 ) -> tuple[DexelGrid, OffsetReport]: ...
 @overload
 def offset(
@@ -317,4 +328,6 @@ def offset(
     lattice_shortcut: bool = True,
     allow_unbalanced: bool = False,
     report: bool = False,
+    method: MethodName = "dexel",
+    max_memory: int | str | None = None,
 ) -> DexelGrid | tuple[DexelGrid, OffsetReport]: ...

@@ -24,7 +24,11 @@ ShapeName = Literal[
 OperationName = Literal["dilate", "erode", "open", "close"]
 
 #: How one segment operation of an offset ran.
-SegmentMethod = Literal["along-rays", "lattice", "resampled"]
+SegmentMethod = Literal["along-rays", "lattice", "resampled", "mesh"]
+
+#: Which path :func:`dexmorph.offset` takes: the exact mesh path for the leading run of one
+#: kind, the dexel path, or the mesh path where it applies.
+MethodName = Literal["mesh", "dexel", "auto"]
 
 #: Which resampling method made a grid (:attr:`dexmorph.DexelGrid.resample_method`).
 ResampleMethod = Literal["axis", "oblique"]
@@ -55,10 +59,29 @@ class ChainStep(TypedDict):
 class OffsetSeconds(TypedDict):
     """Seconds spent per phase of an offset."""
 
+    #: Building the mesh path's offset surface.
+    surface: float
     dexelize: float
     resample: float
     morphology: float
     total: float
+
+
+class RunReport(TypedDict):
+    """A run of consecutive segment operations on one path."""
+
+    method: Literal["mesh", "dexel"]
+    #: Entries of the chain in the run.
+    segments: int
+    #: Mesh path: triangles of the offset surface (0 for the dexel path).
+    surface_triangles: int
+
+
+class MemoryEstimate(TypedDict):
+    """The bound of the mesh path surface's dexelization."""
+
+    fragments: int
+    bytes: int
 
 
 class OffsetReport(TypedDict):
@@ -74,3 +97,13 @@ class OffsetReport(TypedDict):
     #: Rays of the first dexelization that ended unbalanced (dropped).
     unbalanced_rays: int
     seconds: OffsetSeconds
+    #: The method asked for.
+    method: MethodName
+    #: The runs of the chain in order, with the path each took.
+    runs: list[RunReport]
+    #: Mesh path: the bound of its surface's dexelization (None otherwise).
+    memory_estimate: MemoryEstimate | None
+    #: The memory limit in force, bytes (None: no limit known).
+    max_memory: int | None
+    #: Method 'auto': why the mesh path was not taken (None when it was, or not asked).
+    mesh_declined: str | None

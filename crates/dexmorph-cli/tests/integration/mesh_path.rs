@@ -1,0 +1,103 @@
+//! `dexmorph offset --method`: the mesh path on real models, its reports and its limits.
+
+use serde_json::Value;
+
+use crate::support::{assert_bad_input, dexmorph, models_dir};
+
+fn offset_json(args: &[&str]) -> Value {
+    let mut all = vec!["offset"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let out = dexmorph(&all);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn runs(v: &Value) -> Vec<(String, u64)> {
+    v["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["method"].as_str().unwrap().to_owned(), r["segments"].as_u64().unwrap()))
+        .collect()
+}
+
+#[test]
+fn the_mesh_path_grows_the_unit_cube_exactly_and_reports_itself() {
+    let Some(models) = models_dir() else { return };
+    let cube = models.join("cad/unit_cube.STL");
+    let p = cube.to_str().unwrap();
+    let tool = ["-r", "0.125", "--shape", "g:1,0,0;0,1,0;0,0,1", "--dilate", "0.25"];
+    let v = offset_json(&[&[p, "--method", "mesh"][..], &tool].concat());
+    assert_eq!(v["volume"].as_f64().unwrap(), 1.5f64.powi(3));
+    assert_eq!(runs(&v), [("mesh".to_owned(), 3)]);
+    assert!(v["chain"].as_array().unwrap().iter().all(|s| s["method"] == "mesh"));
+    let e = &v["memory_estimate"];
+    assert!(e["fragments"].as_u64().unwrap() >= v["fragments"].as_u64().unwrap());
+    assert!(e["bytes"].as_u64().unwrap() > 0);
+    assert!(v["seconds"]["surface"].as_f64().is_some());
+    // The same on dexels (whole lattice steps: exact too), and the default is the dexel path.
+    let d = offset_json(&[&[p][..], &tool].concat());
+    assert_eq!(runs(&d), [("dexel".to_owned(), 3)]);
+    assert_eq!(d["volume"], v["volume"]);
+    assert_eq!(d["memory_estimate"], Value::Null);
+}
+
+#[test]
+fn several_shells_and_mixed_sequences_take_the_right_paths() {
+    let Some(models) = models_dir() else { return };
+    for (name, r) in [("box.STL", "0.05"), ("pyramids.3mf", "1")] {
+        let path = models.join("cad").join(name);
+        let p = path.to_str().unwrap();
+        let common = [p, "-r", r, "--shape", "cube", "--method", "auto"];
+        let dil = offset_json(&[&common[..], &["--dilate", "0.2"]].concat());
+        assert_eq!(runs(&dil), [("mesh".to_owned(), 3)], "{name}: {dil}");
+        let dex = offset_json(&[p, "-r", r, "--shape", "cube", "--dilate", "0.2"]);
+        let (a, b) = (dil["volume"].as_f64().unwrap(), dex["volume"].as_f64().unwrap());
+        assert!((a - b).abs() < 0.02 * b, "{name}: mesh {a} dexel {b}");
+        // A closing: the dilation on the mesh, the erosion on dexels.
+        let close = offset_json(&[&common[..], &["--close", "0.2"]].concat());
+        assert_eq!(runs(&close), [("mesh".to_owned(), 3), ("dexel".to_owned(), 3)], "{name}");
+        let ero = offset_json(&[&common[..], &["--erode", "0.1"]].concat());
+        let first = &runs(&ero)[0].0;
+        assert!(
+            first == "mesh" || ero["mesh_declined"].as_str().unwrap().contains("overlapping"),
+            "{name}: {ero}"
+        );
+    }
+}
+
+#[test]
+fn the_mesh_path_fails_clearly_when_it_cannot_run() {
+    let Some(models) = models_dir() else { return };
+    let sphere = models.join("cad/unit_sphere.STL");
+    let p = sphere.to_str().unwrap();
+    let out = dexmorph(&[
+        "offset",
+        p,
+        "-r",
+        "0.01",
+        "--shape",
+        "cube",
+        "--dilate",
+        "0.5",
+        "--method",
+        "mesh",
+        "--max-memory",
+        "64K",
+    ]);
+    assert_bad_input(&out, "--max-memory");
+    let open = models.join("defective/Rose_Petal.stl");
+    let out = dexmorph(&[
+        "offset",
+        open.to_str().unwrap(),
+        "-r",
+        "1",
+        "--dilate",
+        "1",
+        "--method",
+        "mesh",
+        "--allow-unbalanced",
+    ]);
+    assert_bad_input(&out, "closed, consistently oriented");
+}

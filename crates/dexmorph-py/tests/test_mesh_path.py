@@ -1,0 +1,276 @@
+"""The mesh path of dexmorph.offset against manifold3d's exact Minkowski sum and difference.
+
+Every closed model of the shared `organic/` and `cad/` folders, scaled to 64 mm (largest
+extent), is dilated and eroded by each zonotope family (best fit) at r = 0.2, 1 and 2 mm with
+``method="mesh"``, at delta = 0.1 mm. manifold3d computes M (+) Z and M (-) Z with the same
+zonotope (the hull of ``Zonotope.vertices()``), and that exact mesh is dexelized in our result's
+frame. The mesh path samples only once, at the end, so the two grids are the same sampling of
+the same solid: the issue's criterion is that at least 99.99% of the rays meeting either
+solid have the same interval count with every endpoint within 1e-5 of the extent (6.4e-4 mm),
+and that on no ray the symmetric difference holds an interval longer than 2 delta (what is
+left: rays through a vertex or edge of one surface that the other meets a rounding away).
+
+A few small cases run by default; the rest is marked slow (``make bench-accuracy``).
+Also: the method and memory keywords, and mixed sequences against the pure dexel path.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import manifold3d
+import numpy as np
+import pytest
+
+import dexmorph
+from dexmorph import DexelGrid
+
+import dexels
+
+EXTENT = 64.0
+DELTA = 0.1
+FAMILIES: list[dexmorph.ShapeName] = [
+    "cube",
+    "rhombic-dodecahedron",
+    "truncated-octahedron",
+    "truncated-cuboctahedron",
+]
+RADII = (0.2, 1.0, 2.0)
+#: Small models whose manifold3d offsets take well under a second: the default subset.
+DEFAULT = {("cad", "7_8ths_cube.stl"), ("cad", "angle_block.STL"), ("cad", "cylinder.stl")}
+DEFAULT_FAMILIES = {"cube", "truncated-octahedron"}
+DEFAULT_RADII = {1.0}
+#: Not closed (README of the models): no exact offset to compare with.
+OPEN = {"featuretype.3MF"}
+
+
+def model_files(models: Path) -> list[tuple[str, str]]:
+    """(folder, name) of every closed model."""
+    out = []
+    for folder in ("organic", "cad"):
+        for p in sorted((models / folder).iterdir()):
+            if p.is_file() and p.name != "README.md" and p.name not in OPEN:
+                out.append((folder, p.name))
+    return out
+
+
+@dataclass
+class Scaled:
+    """A model scaled to EXTENT: ours and manifold3d's."""
+
+    mesh: dexmorph.Mesh
+    manifold: manifold3d.Manifold
+
+
+@lru_cache(maxsize=1)
+def scaled(models: Path, folder: str, name: str) -> Scaled:
+    """The model scaled about the origin so that its largest extent is EXTENT."""
+    src = dexmorph.load_mesh(models / folder / name)
+    vertices = np.array(src.vertices)
+    vertices *= EXTENT / np.ptp(vertices, axis=0).max()
+    faces = np.array(src.faces, dtype=np.int64)
+    manifold = manifold3d.Manifold(
+        manifold3d.Mesh64(vert_properties=vertices, tri_verts=faces.astype(np.uint64))
+    )
+    return Scaled(dexmorph.Mesh(vertices, faces), manifold)
+
+
+def exact_offset(
+    model: Scaled, op: str, generators: np.ndarray, frame: dexmorph.Frame
+) -> tuple[DexelGrid, float]:
+    """manifold3d's exact result dexelized in `frame`, and its seconds."""
+    zonotope = manifold3d.Manifold.hull_points(
+        dexmorph.Zonotope.from_generators(generators).vertices()
+    )
+    start = time.perf_counter()
+    if op == "dilate":
+        exact = model.manifold.minkowski_sum(zonotope)
+    else:
+        exact = model.manifold.minkowski_difference(zonotope)
+    seconds = time.perf_counter() - start
+    mesh = exact.to_mesh64()
+    vertices = np.asarray(mesh.vert_properties)[:, :3]
+    faces = np.asarray(mesh.tri_verts, dtype=np.int64)
+    return dexmorph.Mesh(vertices, faces).dexelize_in(frame), seconds
+
+
+@dataclass
+class Agreement:
+    """How two grids of one frame agree, ray by ray."""
+
+    #: Rays meeting either solid.
+    rays: int
+    #: Fraction of those with the same interval count and endpoints within the tolerance.
+    same: float
+    #: The longest interval of the symmetric difference, on any ray.
+    worst: float
+
+
+def agreement(a: DexelGrid, b: DexelGrid, tolerance: float) -> Agreement:
+    """Compares two grids of one frame (module docstring)."""
+    ca, cb = np.diff(np.asarray(a.offsets)), np.diff(np.asarray(b.offsets))
+    met = (ca > 0) | (cb > 0)
+    same = ca == cb
+    da = np.asarray(a.depths, dtype=np.float64)
+    db = np.asarray(b.depths, dtype=np.float64)
+    # Rays of equal counts own equal slices in both depth arrays once the others are removed.
+    keep_a = np.repeat(same, ca)
+    keep_b = np.repeat(same, cb)
+    off = np.abs(da[keep_a] - db[keep_b]) > tolerance
+    ray_of = np.repeat(np.nonzero(same)[0], ca[same])
+    bad = np.zeros(len(ca), dtype=bool)
+    bad[ray_of[off]] = True
+    agree = same & ~bad & met
+    xor = [(a - b).depths, (b - a).depths]
+    worst = max((float(np.max(np.diff(d)[::2])) if len(d) else 0.0) for d in xor)
+    n = int(met.sum())
+    return Agreement(rays=n, same=float(agree.sum()) / max(n, 1), worst=worst)
+
+
+def cases(models_present: bool) -> list[Any]:
+    """Every closed model x family x radius x operation, slow unless in the default subset."""
+    from conftest import MODELS
+
+    out: list[Any] = []
+    if not models_present:
+        return out
+    for folder, name in model_files(MODELS):
+        for family in FAMILIES:
+            for r in RADII:
+                for op in ("dilate", "erode"):
+                    default = (
+                        (folder, name) in DEFAULT
+                        and family in DEFAULT_FAMILIES
+                        and r in DEFAULT_RADII
+                    )
+                    marks = () if default else (pytest.mark.slow,)
+                    out.append(
+                        pytest.param(
+                            folder, name, family, r, op, marks=marks,
+                            id=f"{name}-{family}-{r}-{op}",
+                        )
+                    )
+    return out
+
+
+def _models_present() -> bool:
+    from conftest import MODELS
+
+    return MODELS.is_dir()
+
+
+@pytest.mark.parametrize(("folder", "name", "family", "radius", "op"), cases(_models_present()))
+def test_mesh_path_equals_the_exact_offset(
+    models: Path,
+    folder: str,
+    name: str,
+    family: dexmorph.ShapeName,
+    radius: float,
+    op: dexmorph.OperationName,
+    measured: dict[str, str],
+) -> None:
+    """The mesh path's grid is the exact offset's grid (the issue's criterion)."""
+    model = scaled(models, folder, name)
+    start = time.perf_counter()
+    ours, report = dexmorph.offset(
+        model.mesh, [(op, radius)], DELTA, shape=family, method="auto", report=True
+    )
+    seconds = time.perf_counter() - start
+    if report["runs"][0]["method"] != "mesh":
+        # Overlapping shells (erosion) or an inside-out region: the dexel path ran, and its
+        # accuracy is the dexel oracle's business (test_offset_oracle.py).
+        measured[f"mesh path {name} {op} {family} {radius}"] = (
+            f"declined: {report['mesh_declined']}"
+        )
+        assert report["mesh_declined"]
+        return
+    exact, seconds_exact = exact_offset(
+        model, op, report["operations"][0]["generators"], ours.frame
+    )
+    assert exact.clipped_triangles == 0, "the exact result must fit in our frame"
+    a = agreement(ours, exact, 1e-5 * EXTENT)
+    measured[f"mesh path {name} {op} {family} {radius}"] = (
+        f"rays {a.rays}, same {100 * a.same:.4f}%, worst {a.worst / DELTA:.3f} delta; "
+        f"dexmorph {seconds:.3f} s, manifold3d {seconds_exact:.2f} s"
+    )
+    assert a.same >= 0.9999, a
+    assert a.worst <= 2 * DELTA, a
+
+
+def test_method_and_memory_keywords() -> None:
+    """method= picks the path, max_memory= bounds it; the report says what ran."""
+    import shapes
+
+    mesh = dexmorph.Mesh(*shapes.box((0.0, 0.0, 0.0), (2.0, 1.0, 1.5)))
+    grid, report = dexmorph.offset(
+        mesh, [("dilate", 0.25)], 0.125, shape="cube", method="mesh", report=True
+    )
+    assert report["method"] == "mesh"
+    [run] = report["runs"]
+    assert (run["method"], run["segments"]) == ("mesh", 3)
+    assert run["surface_triangles"] > 12
+    assert {s["method"] for s in report["chain"]} == {"mesh"}
+    estimate = report["memory_estimate"]
+    assert estimate is not None
+    assert estimate["fragments"] >= grid.stats()["fragments"]
+    assert report["mesh_declined"] is None
+    assert report["seconds"]["surface"] >= 0.0
+    # The cube's generators lie along the axes: the box grows by their length, exactly.
+    g = float(np.abs(np.asarray(report["operations"][0]["generators"])).max())
+    assert grid.stats()["volume"] == pytest.approx((2 + 2 * g) * (1 + 2 * g) * (1.5 + 2 * g))
+    _, dexel = dexmorph.offset(mesh, [("dilate", 0.25)], 0.125, shape="cube", report=True)
+    assert dexel["method"] == "dexel"
+    assert dexel["runs"] == [{"method": "dexel", "segments": 3, "surface_triangles": 0}]
+    assert dexel["memory_estimate"] is None
+    with pytest.raises(dexmorph.DexmorphError, match="--max-memory"):
+        dexmorph.offset(mesh, [("dilate", 0.25)], 0.01, method="mesh", max_memory="1K")
+    with pytest.raises(dexmorph.DexmorphError, match="method 'fast'"):
+        dexmorph.offset(mesh, [("dilate", 0.25)], 0.1, method="fast")  # type: ignore[arg-type]
+    with pytest.raises(dexmorph.DexmorphError, match="byte count"):
+        dexmorph.offset(mesh, [("dilate", 0.25)], 0.1, max_memory="12Q")
+    with pytest.raises(dexmorph.DexmorphError, match="needs a mesh"):
+        dexmorph.offset(grid, [("dilate", 0.25)], 0.1, method="mesh")
+    _, limited = dexmorph.offset(
+        mesh, [("dilate", 0.25)], 0.125, method="auto", max_memory=8 << 30, report=True
+    )
+    assert limited["max_memory"] == 8 << 30
+
+
+@pytest.mark.parametrize("ops", [[("close", 1.0)], [("open", 1.0)]], ids=["close", "open"])
+def test_mixed_sequences_agree_with_the_dexel_path(
+    models: Path, ops: list[tuple[dexmorph.OperationName, float]], measured: dict[str, str]
+) -> None:
+    """Mesh then dexel against dexel only, within the lattice rounding of the dexel path.
+
+    fandisk at 64 mm, truncated octahedron, delta 0.1 mm: the leading run (a dilation for the
+    closing, an erosion for the opening) runs exactly on the mesh, the second on dexels.
+    Both results are dexel volumes of one frame; every endpoint of one lies within the other's
+    error budget of the other's boundary: the pure dexel path rounds each lattice generator of
+    its first run by the reported amount (dexels.lattice_errors) and samples the mesh's
+    surface once more (a cell diagonal), the mixed one does neither.
+    """
+    model = scaled(models, "organic", "fandisk.obj")
+    family: dexmorph.ShapeName = "truncated-octahedron"
+    mixed, rm = dexmorph.offset(model.mesh, ops, DELTA, shape=family, method="auto", report=True)
+    dexel, rd = dexmorph.offset(model.mesh, ops, DELTA, shape=family, report=True)
+    assert [r["method"] for r in rm["runs"]] == ["mesh", "dexel"]
+    assert mixed.frame == dexel.frame
+    lateral, sweep = dexels.lattice_errors(rd, dexel.frame)
+    bound = lateral + sweep + np.sqrt(2) * DELTA
+    worst = 0.0
+    for a, b in ((mixed, dexel), (dexel, mixed)):
+        i, j, t = dexels.endpoints(a)
+        p = dexels.points(a.frame, i, j, t)
+        x, y, tq = dexels.local(a.frame, p)
+        d = dexels.distance_to_boundary(dexels.rays_of(b), x, y, tq, far=16)
+        worst = max(worst, float(d.max(initial=0.0)))
+    va, vb = mixed.stats()["volume"], dexel.stats()["volume"]
+    measured[f"mixed {ops[0][0]} fandisk"] = (
+        f"largest endpoint distance {worst / DELTA:.2f} delta (bound {bound / DELTA:.2f}); "
+        f"volumes {va:.1f} vs {vb:.1f}"
+    )
+    assert worst <= bound
