@@ -49,6 +49,7 @@ bench: setup build develop
 	$(CARGO) bench -p dexmorph
 	$(PY) bench/dexelize_vs_embree.py
 	$(PY) bench/offset_vs_peers.py
+	$(PY) bench/mesh_path_vs_peers.py
 
 # The slow accuracy sweeps (all models, all families) against the exact oracles.
 bench-accuracy: setup develop

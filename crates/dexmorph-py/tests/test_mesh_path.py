@@ -16,6 +16,7 @@ Also: the method and memory keywords, and mixed sequences against the pure dexel
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -25,11 +26,13 @@ from typing import Any
 import manifold3d
 import numpy as np
 import pytest
+from conftest import MODELS
 
 import dexmorph
 from dexmorph import DexelGrid
 
 import dexels
+import shapes
 
 EXTENT = 64.0
 DELTA = 0.1
@@ -131,49 +134,39 @@ def agreement(a: DexelGrid, b: DexelGrid, tolerance: float) -> Agreement:
     return Agreement(rays=n, same=float(agree.sum()) / max(n, 1), worst=worst)
 
 
-def cases(models_present: bool) -> list[Any]:
+def cases() -> list[Any]:
     """Every closed model x family x radius x operation, slow unless in the default subset."""
-    from conftest import MODELS
-
     out: list[Any] = []
-    if not models_present:
+    if not MODELS.is_dir():
         return out
     for folder, name in model_files(MODELS):
-        for family in FAMILIES:
-            for r in RADII:
-                for op in ("dilate", "erode"):
-                    default = (
-                        (folder, name) in DEFAULT
-                        and family in DEFAULT_FAMILIES
-                        and r in DEFAULT_RADII
-                    )
-                    marks = () if default else (pytest.mark.slow,)
-                    out.append(
-                        pytest.param(
-                            folder, name, family, r, op, marks=marks,
-                            id=f"{name}-{family}-{r}-{op}",
-                        )
-                    )
+        for family, r, op in itertools.product(FAMILIES, RADII, ("dilate", "erode")):
+            default = (
+                (folder, name) in DEFAULT and family in DEFAULT_FAMILIES and r in DEFAULT_RADII
+            )
+            marks = () if default else (pytest.mark.slow,)
+            case = Case(folder, name, family, r, op)
+            out.append(pytest.param(case, marks=marks, id=f"{name}-{family}-{r}-{op}"))
     return out
 
 
-def _models_present() -> bool:
-    from conftest import MODELS
+@dataclass(frozen=True)
+class Case:
+    """One model, zonotope family, radius and operation."""
 
-    return MODELS.is_dir()
+    folder: str
+    name: str
+    family: dexmorph.ShapeName
+    radius: float
+    op: dexmorph.OperationName
 
 
-@pytest.mark.parametrize(("folder", "name", "family", "radius", "op"), cases(_models_present()))
+@pytest.mark.parametrize("case", cases())
 def test_mesh_path_equals_the_exact_offset(
-    models: Path,
-    folder: str,
-    name: str,
-    family: dexmorph.ShapeName,
-    radius: float,
-    op: dexmorph.OperationName,
-    measured: dict[str, str],
+    models: Path, case: Case, measured: dict[str, str]
 ) -> None:
     """The mesh path's grid is the exact offset's grid (the issue's criterion)."""
+    folder, name, family, radius, op = case.folder, case.name, case.family, case.radius, case.op
     model = scaled(models, folder, name)
     start = time.perf_counter()
     ours, report = dexmorph.offset(
@@ -203,8 +196,6 @@ def test_mesh_path_equals_the_exact_offset(
 
 def test_method_and_memory_keywords() -> None:
     """method= picks the path, max_memory= bounds it; the report says what ran."""
-    import shapes
-
     mesh = dexmorph.Mesh(*shapes.box((0.0, 0.0, 0.0), (2.0, 1.0, 1.5)))
     grid, report = dexmorph.offset(
         mesh, [("dilate", 0.25)], 0.125, shape="cube", method="mesh", report=True

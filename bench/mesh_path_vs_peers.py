@@ -1,0 +1,149 @@
+"""The mesh path of `dexmorph offset` against its dexel path and manifold3d, side by side.
+
+The matrix of offset_vs_peers.py: each shared organic model scaled to 64 mm (largest extent),
+at 0.05 mm, offset by the cube, truncated octahedron and truncated cuboctahedron with dilation
+0.2 mm, erosion 0.1 mm and dilation 2.0 mm. dexmorph runs with ``--method mesh`` and
+``--method dexel`` on 2 threads (best of ``--reps`` by total seconds, load included);
+manifold3d's exact ``minkowski_sum`` / ``minkowski_difference`` by the same zonotope runs in a
+child process with a timeout (the Minkowski call only is timed), on ``--peer-models``.
+Columns: seconds and fragments of each; the paper's mesh-based times (Table 2, GPU, 0.05 mm)
+for comparison. Prints one table and writes bench-out/mesh_path_vs_peers.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from offset_vs_peers import (
+    BIN,
+    DELTA,
+    EXACT,
+    OPS,
+    OUT,
+    SHAPES,
+    THREADS,
+    fmt_s,
+    key_of,
+    run_child,
+    scaled_copy,
+    versions,
+)
+
+#: The paper's Table 2, mesh-based, per shape in SHAPES order: (case, ms, fragments).
+PAPER_MESH: dict[tuple[str, str], tuple[str, tuple[float, float, float], tuple[str, ...]]] = {
+    ("dilate", "small"): ("Raptor dilation 0.2", (136.0, 203.0, 410.0), ("1.1M", "1.6M", "1.8M")),
+    ("erode", "small"): ("Raptor erosion 0.1", (134.0, 231.0, 557.0), ("0.8M", "1.2M", "1.3M")),
+    ("dilate", "large"): ("Dragon dilation 2.1", (114.0, 414.0, 715.0), ("10.5M", "33.5M", "41.0M")),
+}
+
+Json = dict[str, Any]
+
+
+def paper_ms(op: str, radius: float, shape: str) -> float | None:
+    """The paper's mesh-based time of the comparable case, ms."""
+    entry = PAPER_MESH.get((op, "small" if radius < 1.0 else "large"))
+    return entry[1][SHAPES.index(shape)] if entry else None
+
+
+def run_dexmorph(path: Path, shape: str, op: str, radius: float, method: str) -> Json:
+    """One offset in a child process on THREADS threads; its JSON, trimmed."""
+    env = dict(os.environ, RAYON_NUM_THREADS=str(THREADS))
+    cmd = [str(BIN), "offset", str(path), "-r", str(DELTA), "--shape", shape,
+           f"--{op}", str(radius), "--method", method, "--json", "--quiet"]
+    out = subprocess.run(cmd, check=True, capture_output=True, env=env, text=True)
+    stats = json.loads(out.stdout)
+    return {
+        "fragments": stats["fragments"],
+        "volume": stats["volume"],
+        "seconds": stats["seconds"],
+        "runs": stats["runs"],
+        "memory_estimate": stats["memory_estimate"],
+        "generators": stats["operations"][0]["generators"],
+    }
+
+
+def best(path: Path, shape: str, op: str, radius: float, method: str, reps: int) -> Json:
+    """Best of `reps` runs by total seconds."""
+    runs = [run_dexmorph(path, shape, op, radius, method) for _ in range(reps)]
+    out = min(runs, key=lambda r: r["seconds"]["total"])
+    out["all_totals"] = [r["seconds"]["total"] for r in runs]
+    return out
+
+
+def main() -> None:
+    """Runs the matrix, prints the table and writes the JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--models", nargs="+", default=["cow", "fandisk", "homer"])
+    parser.add_argument("--shapes", nargs="+", default=list(SHAPES))
+    parser.add_argument("--peer-models", nargs="*", default=["cow", "fandisk"])
+    parser.add_argument("--timeout", type=float, default=300.0, help="per manifold3d case, s")
+    parser.add_argument("--reps", type=int, default=3)
+    args = parser.parse_args()
+    EXACT.mkdir(parents=True, exist_ok=True)
+    report: Json = {"date": time.strftime("%Y-%m-%d %H:%M"), "delta_mm": DELTA,
+                    "threads": THREADS, "reps": args.reps, "versions": versions(),
+                    "paper_mesh": {v[0]: v[1] for v in PAPER_MESH.values()}, "cases": {}}
+    cases: Json = report["cases"]
+    for model in args.models:
+        path = scaled_copy(model)
+        for shape, (op, radius) in itertools.product(args.shapes, OPS):
+            k = key_of(model, shape, op, radius)
+            c: Json = {"model": model, "shape": shape, "op": op, "radius": radius}
+            for method in ("mesh", "dexel"):
+                c[method] = best(path, shape, op, radius, method, args.reps)
+            if model in args.peer_models:
+                exact = EXACT / (k.replace("/", "_") + ".npz")
+                lines, err = run_child(["manifold", str(path), op,
+                                        json.dumps(c["mesh"]["generators"]), str(exact)],
+                                       args.timeout)
+                c["manifold3d"] = {**(lines[-1] if lines else {}), "error": err}
+            cases[k] = c
+            print(f"{k}: mesh {c['mesh']['seconds']['total']:.3f} s, "
+                  f"dexel {c['dexel']['seconds']['total']:.3f} s", file=sys.stderr)
+            (OUT / "mesh_path_vs_peers.json").write_text(json.dumps(report, indent=1))
+    print_table(report)
+
+
+def print_table(report: Json) -> None:
+    """The side-by-side table and the goals per case."""
+    head = (f"{'model':<9}{'shape':<24}{'op':<11}{'mesh s':>8}{'surface':>8}{'fragments':>10}"
+            f"{'dexel s':>8}{'fragments':>10}{'mf3d s':>9}{'x mesh':>8}{'paper':>7}"
+            f"{'>=100x':>7}{'<paper':>7}")
+    print(head)
+    print("-" * len(head))
+    for c in report["cases"].values():
+        mesh, dexel = c["mesh"], c["dexel"]
+        ours = mesh["seconds"]["total"]
+        mf = c.get("manifold3d", {})
+        mf_s = mf.get("seconds")
+        paper = paper_ms(c["op"], c["radius"], c["shape"])
+        goal100 = "-" if mf_s is None else ("yes" if mf_s >= 100 * ours else "NO")
+        if mf_s is None and mf.get("error"):
+            goal100 = "yes*" if mf["error"].startswith("timeout") and \
+                float(mf["error"].split(">")[1].split()[0]) >= 100 * ours else "-"
+        below = "-" if paper is None else ("yes" if 1000 * ours < paper else "NO")
+        print(f"{c['model']:<9}{c['shape']:<24}{c['op'] + ' ' + str(c['radius']):<11}"
+              f"{ours:>8.3f}{mesh['seconds'].get('surface', 0.0):>8.3f}{mesh['fragments']:>10}"
+              f"{dexel['seconds']['total']:>8.3f}{dexel['fragments']:>10}"
+              f"{fmt_s(mf_s, mf.get('error')):>9}"
+              f"{(f'{mf_s / ours:.0f}x' if mf_s else '-'):>8}"
+              f"{(f'{paper:.0f}' if paper else '-'):>7}{goal100:>7}{below:>7}")
+    print()
+    print(f"seconds: total (load + surface + dexelization), {report['threads']} threads, best "
+          f"of {report['reps']}; surface: building the mesh path's surface; manifold3d: the "
+          "Minkowski call only (* = timed out, the timeout is >= 100x ours).")
+    print("paper: Table 2, mesh-based (GPU, 0.05 mm), the comparable case, ms:")
+    for label, times in report["paper_mesh"].items():
+        print(f"  {label:<24}" + " / ".join(f"{t:.0f}" for t in times) + " ms")
+
+
+if __name__ == "__main__":
+    main()
