@@ -60,19 +60,25 @@
 //! `M (-) Z` is the complement of `M^c (+) Z` (`Z` is centrally symmetric). Inside a box `B`
 //! containing `M (+) Z`, the complement is bounded by `S` reversed plus `B`: winding
 //! `c = 1[B] - w`, which is `>= 0` and positive exactly on `B - M` when `w` only takes the
-//! values 0 and 1 (no overlapping shells; callers check this, [`crate::offset`]). Dilating that
-//! surface by the chain gives `c' >= 0` with `{c' > 0} = (B - M) (+) Z`, which contains every
-//! point of `M` within `Z` of `M^c` because `B` holds `M (+) Z`. The erosion is `{c' = 0}`
-//! inside `B`: the final surface is the dilated one reversed plus `B` once more, of winding
-//! `1[B] - c'`, positive exactly there.
+//! values 0 and 1 (no overlapping shells; callers check this, [`crate::offset`]). Dilating
+//! that surface by the chain gives `c' >= 0` with `{c' > 0} = (B - M) (+) Z`, which contains
+//! every point of `M` within `Z` of `M^c` because `B` holds `M (+) Z`: the erosion is
+//! `{c' = 0}` inside `B`.
+//!
+//! The box never needs to be built. The construction is local to each connected component
+//! and the prism identity is additive, so `c' = c_B + (-w + N)`, where `N >= 0` counts the
+//! prisms of the reversed `S` containing a point, and `c_B` is the box's own sweep: a convex
+//! polytope swept by a segment tiles `B (+) s - B` with its prisms, so `c_B = 1[B (+) Z]`, which
+//! is 1 wherever `M` is. Hence the erosion is `{1 - w + N = 0} = {w = 1, N = 0}` there, and
+//! that is `{w - N > 0}` everywhere (`w <= 1`, `N >= 0`; outside `B`, `w = 0`). The final
+//! surface is the reversed `S`, dilated, reversed again: its winding is `w - N`.
 
 use rayon::prelude::*;
 use robust::{orient2d, orient3d, Coord, Coord3D};
 
 use crate::error::{Error, Result};
-use crate::geometry::{Aabb, Vec3};
+use crate::geometry::Vec3;
 use crate::mesh::{Mesh, MeshBuffer};
-use crate::primitives::cuboid;
 
 /// No half-edge (an unassigned slot).
 const NONE: u32 = u32::MAX;
@@ -93,14 +99,12 @@ impl OffsetSurface {
         Self::from_parts(mesh.vertices().to_vec(), mesh.triangles().to_vec())
     }
 
-    /// The boundary of the complement of `mesh` inside `bbox`: the mesh's triangles reversed
-    /// plus the box (which must contain the mesh). Same requirements as [`OffsetSurface::new`].
-    pub fn complement(mesh: &Mesh, bbox: &Aabb) -> Result<OffsetSurface> {
-        let mut vertices = mesh.vertices().to_vec();
-        let mut triangles: Vec<[u32; 3]> =
-            mesh.triangles().iter().map(|&[a, b, c]| [a, c, b]).collect();
-        append(&mut vertices, &mut triangles, &cuboid(bbox.min, bbox.max));
-        Self::from_parts(vertices, triangles)
+    /// The reversed boundary of `mesh` (winding `-w`): dilated, then reversed again by
+    /// [`OffsetSurface::into_eroded_mesh`], it gives the erosion (module documentation). Same
+    /// requirements as [`OffsetSurface::new`].
+    pub fn complement(mesh: &Mesh) -> Result<OffsetSurface> {
+        let triangles = mesh.triangles().iter().map(|&[a, b, c]| [a, c, b]).collect();
+        Self::from_parts(mesh.vertices().to_vec(), triangles)
     }
 
     fn from_parts(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<OffsetSurface> {
@@ -275,22 +279,12 @@ impl OffsetSurface {
         Mesh::from_surface(MeshBuffer { vertices: self.vertices, triangles: self.triangles })
     }
 
-    /// The final surface of an erosion: this one (the dilated complement inside `bbox`)
-    /// reversed, plus the box `bbox` (module documentation).
-    pub fn into_eroded_mesh(self, bbox: &Aabb) -> Result<Mesh> {
-        let mut vertices = self.vertices;
-        let mut triangles: Vec<[u32; 3]> =
-            self.triangles.into_iter().map(|[a, b, c]| [a, c, b]).collect();
-        append(&mut vertices, &mut triangles, &cuboid(bbox.min, bbox.max));
-        Mesh::from_surface(MeshBuffer { vertices, triangles })
+    /// The final surface of an erosion: this one (the dilated reversed boundary) reversed
+    /// (module documentation).
+    pub fn into_eroded_mesh(self) -> Result<Mesh> {
+        let triangles = self.triangles.into_iter().map(|[a, b, c]| [a, c, b]).collect();
+        Mesh::from_surface(MeshBuffer { vertices: self.vertices, triangles })
     }
-}
-
-/// Appends a buffer's vertices and triangles.
-fn append(vertices: &mut Vec<Vec3>, triangles: &mut Vec<[u32; 3]>, part: &MeshBuffer) {
-    let base = vertices.len() as u32;
-    vertices.extend_from_slice(&part.vertices);
-    triangles.extend(part.triangles.iter().map(|t| t.map(|i| i + base)));
 }
 
 /// The twin of every half-edge, found by sorting the edges; fails unless every edge is used
@@ -340,7 +334,7 @@ mod tests {
     use crate::frame::{Axis, Frame};
     use crate::mesh::MeshBuffer;
     use crate::mesh_topology::MeshInfo;
-    use crate::primitives::{icosphere, merge, torus};
+    use crate::primitives::{cuboid, icosphere, merge, torus};
     use crate::progress::Progress;
     use crate::stats::GridStats;
 

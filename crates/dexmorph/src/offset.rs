@@ -494,18 +494,10 @@ fn mesh_run(
 ) -> Result<(Mesh, MemoryEstimate)> {
     let dilate = run[0].0;
     let generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
-    let (output, progress, resolution) = (chain.output, chain.progress, chain.options.resolution);
-    // Erosion: the complement inside a box holding M (+) Z with a cell to spare.
-    let complement_box = (!dilate).then(|| {
-        let reach =
-            generators.iter().fold([resolution; 3], |e, g| [0, 1, 2].map(|k| e[k] + g[k].abs()));
-        grow(&mesh.bbox(), reach)
-    });
+    let (output, progress) = (chain.output, chain.progress);
     let t = Instant::now();
-    let mut surface = match &complement_box {
-        None => OffsetSurface::new(mesh)?,
-        Some(b) => OffsetSurface::complement(mesh, b)?,
-    };
+    let mut surface =
+        if dilate { OffsetSurface::new(mesh)? } else { OffsetSurface::complement(mesh)? };
     chain.seconds[3] += t.elapsed().as_secs_f64();
     let probe_options = DexelizeOptions { allow_unbalanced: true };
     let probe = chain.timed(0, || dexelize(mesh, &output, &probe_options, progress))?;
@@ -534,10 +526,7 @@ fn mesh_run(
             rounding: 0.0,
         });
     }
-    let result = match complement_box {
-        None => surface.into_mesh()?,
-        Some(b) => surface.into_eroded_mesh(&b)?,
-    };
+    let result = if dilate { surface.into_mesh()? } else { surface.into_eroded_mesh()? };
     chain.seconds[3] += t.elapsed().as_secs_f64();
     let estimate = estimate_dexelization(&result, &output);
     memory_estimate::check(
