@@ -44,7 +44,7 @@ FAMILIES: list[dexmorph.ShapeName] = [
 ]
 RADII = (0.2, 1.0, 2.0)
 #: Small models whose manifold3d offsets take well under a second: the default subset.
-DEFAULT = {("cad", "7_8ths_cube.stl"), ("cad", "angle_block.STL"), ("cad", "cylinder.stl")}
+DEFAULT = {("cad", "7_8ths_cube.stl"), ("cad", "cylinder.stl"), ("cad", "unit_sphere.STL")}
 DEFAULT_FAMILIES = {"cube", "truncated-octahedron"}
 DEFAULT_RADII = {1.0}
 #: Not closed (README of the models): no exact offset to compare with.
@@ -210,9 +210,14 @@ def test_method_and_memory_keywords() -> None:
     assert estimate["fragments"] >= grid.stats()["fragments"]
     assert report["mesh_declined"] is None
     assert report["seconds"]["surface"] >= 0.0
-    # The cube's generators lie along the axes: the box grows by their length, exactly.
+    # The cube's generators lie along the axes: the box grows by their length, exactly, and
+    # is sampled on the ray centres (k + 1/2) delta of the lattice-anchored frame.
     g = float(np.abs(np.asarray(report["operations"][0]["generators"])).max())
-    assert grid.stats()["volume"] == pytest.approx((2 + 2 * g) * (1 + 2 * g) * (1.5 + 2 * g))
+    centres = (np.arange(-8, 24) + 0.5) * 0.125
+    nx = np.count_nonzero((centres >= -g) & (centres <= 2 + g))
+    ny = np.count_nonzero((centres >= -g) & (centres <= 1 + g))
+    volume = nx * ny * 0.125**2 * (1.5 + 2 * g)
+    assert grid.stats()["volume"] == pytest.approx(volume, rel=1e-6)
     _, dexel = dexmorph.offset(mesh, [("dilate", 0.25)], 0.125, shape="cube", report=True)
     assert dexel["method"] == "dexel"
     assert dexel["runs"] == [{"method": "dexel", "segments": 3, "surface_triangles": 0}]
