@@ -46,13 +46,15 @@ fn the_mesh_path_grows_the_unit_cube_exactly_and_reports_itself() {
 #[test]
 fn several_shells_and_mixed_sequences_take_the_right_paths() {
     let Some(models) = models_dir() else { return };
-    for (name, r) in [("box.STL", "0.05"), ("pyramids.3mf", "1")] {
+    for (name, r, d) in [("box.STL", "0.05", "0.1"), ("pyramids.3mf", "1", "2")] {
         let path = models.join("cad").join(name);
         let p = path.to_str().unwrap();
         let common = [p, "-r", r, "--shape", "cube", "--method", "auto"];
-        let dil = offset_json(&[&common[..], &["--dilate", "0.2"]].concat());
+        // An axis tool of whole steps: the dexel path is exact on P(R), the mesh path on M.
+        let tool = [p, "-r", r, "--shape", "g:1,0,0;0,1,0;0,0,1", "--dilate", d];
+        let dil = offset_json(&[&tool[..], &["--method", "auto"]].concat());
         assert_eq!(runs(&dil), [("mesh".to_owned(), 3)], "{name}: {dil}");
-        let dex = offset_json(&[p, "-r", r, "--shape", "cube", "--dilate", "0.2"]);
+        let dex = offset_json(&tool);
         let (a, b) = (dil["volume"].as_f64().unwrap(), dex["volume"].as_f64().unwrap());
         assert!((a - b).abs() < 0.02 * b, "{name}: mesh {a} dexel {b}");
         // A closing: the dilation on the mesh, the erosion on dexels.
