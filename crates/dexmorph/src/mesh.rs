@@ -122,7 +122,7 @@ impl Mesh {
         Ok(Mesh { vertices, triangles: kept, input_vertices: n, dropped_triangles: dropped })
     }
 
-    /// Welded vertex positions.
+    /// Vertex positions (welded, unless built by [`Mesh::from_surface`]).
     pub fn vertices(&self) -> &[Vec3] {
         &self.vertices
     }
