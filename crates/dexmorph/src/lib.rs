@@ -29,6 +29,7 @@ pub mod resample;
 pub mod resample_oblique;
 pub mod segment_morphology;
 pub mod stats;
+mod t_junctions;
 pub mod zonotope;
 
 pub use dexel_grid::DexelGrid;

@@ -79,6 +79,7 @@ use robust::{orient2d, orient3d, Coord, Coord3D};
 use crate::error::{Error, Result};
 use crate::geometry::Vec3;
 use crate::mesh::{Mesh, MeshBuffer};
+use crate::t_junctions::split_t_junctions;
 
 /// No half-edge (an unassigned slot).
 const NONE: u32 = u32::MAX;
@@ -107,14 +108,35 @@ impl OffsetSurface {
         Self::from_parts(mesh.vertices().to_vec(), triangles)
     }
 
-    fn from_parts(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<OffsetSurface> {
-        if u32::try_from(3 * triangles.len()).is_err() {
-            return Err(Error::ResourceLimit(format!(
-                "{} triangles exceed what the half-edge indices can address",
-                triangles.len()
+    fn from_parts(vertices: Vec<Vec3>, mut triangles: Vec<[u32; 3]>) -> Result<OffsetSurface> {
+        let addressable = |triangles: &[[u32; 3]]| {
+            if u32::try_from(3 * triangles.len()).is_ok() {
+                Ok(())
+            } else {
+                Err(Error::ResourceLimit(format!(
+                    "{} triangles exceed what the half-edge indices can address",
+                    triangles.len()
+                )))
+            }
+        };
+        addressable(&triangles)?;
+        let (mut twins, mut unpaired) = pair_half_edges(&triangles);
+        // A mesh closed as a point set may still have T-junctions: split them, pair again.
+        if !unpaired.is_empty() {
+            if let Some(split) = split_t_junctions(&vertices, &triangles, &unpaired) {
+                addressable(&split)?;
+                triangles = split;
+                (twins, unpaired) = pair_half_edges(&triangles);
+            }
+        }
+        if !unpaired.is_empty() {
+            return Err(Error::InvalidMesh(format!(
+                "the mesh path needs a closed, consistently oriented mesh, but {} half-edges \
+                 have no twin running the other way (a boundary, an inconsistent orientation, \
+                 or a T-junction that no vertex resolves)",
+                unpaired.len()
             )));
         }
-        let twins = pair_half_edges(&triangles)?;
         Ok(OffsetSurface { vertices, triangles, twins })
     }
 
@@ -287,9 +309,11 @@ impl OffsetSurface {
     }
 }
 
-/// The twin of every half-edge, found by sorting the edges; fails unless every edge is used
-/// exactly twice, once in each direction.
-fn pair_half_edges(triangles: &[[u32; 3]]) -> Result<Vec<u32>> {
+/// The twin of every half-edge, found by sorting the edges, and the half-edges left without
+/// one. The half-edges of one edge pair up forward with backward (in index order when an edge
+/// is used more than twice: any pairing bounds the same chain, so the winding number and the
+/// offset do not depend on it); the excess of either direction is left unpaired.
+fn pair_half_edges(triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
     let mut keyed: Vec<(u64, u32)> = triangles
         .par_iter()
         .enumerate()
@@ -308,23 +332,25 @@ fn pair_half_edges(triangles: &[[u32; 3]]) -> Result<Vec<u32>> {
         let k = h as usize % 3;
         t[k] < t[(k + 1) % 3]
     };
-    let mut bad = 0usize;
+    let mut unpaired = Vec::new();
     for run in keyed.chunk_by(|x, y| x.0 == y.0) {
-        match run {
-            [(_, x), (_, y)] if forward(*x) != forward(*y) => {
+        if let [(_, x), (_, y)] = run {
+            if forward(*x) != forward(*y) {
                 twins[*x as usize] = *y;
                 twins[*y as usize] = *x;
+                continue;
             }
-            _ => bad += 1,
         }
+        let (f, b): (Vec<u32>, Vec<u32>) = run.iter().map(|p| p.1).partition(|&h| forward(h));
+        for (&x, &y) in f.iter().zip(&b) {
+            twins[x as usize] = y;
+            twins[y as usize] = x;
+        }
+        let n = f.len().min(b.len());
+        unpaired.extend_from_slice(&f[n..]);
+        unpaired.extend_from_slice(&b[n..]);
     }
-    if bad > 0 {
-        return Err(Error::InvalidMesh(format!(
-            "the mesh path needs a closed, consistently oriented mesh, but {bad} edges are not \
-             used exactly twice in opposite directions"
-        )));
-    }
-    Ok(twins)
+    (twins, unpaired)
 }
 
 #[cfg(test)]
@@ -382,6 +408,28 @@ mod tests {
         let exact = dexelize(&grown, &frame, &opts, &Progress::new()).unwrap();
         assert_eq!(ours.grid, exact.grid);
         assert_eq!(GridStats::of(&ours.grid).volume, 2.5 * 2.0 * 3.0);
+    }
+
+    #[test]
+    fn t_junctions_are_split_and_offset_exactly() {
+        // The box [0, 2] x [0, 1] x [0, 1] with its top made of two squares: the vertices
+        // (1, 0, 1) and (1, 1, 1) lie inside the long top edges of the side faces.
+        let mut b = cuboid([0.0; 3], [2.0, 1.0, 1.0]);
+        let top = b.triangles.iter().position(|t| *t == [4, 5, 7]).unwrap();
+        b.triangles.drain(top..top + 2);
+        b.vertices.extend([[1.0, 0.0, 1.0], [1.0, 1.0, 1.0]]);
+        b.triangles.extend([[4, 8, 9], [4, 9, 6], [8, 5, 7], [8, 7, 9]]);
+        let mesh = Mesh::new(b).unwrap();
+        assert!(!MeshInfo::of(&mesh).closed);
+        let mut s = OffsetSurface::new(&mesh).unwrap();
+        assert_eq!(s.triangles().len(), 16, "each side face's triangle on a long edge split");
+        for g in [[0.25, 0.0, 0.0], [0.0, 0.0, 0.5]] {
+            s.dilate(g).unwrap();
+            assert_oriented_manifold(&s);
+        }
+        let grown = Mesh::new(cuboid([-0.25, 0.0, -0.5], [2.25, 1.0, 1.5])).unwrap();
+        let frame = Frame::axis_covering(&grown.bbox(), Axis::Y, 0.125, 0.25).unwrap();
+        assert_same_grid(&grid(&s.into_mesh().unwrap(), &frame), &grid(&grown, &frame), 0.0);
     }
 
     #[test]
