@@ -19,6 +19,7 @@ pub mod geometry;
 pub mod lattice_segment;
 pub mod memory_estimate;
 pub mod mesh;
+mod mesh_closure;
 pub mod mesh_offset;
 pub mod mesh_topology;
 pub mod offset;
@@ -29,7 +30,6 @@ pub mod resample;
 pub mod resample_oblique;
 pub mod segment_morphology;
 pub mod stats;
-mod t_junctions;
 pub mod zonotope;
 
 pub use dexel_grid::DexelGrid;

@@ -79,7 +79,7 @@ use robust::{orient2d, orient3d, Coord, Coord3D};
 use crate::error::{Error, Result};
 use crate::geometry::Vec3;
 use crate::mesh::{Mesh, MeshBuffer};
-use crate::t_junctions::split_t_junctions;
+use crate::mesh_closure::{merge_near_vertices, split_t_junctions};
 
 /// No half-edge (an unassigned slot).
 const NONE: u32 = u32::MAX;
@@ -121,11 +121,16 @@ impl OffsetSurface {
         };
         addressable(&triangles)?;
         let (mut twins, mut unpaired) = pair_half_edges(&triangles);
-        // A mesh closed as a point set may still have T-junctions: split them, pair again.
-        if !unpaired.is_empty() {
-            if let Some(split) = split_t_junctions(&vertices, &triangles, &unpaired) {
-                addressable(&split)?;
-                triangles = split;
+        // A mesh closed as a point set may not be by its indices: merge the vertices a
+        // rounding apart, split the T-junctions, and pair again after each.
+        type Closure = fn(&[Vec3], &[[u32; 3]], &[u32]) -> Option<Vec<[u32; 3]>>;
+        for close in [merge_near_vertices as Closure, split_t_junctions] {
+            if unpaired.is_empty() {
+                break;
+            }
+            if let Some(closed) = close(&vertices, &triangles, &unpaired) {
+                addressable(&closed)?;
+                triangles = closed;
                 (twins, unpaired) = pair_half_edges(&triangles);
             }
         }
@@ -429,6 +434,25 @@ mod tests {
         }
         let grown = Mesh::new(cuboid([-0.25, 0.0, -0.5], [2.25, 1.0, 1.5])).unwrap();
         let frame = Frame::axis_covering(&grown.bbox(), Axis::Y, 0.125, 0.25).unwrap();
+        assert_same_grid(&grid(&s.into_mesh().unwrap(), &frame), &grid(&grown, &frame), 0.0);
+    }
+
+    #[test]
+    fn vertices_a_rounding_apart_are_merged() {
+        // A box with one corner given twice, 1e-18 apart, each copy used by some triangles
+        // (as angle_block.STL holds z = 2.4e-18 and z = 0).
+        let mut b = cuboid([0.0; 3], [1.0; 3]);
+        b.vertices.push([0.0, 0.0, 1e-18]);
+        for t in b.triangles.iter_mut().filter(|t| t.contains(&0)).take(3) {
+            t.iter_mut().filter(|v| **v == 0).for_each(|v| *v = 8);
+        }
+        let mesh = Mesh::new(b).unwrap();
+        assert!(!MeshInfo::of(&mesh).closed);
+        let mut s = OffsetSurface::new(&mesh).unwrap();
+        s.dilate([0.0, 0.0, 0.25]).unwrap();
+        assert_oriented_manifold(&s);
+        let grown = Mesh::new(cuboid([0.0, 0.0, -0.25], [1.0, 1.0, 1.25])).unwrap();
+        let frame = Frame::axis_covering(&grown.bbox(), Axis::X, 0.125, 0.25).unwrap();
         assert_same_grid(&grid(&s.into_mesh().unwrap(), &frame), &grid(&grown, &frame), 0.0);
     }
 
