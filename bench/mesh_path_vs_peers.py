@@ -2,8 +2,9 @@
 
 The matrix of offset_vs_peers.py: each shared organic model scaled to 64 mm (largest extent),
 at 0.05 mm, offset by the cube, truncated octahedron and truncated cuboctahedron with dilation
-0.2 mm, erosion 0.1 mm and dilation 2.0 mm. dexmorph runs with ``--method mesh`` and
-``--method dexel`` on 2 threads (best of ``--reps`` by total seconds, load included);
+0.2 mm, erosion 0.1 mm and dilation 2.0 mm. dexmorph runs with ``--method auto`` (the mesh
+path wherever it applies; the ``ran`` column says which ran: cow's folds send it to dexels)
+and ``--method dexel`` on 2 threads (best of ``--reps`` by total seconds, load included);
 manifold3d's exact ``minkowski_sum`` / ``minkowski_difference`` by the same zonotope runs in a
 child process with a timeout (the Minkowski call only is timed), on ``--peer-models``.
 Columns: seconds and fragments of each; the paper's mesh-based times (Table 2, GPU, 0.05 mm)
@@ -97,8 +98,8 @@ def main() -> None:
         for shape, (op, radius) in itertools.product(args.shapes, OPS):
             k = key_of(model, shape, op, radius)
             c: Json = {"model": model, "shape": shape, "op": op, "radius": radius}
-            for method in ("mesh", "dexel"):
-                c[method] = best(path, shape, op, radius, method, args.reps)
+            c["mesh"] = best(path, shape, op, radius, "auto", args.reps)
+            c["dexel"] = best(path, shape, op, radius, "dexel", args.reps)
             if model in args.peer_models:
                 exact = EXACT / (k.replace("/", "_") + ".npz")
                 lines, err = run_child(["manifold", str(path), op,
@@ -114,7 +115,7 @@ def main() -> None:
 
 def print_table(report: Json) -> None:
     """The side-by-side table and the goals per case."""
-    head = (f"{'model':<9}{'shape':<24}{'op':<11}{'mesh s':>8}{'surface':>8}{'fragments':>10}"
+    head = (f"{'model':<9}{'shape':<24}{'op':<11}{'ran':>6}{'mesh s':>8}{'surface':>8}{'fragments':>10}"
             f"{'dexel s':>8}{'fragments':>10}{'mf3d s':>9}{'x mesh':>8}{'paper':>7}"
             f"{'>=100x':>7}{'<paper':>7}")
     print(head)
@@ -130,8 +131,9 @@ def print_table(report: Json) -> None:
             goal100 = "yes*" if mf["error"].startswith("timeout") and \
                 float(mf["error"].split(">")[1].split()[0]) >= 100 * ours else "-"
         below = "-" if paper is None else ("yes" if 1000 * ours < paper else "NO")
+        ran = mesh["runs"][0]["method"]
         print(f"{c['model']:<9}{c['shape']:<24}{c['op'] + ' ' + str(c['radius']):<11}"
-              f"{ours:>8.3f}{mesh['seconds'].get('surface', 0.0):>8.3f}{mesh['fragments']:>10}"
+              f"{ran:>6}{ours:>8.3f}{mesh['seconds'].get('surface', 0.0):>8.3f}{mesh['fragments']:>10}"
               f"{dexel['seconds']['total']:>8.3f}{dexel['fragments']:>10}"
               f"{fmt_s(mf_s, mf.get('error')):>9}"
               f"{(f'{mf_s / ours:.0f}x' if mf_s else '-'):>8}"

@@ -495,12 +495,29 @@ fn mesh_run(
     let dilate = run[0].0;
     let generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
     let (output, progress) = (chain.output, chain.progress);
-    let t = Instant::now();
-    let mut surface =
-        if dilate { OffsetSurface::new(mesh)? } else { OffsetSurface::complement(mesh)? };
-    chain.seconds[3] += t.elapsed().as_secs_f64();
-    let probe_options = DexelizeOptions { allow_unbalanced: true };
-    let probe = chain.timed(0, || dexelize(mesh, &output, &probe_options, progress))?;
+    // The requirements' probe (a dexelization of the input) runs alongside the construction,
+    // which is partly sequential.
+    let build = || -> Result<(OffsetSurface, f64)> {
+        let t = Instant::now();
+        let mut surface =
+            if dilate { OffsetSurface::new(mesh)? } else { OffsetSurface::complement(mesh)? };
+        for &g in &generators {
+            progress.check()?;
+            surface.dilate(g)?;
+        }
+        Ok((surface, t.elapsed().as_secs_f64()))
+    };
+    let probe = || -> Result<(crate::dexelize_mesh::Dexelization, f64)> {
+        let t = Instant::now();
+        let options = DexelizeOptions { allow_unbalanced: true };
+        let d = dexelize(mesh, &output, &options, progress)?;
+        Ok((d, t.elapsed().as_secs_f64()))
+    };
+    let (built, probed) = rayon::join(build, probe);
+    let (surface, seconds) = built?;
+    chain.seconds[3] += seconds;
+    let (probe, seconds) = probed?;
+    chain.seconds[0] += seconds;
     if probe.negative_winding_rays > 0 {
         return Err(Error::InvalidMesh(format!(
             "the mesh path needs a winding number >= 0 everywhere, but {} rays of the output \
@@ -516,16 +533,12 @@ fn mesh_run(
         )));
     }
     let t = Instant::now();
-    for &g in &generators {
-        progress.check()?;
-        surface.dilate(g)?;
-        chain.chain.push(ChainStep {
-            dilate,
-            generator: g,
-            method: SegmentMethod::Mesh,
-            rounding: 0.0,
-        });
-    }
+    chain.chain.extend(generators.iter().map(|&g| ChainStep {
+        dilate,
+        generator: g,
+        method: SegmentMethod::Mesh,
+        rounding: 0.0,
+    }));
     let result = if dilate { surface.into_mesh()? } else { surface.into_eroded_mesh()? };
     chain.seconds[3] += t.elapsed().as_secs_f64();
     let estimate = estimate_dexelization(&result, &output);
