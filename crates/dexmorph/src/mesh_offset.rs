@@ -162,13 +162,12 @@ impl OffsetSurface {
         let nt = self.triangles.len();
         let back = self.classify(g);
         let is_back = |h: usize| back[h / 3];
-        let twins = &self.twins;
         // Quads, one per silhouette edge, numbered by its back-face half-edge.
         let mut quad_of = vec![NONE; 3 * nt];
         let mut quads = 0u32;
-        for h in 0..3 * nt {
-            if is_back(h) && !is_back(twins[h] as usize) {
-                quad_of[h] = quads;
+        for (h, (q, &twin)) in quad_of.iter_mut().zip(&self.twins).enumerate() {
+            if is_back(h) && !is_back(twin as usize) {
+                *q = quads;
                 quads += 1;
             }
         }
@@ -180,8 +179,10 @@ impl OffsetSurface {
             )));
         }
         let t1 = |q: u32| nt + 2 * q as usize;
-        let mut new_twins = vec![NONE; 3 * total];
-        new_twins[..3 * nt].copy_from_slice(twins);
+        // The quads' half-edges follow the old ones; the old ones keep their twins until the
+        // quads are built (the umbrella walk reads them).
+        let twins = &mut self.twins;
+        twins.resize(3 * total, NONE);
 
         // Copies of every vertex, corner by corner, walking each umbrella once.
         let mut copy = vec![NONE; 3 * nt];
@@ -235,8 +236,8 @@ impl OffsetSurface {
                     // vertical edge between this run's copy and the cycle's front copy.
                     let opened = t1(quad_of[first]) + 1;
                     let closed = t1(quad_of[prev(h)]);
-                    new_twins[3 * opened + 2] = (3 * closed + 1) as u32;
-                    new_twins[3 * closed + 1] = (3 * opened + 2) as u32;
+                    twins[3 * opened + 2] = (3 * closed + 1) as u32;
+                    twins[3 * closed + 1] = (3 * opened + 2) as u32;
                 }
             }
         }
@@ -247,8 +248,10 @@ impl OffsetSurface {
             )));
         }
 
-        let mut triangles = Vec::with_capacity(total);
-        triangles.extend((0..nt).map(|t| [copy[3 * t], copy[3 * t + 1], copy[3 * t + 2]]));
+        let triangles = &mut self.triangles;
+        for (t, tri) in triangles.iter_mut().enumerate() {
+            *tri = [copy[3 * t], copy[3 * t + 1], copy[3 * t + 2]];
+        }
         triangles.resize(total, [0; 3]);
         for h in 0..3 * nt {
             let q = quad_of[h];
@@ -261,18 +264,16 @@ impl OffsetSurface {
             let (lower, upper) = (t1(q), t1(q) + 1);
             triangles[lower] = [a_front, b_front, b_back];
             triangles[upper] = [a_front, b_back, a_back];
-            let link = |tw: &mut Vec<u32>, x: usize, y: usize| {
-                tw[x] = y as u32;
-                tw[y] = x as u32;
+            let mut link = |x: usize, y: usize| {
+                twins[x] = y as u32;
+                twins[y] = x as u32;
             };
-            link(&mut new_twins, 3 * lower, f);
-            link(&mut new_twins, 3 * lower + 2, 3 * upper);
-            link(&mut new_twins, 3 * upper + 1, h);
+            link(3 * lower, f);
+            link(3 * lower + 2, 3 * upper);
+            link(3 * upper + 1, h);
         }
-        debug_assert!(new_twins.iter().all(|&t| t != NONE));
+        debug_assert!(twins.iter().all(|&t| t != NONE));
         self.vertices = vertices;
-        self.triangles = triangles;
-        self.twins = new_twins;
         Ok(())
     }
 
