@@ -2,13 +2,16 @@
 
 Every closed model of the shared `organic/` and `cad/` folders, scaled to 64 mm (largest
 extent), is dilated and eroded by each zonotope family (best fit) at r = 0.2, 1 and 2 mm with
-``method="mesh"``, at delta = 0.1 mm. manifold3d computes M (+) Z and M (-) Z with the same
-zonotope (the hull of ``Zonotope.vertices()``), and that exact mesh is dexelized in our result's
-frame. The mesh path samples only once, at the end, so the two grids are the same sampling of
-the same solid: the issue's criterion is that at least 99.99% of the rays meeting either
-solid have the same interval count with every endpoint within 1e-5 of the extent (6.4e-4 mm),
-and that on no ray the symmetric difference holds an interval longer than 2 delta (what is
-left: rays through a vertex or edge of one surface that the other meets a rounding away).
+``method="auto"``, at delta = 0.1 mm: the mesh path wherever it applies (cow's folds, of
+negative winding, and the erosion of box.STL's overlapping shells go to dexels and are only
+recorded). manifold3d computes M (+) Z and M (-) Z with the same zonotope (the hull of
+``Zonotope.vertices()``; for a dilation of several outward shells, the union of each shell's
+sum, which is the sum of the union), and that exact mesh is dexelized in our result's frame.
+The mesh path samples only once, at the end, so the two grids are the same sampling of the
+same solid: the issue's criterion is that at least 99.99% of the rays meeting either solid
+have the same interval count with every endpoint within 1e-5 of the extent (6.4e-4 mm), and
+that on no ray the symmetric difference holds an interval longer than 2 delta (what is left:
+rays through a vertex or edge of one surface that the other meets a rounding away).
 
 A few small cases run by default; the rest is marked slow (``make bench-accuracy``).
 Also: the method and memory keywords, and mixed sequences against the pure dexel path.
@@ -26,6 +29,7 @@ from typing import Any
 import manifold3d
 import numpy as np
 import pytest
+import trimesh
 from conftest import MODELS
 
 import dexmorph
@@ -63,42 +67,80 @@ def model_files(models: Path) -> list[tuple[str, str]]:
 
 @dataclass
 class Scaled:
-    """A model scaled to EXTENT: ours and manifold3d's."""
+    """A model scaled to EXTENT: ours, and manifold3d's whole and per outward shell."""
 
     mesh: dexmorph.Mesh
-    manifold: manifold3d.Manifold
+    manifold: manifold3d.Manifold | None
+    shells: list[manifold3d.Manifold]
+    #: Why manifold3d cannot take the model, if it cannot.
+    refused: str | None
+
+
+def to_manifold(vertices: np.ndarray, faces: np.ndarray) -> manifold3d.Manifold:
+    """A manifold3d solid from arrays."""
+    return manifold3d.Manifold(
+        manifold3d.Mesh64(vert_properties=vertices, tri_verts=faces.astype(np.uint64))
+    )
 
 
 @lru_cache(maxsize=1)
 def scaled(models: Path, folder: str, name: str) -> Scaled:
-    """The model scaled about the origin so that its largest extent is EXTENT."""
+    """The model scaled about the origin so that its largest extent is EXTENT.
+
+    manifold3d needs a mesh closed by its indices: when ours (welded by exact position) is
+    not, trimesh's tolerant vertex merge is tried. Its shells are kept apart when all face
+    outward: manifold3d's Minkowski sum of overlapping shells taken as one solid is not the
+    union of theirs (box.STL: 0.03% of the rays off by up to 3 delta), and dilation
+    distributes over the union.
+    """
     src = dexmorph.load_mesh(models / folder / name)
     vertices = np.array(src.vertices)
     vertices *= EXTENT / np.ptp(vertices, axis=0).max()
     faces = np.array(src.faces, dtype=np.int64)
-    manifold = manifold3d.Manifold(
-        manifold3d.Mesh64(vert_properties=vertices, tri_verts=faces.astype(np.uint64))
-    )
-    return Scaled(dexmorph.Mesh(vertices, faces), manifold)
+    ours = dexmorph.Mesh(vertices, faces)
+    manifold = to_manifold(vertices, faces)
+    tri = trimesh.Trimesh(vertices, faces, process=False)
+    if manifold.status() != manifold3d.Error.NoError:
+        tri = trimesh.Trimesh(vertices, faces, process=True)
+        manifold = to_manifold(np.asarray(tri.vertices), np.asarray(tri.faces))
+    if manifold.status() != manifold3d.Error.NoError:
+        return Scaled(ours, None, [], f"manifold3d refuses it: {manifold.status()}")
+    parts = tri.split(only_watertight=False)
+    shells = [to_manifold(np.asarray(p.vertices), np.asarray(p.faces)) for p in parts]
+    if len(shells) < 2 or any(sh.volume() <= 0 for sh in shells):
+        shells = [manifold]
+    return Scaled(ours, manifold, shells, None)
 
 
 def exact_offset(
     model: Scaled, op: str, generators: np.ndarray, frame: dexmorph.Frame
 ) -> tuple[DexelGrid, float]:
-    """manifold3d's exact result dexelized in `frame`, and its seconds."""
+    """manifold3d's exact result dexelized in `frame`, and its seconds.
+
+    The union of the shells' Minkowski sums for a dilation, the whole's difference for an
+    erosion.
+    """
+    assert model.manifold is not None
     zonotope = manifold3d.Manifold.hull_points(
         dexmorph.Zonotope.from_generators(generators).vertices()
     )
     start = time.perf_counter()
     if op == "dilate":
-        exact = model.manifold.minkowski_sum(zonotope)
+        results = [shell.minkowski_sum(zonotope) for shell in model.shells]
     else:
-        exact = model.manifold.minkowski_difference(zonotope)
+        results = [model.manifold.minkowski_difference(zonotope)]
     seconds = time.perf_counter() - start
-    mesh = exact.to_mesh64()
-    vertices = np.asarray(mesh.vert_properties)[:, :3]
-    faces = np.asarray(mesh.tri_verts, dtype=np.int64)
-    return dexmorph.Mesh(vertices, faces).dexelize_in(frame), seconds
+    vertices: list[np.ndarray] = []
+    faces: list[np.ndarray] = []
+    base = 0
+    for r in results:
+        mesh = r.to_mesh64()
+        v = np.asarray(mesh.vert_properties)[:, :3]
+        vertices.append(v)
+        faces.append(np.asarray(mesh.tri_verts, dtype=np.int64) + base)
+        base += len(v)
+    exact = dexmorph.Mesh(np.concatenate(vertices), np.concatenate(faces))
+    return exact.dexelize_in(frame), seconds
 
 
 @dataclass
@@ -181,6 +223,9 @@ def test_mesh_path_equals_the_exact_offset(
         )
         assert report["mesh_declined"]
         return
+    if model.refused:
+        measured[f"mesh path {name} {op} {family} {radius}"] = f"no oracle: {model.refused}"
+        pytest.skip(model.refused)
     exact, seconds_exact = exact_offset(
         model, op, report["operations"][0]["generators"], ours.frame
     )
