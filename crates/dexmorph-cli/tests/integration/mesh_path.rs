@@ -103,3 +103,37 @@ fn the_mesh_path_fails_clearly_when_it_cannot_run() {
     ]);
     assert_bad_input(&out, "closed, consistently oriented");
 }
+
+#[test]
+fn offset_surfaces_of_the_real_models_stay_closed_and_oriented() {
+    use dexmorph::mesh_offset::OffsetSurface;
+    use dexmorph::{Fit, Mesh, MeshBuffer, MeshInfo, Zonotope};
+
+    let Some(dir) = models_dir() else { return };
+    let mut models = crate::support::files_in(&dir.join("organic"));
+    models.extend(
+        crate::support::files_in(&dir.join("cad"))
+            .into_iter()
+            .filter(|p| !p.ends_with("featuretype.3MF")),
+    );
+    for path in &models {
+        let mesh = Mesh::new(dexmorph_io::load_mesh(path).unwrap().buffer).unwrap();
+        let extent = mesh.bbox().extent().into_iter().fold(0.0, f64::max);
+        // The truncated cuboctahedron at 2% of the extent: 9 generators, dilation and erosion.
+        let z = Zonotope::truncated_cuboctahedron(0.02 * extent, Fit::Best).unwrap();
+        for erode in [false, true] {
+            let mut s =
+                if erode { OffsetSurface::complement(&mesh) } else { OffsetSurface::new(&mesh) }
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            for &g in z.generators() {
+                s.dilate(g).unwrap();
+                let buffer = MeshBuffer {
+                    vertices: s.vertices().to_vec(),
+                    triangles: s.triangles().to_vec(),
+                };
+                let info = MeshInfo::of(&Mesh::from_surface(buffer).unwrap());
+                assert!(info.oriented, "{} ({erode}): {info:?}", path.display());
+            }
+        }
+    }
+}
