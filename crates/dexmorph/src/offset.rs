@@ -780,6 +780,28 @@ mod tests {
     }
 
     #[test]
+    fn nested_shells_offset_exactly_on_the_mesh() {
+        // A hollow box: the outer shell outward, the inner one inward (winding 0 or 1), so
+        // both operations run on the mesh; by the axis tool, the closed forms are boxes.
+        let hollow = |lo: f64, hi: f64, a: f64, b: f64| {
+            let mut inner = cuboid([a; 3], [b; 3]);
+            inner.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+            Mesh::new(merge(&[cuboid([lo; 3], [hi; 3]), inner])).unwrap()
+        };
+        let mesh = hollow(0.0, 4.0, 1.0, 3.0);
+        let p = Progress::new();
+        let options = mesh_options(0.125);
+        for (op, exact) in [
+            (Operation::Dilate(0.25), hollow(-0.25, 4.25, 1.25, 2.75)),
+            (Operation::Erode(0.25), hollow(0.25, 3.75, 0.75, 3.25)),
+        ] {
+            let o = offset(Solid::Mesh(&mesh), &[op], &unit_cube_tool, &options, &p).unwrap();
+            assert_eq!(o.runs[0].method, Method::Mesh, "{op:?}");
+            assert!(close_to(&o.grid, &grid_of(&exact, o.grid.frame()), 0.0), "{op:?}");
+        }
+    }
+
+    #[test]
     fn mixed_sequences_run_the_leading_run_on_the_mesh() {
         let mesh = Mesh::new(merge(&[
             icosphere([0.0; 3], 1.0, 3),
