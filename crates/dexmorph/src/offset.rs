@@ -533,12 +533,6 @@ fn mesh_run(
         )));
     }
     let t = Instant::now();
-    chain.chain.extend(generators.iter().map(|&g| ChainStep {
-        dilate,
-        generator: g,
-        method: SegmentMethod::Mesh,
-        rounding: 0.0,
-    }));
     let result = if dilate { surface.into_mesh()? } else { surface.into_eroded_mesh()? };
     chain.seconds[3] += t.elapsed().as_secs_f64();
     let estimate = estimate_dexelization(&result, &output);
@@ -547,6 +541,13 @@ fn mesh_run(
         chain.options.memory_limit(),
         "dexelizing the offset surface",
     )?;
+    // Only now that the mesh path is taken do its steps enter the chain.
+    chain.chain.extend(generators.iter().map(|&g| ChainStep {
+        dilate,
+        generator: g,
+        method: SegmentMethod::Mesh,
+        rounding: 0.0,
+    }));
     Ok((result, estimate))
 }
 
@@ -874,5 +875,8 @@ mod tests {
             offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &tight_auto, &p).unwrap();
         assert_eq!(r.runs[0].method, Method::Dexel);
         assert!(r.mesh_declined.unwrap().contains("memory limit"));
+        // Regression: the declined mesh steps are not in the chain.
+        assert_eq!(r.chain.len(), 3);
+        assert!(r.chain.iter().all(|s| s.method != SegmentMethod::Mesh));
     }
 }
