@@ -18,11 +18,17 @@
 //! closed mesh and builds its exact offset surface ([`crate::mesh_offset`]), with no
 //! resampling; the rest of the sequence continues on the dexel path from that surface, which
 //! is dexelized where the chain first needs a grid, as an input mesh would be. Its
-//! requirements are checked first: a closed, consistently oriented mesh whose winding number
-//! is never negative (and, for an erosion, never above one: shells that overlap are eroded on
-//! the dexel path), and a dexelization whose memory bound ([`crate::memory_estimate`]) fits the
-//! limit. [`Method::Auto`] takes the mesh path when all of them hold and says why not
-//! otherwise; [`Method::Mesh`] fails instead.
+//! requirements are checked first:
+//! - the mesh is closed and consistently oriented by its indices (once vertices a rounding
+//!   apart are merged and T-junctions split);
+//! - its winding number is never negative and, for an erosion, never above one (shells that
+//!   overlap are eroded on the dexel path): the input is dexelized in the output frame to
+//!   check, alongside the construction;
+//! - the memory bound of the surface's dexelization ([`crate::memory_estimate`]) fits the
+//!   limit.
+//!
+//! [`Method::Auto`] takes the mesh path when all of them hold and says why not otherwise;
+//! [`Method::Mesh`] fails instead.
 
 use std::time::Instant;
 
