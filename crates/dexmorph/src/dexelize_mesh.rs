@@ -151,10 +151,12 @@ pub fn dexelize(
 const MAX_BAND_RAYS: usize = (1 << 31) - 1;
 
 /// Rows per band: enough bands to balance the threads, few enough to keep per-band setup
-/// cheap, and at most the rays a [`Fragment`] can address.
+/// cheap, at most 16 so that a band's fragments stay in cache while they are grouped by ray
+/// (64 rows made the dexelization of offset surfaces a third slower), and at most the rays a
+/// [`Fragment`] can address.
 pub(crate) fn band_rows(nu: usize, nw: usize) -> usize {
     let threads = rayon::current_num_threads().max(1);
-    (nw / (8 * threads)).clamp(4, 64).min(MAX_BAND_RAYS / nu).max(1)
+    (nw / (8 * threads)).clamp(4, 16).min(MAX_BAND_RAYS / nu).max(1)
 }
 
 /// The depth range of the vertices, widened to the enclosing `f32` values.
