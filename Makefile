@@ -52,6 +52,7 @@ bench: setup build develop
 	$(PY) bench/offset_vs_peers.py
 	$(PY) bench/slice_throughput.py
 	$(PY) bench/export_bench.py
+	$(PY) bench/mesh_path_vs_peers.py
 
 # The slow accuracy sweeps (all models, all families) against the exact oracles.
 bench-accuracy: setup develop

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::ArgMatches;
-use dexmorph::offset::{offset, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
+use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
 use dexmorph::zonotope::{Fit, Zonotope};
 use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
@@ -42,6 +42,14 @@ pub struct Args {
     /// Resample for every generator, even those on the output lattice.
     #[arg(long)]
     pub no_lattice_shortcut: bool,
+    /// Mesh: the leading run of dilations (or erosions) exactly on the mesh, then dexels;
+    /// dexel: every operation on dexels; auto: mesh where it applies, dexel otherwise.
+    #[arg(long, default_value = "dexel", value_parser = ["mesh", "dexel", "auto"])]
+    pub method: String,
+    /// Memory a dexelization may take, in bytes or with a suffix (512M, 8G)
+    /// [default: 4/5 of the available memory].
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    pub max_memory: Option<u64>,
     /// Dilate by the zonotope of radius R (repeatable; operations run in the order given).
     #[arg(long, value_name = "R")]
     pub dilate: Vec<f64>,
@@ -182,6 +190,20 @@ fn method_name(m: SegmentMethod) -> &'static str {
         SegmentMethod::AlongRays => "along-rays",
         SegmentMethod::Lattice => "lattice",
         SegmentMethod::Resampled => "resampled",
+        SegmentMethod::Mesh => "mesh",
+    }
+}
+
+/// `--max-memory`: [`dexmorph::memory_estimate::parse_bytes`], its error as clap wants it.
+fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
+    dexmorph::memory_estimate::parse_bytes(s).map_err(|e| e.to_string())
+}
+
+fn parse_method(s: &str) -> Method {
+    match s {
+        "mesh" => Method::Mesh,
+        "auto" => Method::Auto,
+        _ => Method::Dexel,
     }
 }
 
@@ -201,6 +223,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     options.oversample = args.oversample;
     options.lattice_shortcut = !args.no_lattice_shortcut;
     options.dexelize.allow_unbalanced = args.common.allow_unbalanced;
+    options.method = parse_method(&args.method);
+    options.max_memory = args.max_memory;
 
     let output = args.common.output.as_deref().map(SolidOutput::new).transpose()?;
 
@@ -213,8 +237,16 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     };
     let result = offset(solid, &ops, &*shape, &options, ui.progress());
     ui.clear();
-    let Offset { grid, chain, resamplings, unbalanced_rays, seconds } =
-        result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
+    let Offset {
+        grid,
+        chain,
+        resamplings,
+        unbalanced_rays,
+        seconds,
+        runs,
+        memory_estimate,
+        mesh_declined,
+    } = result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
     let mut phases = serde_json::Map::new();
     for (name, s) in &seconds {
         phases.insert((*name).into(), json!(s));
@@ -253,6 +285,25 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         out.insert("output".into(), json!(path.display().to_string()));
     }
     out.extend(written);
+    out.insert("method".into(), json!(args.method));
+    out.insert(
+        "runs".into(),
+        Value::Array(
+            runs.iter()
+                .map(|r| {
+                    json!({"method": r.method.name(), "segments": r.segments,
+                           "surface_triangles": r.surface_triangles})
+                })
+                .collect(),
+        ),
+    );
+    out.insert(
+        "memory_estimate".into(),
+        memory_estimate
+            .map_or(Value::Null, |e| json!({"fragments": e.fragments, "bytes": e.bytes})),
+    );
+    out.insert("max_memory".into(), json!(options.memory_limit()));
+    out.insert("mesh_declined".into(), json!(mesh_declined));
     out.insert(
         "chain".into(),
         Value::Array(
@@ -294,6 +345,12 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         println!("  resamplings {resamplings}");
         if let Some(path) = &args.common.output {
             println!("  wrote       {}", path.display());
+        }
+        for r in &runs {
+            println!("  {:<11} {} segment operations", r.method.name(), r.segments);
+        }
+        if let Some(reason) = &mesh_declined {
+            println!("  mesh path not taken: {reason}");
         }
     }
     Ok(())

@@ -33,8 +33,8 @@ mod write_obj;
 mod write_ply;
 mod write_png;
 mod write_slice_stack;
-mod write_svg;
 mod write_stl;
+mod write_svg;
 
 pub use dex_format::{
     is_dex, load_dex, read_dex, write_dex, DexFile, DEX_MAGIC, DEX_VERSION, SHUFFLE_BLOCK,
@@ -49,8 +49,8 @@ pub use write_png::{write_png_gray8, write_png_rgba8};
 pub use write_slice_stack::{
     layer_file_name, LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManifest, MANIFEST,
 };
-pub use write_svg::write_layer_svg;
 pub use write_stl::write_stl;
+pub use write_svg::write_layer_svg;
 
 /// A mesh file format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -3,6 +3,7 @@
 mod cli;
 mod dex_files;
 mod export;
+mod mesh_path;
 mod models;
 mod render;
 mod slice;

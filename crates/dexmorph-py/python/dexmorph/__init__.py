@@ -12,7 +12,9 @@ into a closed, oriented triangle mesh, decimated under a bounded error if asked.
 :func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
 Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated
 cuboctahedron families, a ball approximation within a tolerance, or any generators), as the
-chain of segment operations of Martinez et al. (2015), and says how each step ran.
+chain of segment operations of Martinez et al. (2015), and says how each step ran; with
+``method="mesh"`` (or ``"auto"``) the leading run of dilations or erosions of a closed mesh is
+computed exactly on the mesh (the paper's section 5) before the dexel path takes over.
 
 :func:`slice` cuts a solid into printer layers, bottom-up, as numpy images (binary, or gray
 coverage with ``antialias``); :func:`layer_contours` and :func:`layer_svg` turn a layer image
@@ -55,12 +57,15 @@ from dexmorph._types import (
     Direction,
     Fit,
     GridMetadata,
+    MemoryEstimate,
+    MethodName,
     OffsetReport,
     OffsetSeconds,
     OperationName,
     OperationRecord,
     OperationReport,
     ResampleMethod,
+    RunReport,
     SegmentMethod,
     ShapeName,
 )
@@ -73,13 +78,16 @@ __all__ = [
     "Fit",
     "Frame",
     "GridMetadata",
+    "MemoryEstimate",
     "Mesh",
+    "MethodName",
     "OffsetReport",
     "OffsetSeconds",
     "OperationName",
     "OperationRecord",
     "OperationReport",
     "ResampleMethod",
+    "RunReport",
     "SegmentMethod",
     "ShapeName",
     "SliceLayers",

@@ -11,6 +11,7 @@ from typing_extensions import TypeAlias
 from dexmorph._types import (
     Fit,
     GridMetadata,
+    MethodName,
     OffsetReport,
     OperationName,
     ResampleMethod,
@@ -328,6 +329,8 @@ def offset(
     lattice_shortcut: bool = True,
     allow_unbalanced: bool = False,
     report: Literal[False] = False,
+    method: MethodName = "dexel",
+    max_memory: int | str | None = None,
 ) -> DexelGrid: ...
 @overload
 def offset(
@@ -343,6 +346,8 @@ def offset(
     allow_unbalanced: bool = False,
     *,
     report: Literal[True],
+    method: MethodName = "dexel",
+    max_memory: int | str | None = None,
 ) -> tuple[DexelGrid, OffsetReport]: ...
 @overload
 def offset(
@@ -357,6 +362,8 @@ def offset(
     lattice_shortcut: bool = True,
     allow_unbalanced: bool = False,
     report: bool = False,
+    method: MethodName = "dexel",
+    max_memory: int | str | None = None,
 ) -> DexelGrid | tuple[DexelGrid, OffsetReport]: ...
 
 @final
