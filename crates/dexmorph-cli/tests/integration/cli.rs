@@ -220,16 +220,43 @@ fn demo_writes_its_results() {
     let out = dir.path().join("out");
     let v = json_of(&dexmorph(&["demo", "-o", out.to_str().unwrap(), "--json"]));
     let summary: Value =
-        serde_json::from_slice(&std::fs::read(out.join("stats.json")).unwrap()).unwrap();
-    assert_eq!(summary["volume"], v["volume"]);
-    let steps = v["steps"].as_array().unwrap();
-    let vol: Vec<f64> = steps.iter().map(|s| s["volume"].as_f64().unwrap()).collect();
-    // The XYZ cube's exact volume is 7938.68 mm^3 (models README); dilation adds, erosion removes.
-    assert!((vol[0] - 7938.68).abs() / 7938.68 < 1e-3, "{vol:?}");
-    assert!(vol[1] > vol[0] && vol[2] < vol[0], "{vol:?}");
-    for f in v["files"].as_array().unwrap() {
-        assert_eq!(&std::fs::read(f.as_str().unwrap()).unwrap()[..4], b"\x89PNG");
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["shell"], v["shell"]);
+    let shell = &v["shell"];
+    let f = |x: &Value| x.as_f64().unwrap();
+    // The XYZ cube's exact volume is 7938.68 mm^3 (models README); the shell is the solid
+    // minus its erosion, which lies inside it; a 2 mm wall of a 20 mm cube leaves about 16^3.
+    let (solid, core, wall) =
+        (f(&shell["solid_volume"]), f(&shell["core_volume"]), f(&shell["shell_volume"]));
+    assert!((solid - 7938.68).abs() / 7938.68 < 1e-3, "{solid}");
+    assert!((solid - core - wall).abs() < 1e-6 * solid, "{solid} {core} {wall}");
+    assert!((core - 16f64.powi(3)).abs() / 4096.0 < 0.03, "{core}");
+    assert_eq!(shell["layers"], 400);
+    // The block's slots of 0.3, 0.6 and 0.9 mm close (12 mm deep, 9 mm high: 194 mm^3 less
+    // the dents a 0.6 mm ball leaves at their open ends); the 2 mm slot stays open.
+    let closing = &v["closing"];
+    let (before, after) = (f(&closing["volume_before"]), f(&closing["volume_after"]));
+    assert!((before - 3016.8).abs() < 1e-3, "{before}");
+    assert!((150.0..195.0).contains(&(after - before)), "{before} -> {after}");
+    let closed = dexmorph_io::load_dex(&out.join("closed.dex")).unwrap();
+    assert_eq!(closed.metadata.operations[0].op, "close");
+    let g = &closed.grid;
+    let fr = g.frame();
+    // The ray through the middle of the 2 mm slot (x = 4 teeth of 4 + 0.3 + 0.6 + 0.9 + 1)
+    // meets the base only: 3 mm of solid.
+    let (i, j, _) = fr.to_local([4.0 * 4.0 + 1.8 + 1.0, 6.0, 0.0]);
+    let ray = g.ray(j.round() as usize * fr.nu() + i.round() as usize);
+    let length: f32 = ray.chunks_exact(2).map(|p| p[1] - p[0]).sum();
+    assert!((length - 3.0).abs() < 0.1, "{ray:?}");
+    let mesh = json_of(&dexmorph(&["info", out.join("shell.stl").to_str().unwrap(), "--json"]));
+    assert_eq!(mesh["closed"], true);
+    assert!((f(&mesh["volume"]) - wall).abs() < 0.01 * wall, "{mesh}");
+    for name in ["shell.png", "closing.png"] {
+        assert_eq!(&std::fs::read(out.join(name)).unwrap()[..4], b"\x89PNG");
     }
+    let zip = std::fs::File::open(out.join("shell-slices.zip")).unwrap();
+    assert_eq!(zip::ZipArchive::new(zip).unwrap().len(), 401, "manifest and 400 layers");
+    assert_eq!(v["files"].as_array().unwrap().len(), 6);
 }
 
 fn cube_stl(dir: &Path, name: &str, lo: f32, hi: f32) -> std::path::PathBuf {
