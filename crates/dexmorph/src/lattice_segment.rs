@@ -17,7 +17,7 @@ use crate::dexel_grid::{build_rays, DexelGrid};
 use crate::error::Result;
 use crate::frame::Frame;
 use crate::geometry::{dot, Vec3};
-use crate::line_window::window_along_lines;
+use crate::line_window::{push_shifted, window_along_lines};
 use crate::ray_set_ops::SetOp;
 use crate::segment_morphology::{dilate_along, erode_along};
 
@@ -78,31 +78,9 @@ pub fn translate(grid: &DexelGrid, di: i64, dj: i64, dz: f64) -> Result<DexelGri
         let (i, j) = ((r as i64 % nu) - di, (r as i64 / nu) - dj);
         if (0..nu).contains(&i) && (0..nw).contains(&j) {
             let src = grid.ray((j * nu + i) as usize);
-            if dz32 == 0.0 {
-                out.extend_from_slice(src);
-            } else {
-                shifted(src, dz32, out);
-            }
+            push_shifted(src, dz32, out);
         }
     })
-}
-
-/// Appends `ray + dz`, merging intervals that come to touch after rounding.
-fn shifted(ray: &[f32], dz: f32, out: &mut Vec<f32>) {
-    let start = out.len();
-    for p in ray.chunks_exact(2) {
-        let (a, b) = (p[0] + dz, p[1] + dz);
-        if a >= b {
-            continue;
-        }
-        if out.len() > start && a <= out[out.len() - 1] {
-            let last = out.len() - 1;
-            out[last] = b;
-        } else {
-            out.push(a);
-            out.push(b);
-        }
-    }
 }
 
 /// `op` (union or intersection) of the copies of `grid` moved by `k` times `unit` for every

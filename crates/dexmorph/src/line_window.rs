@@ -106,7 +106,7 @@ fn slice<'a>(off: &[u32], data: &'a [f32], k: usize) -> &'a [f32] {
 }
 
 /// Appends `list + dz` (intervals that touch after rounding merge, emptied ones go).
-fn push_shifted(list: &[f32], dz: f32, out: &mut Vec<f32>) {
+pub(crate) fn push_shifted(list: &[f32], dz: f32, out: &mut Vec<f32>) {
     if dz == 0.0 {
         out.extend_from_slice(list);
         return;
