@@ -27,6 +27,30 @@ pub struct Mesh {
     dropped_triangles: usize,
 }
 
+/// The checks every mesh passes: at least one triangle, at most 2^32 vertices, finite
+/// coordinates, indices in range.
+fn validate(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Result<()> {
+    if triangles.is_empty() {
+        return Err(Error::InvalidMesh("no triangles".into()));
+    }
+    if u32::try_from(vertices.len()).is_err() {
+        return Err(Error::ResourceLimit(format!("{} vertices exceed 2^32", vertices.len())));
+    }
+    if let Some(i) = vertices.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+        return Err(Error::InvalidMesh(format!("vertex {i} has a non-finite coordinate")));
+    }
+    let n = vertices.len();
+    if let Some((t, tri)) =
+        triangles.iter().enumerate().find(|(_, tri)| tri.iter().any(|&i| i as usize >= n))
+    {
+        return Err(Error::InvalidMesh(format!(
+            "triangle {t} has vertex index {} but there are {n} vertices",
+            tri.iter().copied().max().unwrap_or(0)
+        )));
+    }
+    Ok(())
+}
+
 impl Mesh {
     /// Validates and welds a buffer.
     ///
@@ -34,24 +58,8 @@ impl Mesh {
     /// triangle is left once degenerate ones (two corners at the same position) are dropped.
     pub fn new(buffer: MeshBuffer) -> Result<Mesh> {
         let MeshBuffer { vertices, triangles } = buffer;
-        if triangles.is_empty() {
-            return Err(Error::InvalidMesh("no triangles".into()));
-        }
-        if u32::try_from(vertices.len()).is_err() {
-            return Err(Error::ResourceLimit(format!("{} vertices exceed 2^32", vertices.len())));
-        }
-        if let Some(i) = vertices.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-            return Err(Error::InvalidMesh(format!("vertex {i} has a non-finite coordinate")));
-        }
+        validate(&vertices, &triangles)?;
         let n = vertices.len();
-        if let Some((t, tri)) =
-            triangles.iter().enumerate().find(|(_, tri)| tri.iter().any(|&i| i as usize >= n))
-        {
-            return Err(Error::InvalidMesh(format!(
-                "triangle {t} has vertex index {} but there are {n} vertices",
-                tri.iter().copied().max().unwrap_or(0)
-            )));
-        }
 
         let key = |p: &Vec3| p.map(|c| if c == 0.0 { 0u64 } else { c.to_bits() });
         let mut first: HashMap<[u64; 3], u32, BuildHasherDefault<WeldHasher>> =
@@ -95,21 +103,8 @@ impl Mesh {
     /// gives what the welded mesh would, since coverage depends on positions only.
     pub fn from_surface(buffer: MeshBuffer) -> Result<Mesh> {
         let MeshBuffer { vertices, triangles } = buffer;
-        if triangles.is_empty() {
-            return Err(Error::InvalidMesh("no triangles".into()));
-        }
-        if u32::try_from(vertices.len()).is_err() {
-            return Err(Error::ResourceLimit(format!("{} vertices exceed 2^32", vertices.len())));
-        }
-        if let Some(i) = vertices.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-            return Err(Error::InvalidMesh(format!("vertex {i} has a non-finite coordinate")));
-        }
+        validate(&vertices, &triangles)?;
         let n = vertices.len();
-        if let Some(t) = triangles.iter().position(|tri| tri.iter().any(|&i| i as usize >= n)) {
-            return Err(Error::InvalidMesh(format!(
-                "triangle {t} has a vertex index out of range"
-            )));
-        }
         let before = triangles.len();
         let kept: Vec<[u32; 3]> = triangles
             .into_iter()
