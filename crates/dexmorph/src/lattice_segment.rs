@@ -1,17 +1,18 @@
 //! Dilation by a segment along a lattice direction of the grid, without resampling.
 //!
-//! A generator `g` whose lateral part in the frame is a whole number `m` of steps
-//! `(pu, pw) delta` with `pu, pw` in `{-1, 0, 1}` (the axes and the face diagonals of the
-//! lattice, which carry every generator of the zonotope families) moves the solid across
-//! whole columns. Sampled at the ray centres, `P(R) (+) [-g, g]` is the union over
-//! `s in [-m, m]` of the grid shifted by `s (pu, pw)` columns and `s pv` in depth
-//! (`pv = g.v / m`): for `s` in `(k - 1/2, k + 1/2]` the centre of column `(i, j)` falls in
-//! source column `(i - k pu, j - k pw)` (cells are half-open), so copy `k` is the source
-//! shifted by `k` steps and swept in depth over `[(k - 1/2) pv, (k + 1/2) pv]` (a quarter
-//! step at each end copy, `k = -m, m`). For horizontal generators (`pv = 0`) this is the
-//! exact dilation of `P(R)` at the ray centres; the only approximation is rounding the
-//! lateral length to whole steps. The `2m + 1` shifted copies are united along the lattice
-//! lines in three merges per column whatever `m` ([`crate::line_window`]).
+//! A generator `g` whose lateral part in the frame is `l` steps `(pu, pw) delta` with `pu, pw`
+//! in `{-1, 0, 1}` (the axes and the face diagonals of the lattice, which carry every
+//! generator of the zonotope families) moves the solid across whole columns. Sampled at the
+//! ray centres, `P(R) (+) [-g, g]` is the union over `s in [-l, l]` of the grid shifted by
+//! `s (pu, pw)` columns and `s pv` in depth (`pv = g.v / l`): for `s` in `(k - 1/2, k + 1/2]`
+//! the centre of column `(i, j)` falls in source column `(i - k pu, j - k pw)` (cells are
+//! half-open), so copy `k` is the source shifted by `k` steps and swept in depth over
+//! `[(k - 1/2) pv, (k + 1/2) pv]`, for `|k| <= m = round(l)`; the end copies `k = +-m` sweep
+//! only to `+-l pv = +-g.v`. This is the exact dilation of `P(R)` at the ray centres, for
+//! any length: a lateral length that is not a whole number of steps changes which columns
+//! reach a centre only through `m`, and the depth extent is kept exactly. The `2m + 1`
+//! shifted copies are united along the lattice lines in three merges per column whatever `m`
+//! ([`crate::line_window`]).
 
 use crate::dexel_grid::{build_rays, DexelGrid};
 use crate::error::Result;
@@ -30,8 +31,11 @@ pub struct LatticeStep {
     pub dw: i64,
     /// Depth change per step.
     pub dv: f64,
-    /// Number of whole steps from the centre to each end of the segment (0: purely along the rays).
+    /// Number of copies on each side of the centre: the lateral length rounded to whole steps
+    /// (0: the segment stays within its column and sweeps along the rays by `dv`).
     pub steps: usize,
+    /// The lateral length in steps, `l` of the module documentation (0 when `steps` is 0).
+    pub reach: f64,
 }
 
 impl LatticeStep {
@@ -45,9 +49,10 @@ impl LatticeStep {
         if !(zero(a) || zero(b) || zero(a.abs() - b.abs())) {
             return None;
         }
-        let steps = (lateral / frame.delta()).round() as usize;
+        let reach = lateral / frame.delta();
+        let steps = reach.round() as usize;
         if steps == 0 {
-            return Some(LatticeStep { du: 0, dw: 0, dv: v, steps: 0 });
+            return Some(LatticeStep { du: 0, dw: 0, dv: v, steps: 0, reach: 0.0 });
         }
         let sign = |x: f64| {
             if zero(x) {
@@ -58,13 +63,20 @@ impl LatticeStep {
                 -1
             }
         };
-        Some(LatticeStep { du: sign(a), dw: sign(b), dv: v / steps as f64, steps })
+        Some(LatticeStep { du: sign(a), dw: sign(b), dv: v / reach, steps, reach })
     }
 
-    /// The lateral length lost or gained by rounding to whole steps, as a fraction of `delta`.
-    pub fn rounding(&self, frame: &Frame, g: Vec3) -> f64 {
-        let lateral = dot(g, frame.u()).abs().max(dot(g, frame.w()).abs());
-        (lateral / frame.delta() - self.steps as f64).abs()
+    /// How far the lateral length is from the whole steps the copies sit at, as a fraction of
+    /// `delta`: the reach of the sampled result differs from the segment's by up to this much.
+    pub fn rounding(&self) -> f64 {
+        (self.reach - self.steps as f64).abs()
+    }
+
+    /// The centre and the half-width of the depth sweep of the end copy `k = steps`: its
+    /// sweep runs from `(steps - 1/2) dv` to `reach dv`.
+    fn end_sweep(&self) -> (f64, f64) {
+        let lo = self.steps as f64 - 0.5;
+        (0.5 * (lo + self.reach) * self.dv, 0.5 * (self.reach - lo) * self.dv.abs())
     }
 }
 
@@ -264,7 +276,7 @@ fn intersect3(rays: [(Moved<'_>, &[f32]); 3], out: &mut Vec<f32>) {
 
 /// `grid (+) [-g, g]` for the generator described by `step` (see the module documentation).
 pub fn dilate_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> {
-    let LatticeStep { du, dw, dv, steps: m } = *step;
+    let LatticeStep { du, dw, dv, steps: m, .. } = *step;
     if m == 0 {
         return dilate_along(grid, dv.abs());
     }
@@ -272,17 +284,17 @@ pub fn dilate_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid>
     if dv == 0.0 {
         return combine_copies(grid, unit, m, SetOp::Union);
     }
-    // Copies 1 - m .. m - 1 sweep [(k - 1/2) dv, (k + 1/2) dv] in depth, the end copies a
-    // quarter step beyond their centre: the inner union grown by dv / 2 and the two end copies
-    // grown by dv / 4, united in one pass.
+    // Copies 1 - m .. m - 1 sweep [(k - 1/2) dv, (k + 1/2) dv] in depth, the end copies from
+    // (m - 1/2) dv to the segment's end: the inner union grown by dv / 2 and the two end
+    // copies grown by their half sweeps, united in one pass.
     let inner = combine_copies(grid, unit, m - 1, SetOp::Union)?;
-    let (mi, q) = (m as i64, (0.25 * dv.abs()) as f32);
-    let centre = ((m as f64 - 0.25) * dv) as f32;
+    let (centre, half) = step.end_sweep();
+    let (mi, centre, half) = (m as i64, centre as f32, half as f32);
     merge3(
         [
-            Moved { grid: &inner, di: 0, dj: 0, dz: 0.0, grow: 2.0 * q },
-            Moved { grid, di: mi * du, dj: mi * dw, dz: centre, grow: q },
-            Moved { grid, di: -mi * du, dj: -mi * dw, dz: -centre, grow: q },
+            Moved { grid: &inner, di: 0, dj: 0, dz: 0.0, grow: (0.5 * dv.abs()) as f32 },
+            Moved { grid, di: mi * du, dj: mi * dw, dz: centre, grow: half },
+            Moved { grid, di: -mi * du, dj: -mi * dw, dz: -centre, grow: half },
         ],
         SetOp::Union,
     )
@@ -291,9 +303,10 @@ pub fn dilate_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid>
 /// `grid (-) [-g, g]` for the generator described by `step`: a point stays if every point of
 /// the segment around it is in the solid, so copy `k` (the source `k` steps away, swept over
 /// the depths of `s` in `[k - 1/2, k + 1/2)`) is eroded in depth instead of dilated, and the
-/// copies are intersected (the inner ones eroded by dv / 2 together, the end ones by dv / 4).
+/// copies are intersected (the inner ones eroded by dv / 2 together, the end ones by their
+/// half sweeps).
 pub fn erode_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> {
-    let LatticeStep { du, dw, dv, steps: m } = *step;
+    let LatticeStep { du, dw, dv, steps: m, .. } = *step;
     if m == 0 {
         return erode_along(grid, dv.abs());
     }
@@ -302,13 +315,13 @@ pub fn erode_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> 
         return combine_copies(grid, unit, m, SetOp::Intersection);
     }
     let inner = combine_copies(grid, unit, m - 1, SetOp::Intersection)?;
-    let (mi, q) = (m as i64, (0.25 * dv.abs()) as f32);
-    let centre = ((m as f64 - 0.25) * dv) as f32;
+    let (centre, half) = step.end_sweep();
+    let (mi, centre, half) = (m as i64, centre as f32, half as f32);
     merge3(
         [
-            Moved { grid: &inner, di: 0, dj: 0, dz: 0.0, grow: -2.0 * q },
-            Moved { grid, di: -mi * du, dj: -mi * dw, dz: -centre, grow: -q },
-            Moved { grid, di: mi * du, dj: mi * dw, dz: centre, grow: -q },
+            Moved { grid: &inner, di: 0, dj: 0, dz: 0.0, grow: -(0.5 * dv.abs()) as f32 },
+            Moved { grid, di: -mi * du, dj: -mi * dw, dz: -centre, grow: -half },
+            Moved { grid, di: mi * du, dj: mi * dw, dz: centre, grow: -half },
         ],
         SetOp::Intersection,
     )
@@ -338,11 +351,11 @@ mod tests {
         let f = boxed([0.0; 3], [1.0; 3], 0.0, 0.25).frame().to_owned();
         assert_eq!(
             LatticeStep::of(&f, [0.5, 0.0, 0.0]),
-            Some(LatticeStep { du: 1, dw: 0, dv: 0.0, steps: 2 })
+            Some(LatticeStep { du: 1, dw: 0, dv: 0.0, steps: 2, reach: 2.0 })
         );
         assert_eq!(
             LatticeStep::of(&f, [-0.5, 0.5, 1.0]),
-            Some(LatticeStep { du: -1, dw: 1, dv: 0.5, steps: 2 })
+            Some(LatticeStep { du: -1, dw: 1, dv: 0.5, steps: 2, reach: 2.0 })
         );
         assert_eq!(LatticeStep::of(&f, [0.0, 0.0, 0.3]).unwrap().steps, 0);
         assert_eq!(LatticeStep::of(&f, [0.5, 0.2, 0.0]), None);
@@ -421,22 +434,22 @@ mod tests {
         let frame = Frame::axis_covering(&b, Axis::Z, 0.1, 0.0).unwrap();
         let g =
             dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid;
-        for gen in [[0.3, 0.3, 0.27], [-0.5, 0.0, -0.4], [0.1, -0.1, 0.05]] {
+        for gen in [[0.3, 0.3, 0.27], [-0.5, 0.0, -0.4], [0.1, -0.1, 0.05], [0.26, 0.0, 0.2]] {
             let step = LatticeStep::of(&frame, gen).unwrap();
-            let LatticeStep { du, dw, dv, steps: m } = step;
-            let (mi, q) = (m as i64, 0.25 * dv.abs());
-            let centre = (m as f64 - 0.25) * dv;
+            let LatticeStep { du, dw, dv, steps: m, .. } = step;
+            let (centre, q) = step.end_sweep();
+            let (mi, half) = (m as i64, 0.5 * dv.abs());
             let unit = (du, dw, dv);
             let union = |a: &DexelGrid, b: &DexelGrid| combine(SetOp::Union, a, b).unwrap();
             let inter = |a: &DexelGrid, b: &DexelGrid| combine(SetOp::Intersection, a, b).unwrap();
             let inner = combine_copies(&g, unit, m - 1, SetOp::Union).unwrap();
-            let mut slow = dilate_along(&inner, 2.0 * q).unwrap();
+            let mut slow = dilate_along(&inner, half).unwrap();
             for (di, dj, dz) in [(mi * du, mi * dw, centre), (-mi * du, -mi * dw, -centre)] {
                 slow = union(&slow, &dilate_along(&translate(&g, di, dj, dz).unwrap(), q).unwrap());
             }
             let fast = dilate_lattice(&g, &step).unwrap();
             assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{gen:?}");
-            let eroded = erode_along(&g, 2.0 * q).unwrap();
+            let eroded = erode_along(&g, half).unwrap();
             let mut slow = combine_copies(&eroded, unit, m - 1, SetOp::Intersection).unwrap();
             for (di, dj, dz) in [(-mi * du, -mi * dw, -centre), (mi * du, mi * dw, centre)] {
                 slow = inter(&slow, &erode_along(&translate(&g, di, dj, dz).unwrap(), q).unwrap());
@@ -445,6 +458,40 @@ mod tests {
             assert!(fast.fragments() > 50);
             assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{gen:?}");
         }
+    }
+
+    #[test]
+    fn a_reach_between_whole_steps_is_the_exact_dilation_of_the_prisms() {
+        // One prism, column 5 of 11, depths [1, 2], dilated by g = (2.6 delta, 0, 1.3): at the
+        // centre of column 5 + k, `s` runs over [k - 1/2, k + 1/2] clipped to [-2.6, 2.6] and
+        // the prism is swept over `s * 0.5` in depth, in closed form.
+        let frame = Frame::new([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0; 3], 1.0, 11, 1)
+            .unwrap();
+        let mut offsets = vec![0u32; 12];
+        offsets[6..].fill(2);
+        let g = DexelGrid::from_parts(frame, [0.0, 4.0], offsets, vec![1.0, 2.0]).unwrap();
+        let step = LatticeStep::of(&frame, [2.6, 0.0, 1.3]).unwrap();
+        assert_eq!((step.steps, step.reach, step.dv), (3, 2.6, 0.5));
+        let d = dilate_lattice(&g, &step).unwrap();
+        for k in -3i64..=3 {
+            let (lo, hi) = ((k as f64 - 0.5).max(-2.6), (k as f64 + 0.5).min(2.6));
+            let (got, want) = (d.ray((5 + k) as usize), [1.0 + 0.5 * lo, 2.0 + 0.5 * hi]);
+            assert_eq!(got.len(), 2, "column {}", 5 + k);
+            assert!((0..2).all(|e| (f64::from(got[e]) - want[e]).abs() < 1e-6), "{got:?} {want:?}");
+        }
+        assert!(d.ray(1).is_empty() && d.ray(9).is_empty());
+        // Erosion is its dual: the complement's dilation, on a solid column block.
+        let solid = DexelGrid::from_parts(
+            frame,
+            [0.0, 10.0],
+            (0..12).map(|r| 2 * r).collect(),
+            [0.0f32, 10.0].repeat(11),
+        )
+        .unwrap();
+        let e = erode_lattice(&solid, &step).unwrap();
+        let r = e.ray(5);
+        assert!(r.len() == 2 && (r[0] - 1.3).abs() < 1e-6 && (r[1] - 8.7).abs() < 1e-6, "{r:?}");
+        assert!(e.ray(2).is_empty() && e.ray(8).is_empty() && !e.ray(3).is_empty());
     }
 
     #[test]

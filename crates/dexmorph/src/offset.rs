@@ -433,7 +433,7 @@ pub fn offset(
             let (method, next) = match lattice {
                 Some(step) if !along_output => {
                     let r = chain.timed(2, || segment_lattice(&grid, &step, *dilate))?;
-                    rounding = step.rounding(grid.frame(), g);
+                    rounding = step.rounding();
                     (SegmentMethod::Lattice, r)
                 }
                 _ => {
