@@ -44,7 +44,7 @@ pub struct Args {
     pub no_lattice_shortcut: bool,
     /// Mesh: the leading run of dilations (or erosions) exactly on the mesh, then dexels;
     /// dexel: every operation on dexels; auto: mesh where it applies, dexel otherwise.
-    #[arg(long, default_value = "dexel", value_parser = ["mesh", "dexel", "auto"])]
+    #[arg(long, default_value = "auto", value_parser = ["mesh", "dexel", "auto"])]
     pub method: String,
     /// Memory a dexelization may take, in bytes or with a suffix (512M, 8G)
     /// [default: 4/5 of the available memory].

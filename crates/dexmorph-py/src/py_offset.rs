@@ -200,8 +200,9 @@ fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u6
 /// Applies `ops` in order to `solid` (a Mesh or a DexelGrid) by the zonotope `shape` scaled to
 /// each radius; the result is a DexelGrid whose rays along `direction` are `resolution` apart,
 /// covering the input grown by every dilation. With `report`, also returns the chain report.
-/// `method` picks the dexel path, the exact mesh path for the leading run of one kind, or the
-/// mesh path where it applies (`auto`); `max_memory` bounds a dexelization (bytes or '8G').
+/// `method` picks the dexel path, the exact mesh path for the leading run of one kind, or (the
+/// default, `auto`) the mesh path where it applies; `max_memory` bounds a dexelization (bytes
+/// or '8G').
 ///
 /// Runs without the GIL; Ctrl-C cancels it.
 #[pyfunction]
@@ -209,11 +210,11 @@ fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u6
     signature = (
         solid, ops, resolution, shape = None, fit = FitArg::BEST, tolerance = None,
         oversample = 1.0, direction = Direction::Z, lattice_shortcut = true,
-        allow_unbalanced = false, report = false, method = "dexel", max_memory = None,
+        allow_unbalanced = false, report = false, method = "auto", max_memory = None,
     ),
     text_signature = "(solid, ops, resolution, shape='ball', fit='best', tolerance=None, \
                       oversample=1.0, direction='z', lattice_shortcut=True, \
-                      allow_unbalanced=False, report=False, method='dexel', max_memory=None)"
+                      allow_unbalanced=False, report=False, method='auto', max_memory=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn offset<'py>(

@@ -146,7 +146,9 @@ def largest_distance(tri: trimesh.Trimesh, p: Floats, upper: Floats) -> float:
 def measure(model: Model, family: dexmorph.ShapeName, op: dexmorph.OperationName) -> Measured:
     """Offsets `model` by `family` at RADIUS both ways and measures the difference."""
     start = time.perf_counter()
-    ours, report = dexmorph.offset(model.mesh, [(op, RADIUS)], DELTA, shape=family, report=True)
+    ours, report = dexmorph.offset(
+        model.mesh, [(op, RADIUS)], DELTA, shape=family, method="dexel", report=True
+    )
     seconds_ours = time.perf_counter() - start
     zonotope = manifold3d.Manifold.hull_points(
         dexmorph.Zonotope.from_generators(report["operations"][0]["generators"]).vertices()

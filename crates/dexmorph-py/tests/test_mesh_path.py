@@ -263,9 +263,13 @@ def test_method_and_memory_keywords() -> None:
     ny = np.count_nonzero((centres >= -g) & (centres <= 1 + g))
     volume = nx * ny * 0.125**2 * (1.5 + 2 * g)
     assert grid.stats()["volume"] == pytest.approx(volume, rel=1e-6)
-    _, dexel = dexmorph.offset(mesh, [("dilate", 0.25)], 0.125, shape="cube", report=True)
+    _, dexel = dexmorph.offset(
+        mesh, [("dilate", 0.25)], 0.125, shape="cube", method="dexel", report=True
+    )
     assert dexel["method"] == "dexel"
     assert dexel["runs"] == [{"method": "dexel", "segments": 3, "surface_triangles": 0}]
+    _, default = dexmorph.offset(mesh, [("dilate", 0.25)], 0.125, shape="cube", report=True)
+    assert (default["method"], default["runs"][0]["method"]) == ("auto", "mesh")
     assert dexel["memory_estimate"] is None
     with pytest.raises(dexmorph.DexmorphError, match="--max-memory"):
         dexmorph.offset(mesh, [("dilate", 0.25)], 0.01, method="mesh", max_memory="1K")

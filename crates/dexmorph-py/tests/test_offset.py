@@ -60,6 +60,7 @@ def test_report_describes_the_chain(sphere: Mesh) -> None:
         [("dilate", 0.2), ("erode", 0.1)],
         0.05,
         shape="truncated-octahedron",
+        method="dexel",
         report=True,
     )
     assert isinstance(grid, DexelGrid)
@@ -78,12 +79,13 @@ def test_report_describes_the_chain(sphere: Mesh) -> None:
     assert grid.frame.delta == 0.05
     assert grid.frame.direction == (0.0, 0.0, 1.0)
     # The ball of tolerance r / 10 has generators off the lattice: they are resampled.
-    _, report = dexmorph.offset(sphere, [("open", 0.2)], 0.05, report=True)
+    _, report = dexmorph.offset(sphere, [("open", 0.2)], 0.05, method="dexel", report=True)
     assert report["shape"] == "ball"
     assert "resampled" in {s["method"] for s in report["chain"]}
     assert report["resamplings"] > 0
     _, no_shortcut = dexmorph.offset(
-        sphere, [("dilate", 0.2)], 0.05, shape="cube", lattice_shortcut=False, report=True
+        sphere, [("dilate", 0.2)], 0.05, shape="cube", lattice_shortcut=False, method="dexel",
+        report=True
     )
     assert "lattice" not in {s["method"] for s in no_shortcut["chain"]}
 
@@ -224,6 +226,7 @@ def test_lattice_box_offsets_are_exact_boxes(
             [(op, r)],
             delta,
             shape=np.eye(3),
+            method="dexel",
             direction=direction,
             lattice_shortcut=lattice_shortcut,
             report=True,
@@ -330,7 +333,9 @@ def test_dilated_sphere_matches_exact_membership(
     vertices, faces = np.array(sphere.vertices), np.array(sphere.faces)
     hull = trimesh.Trimesh(vertices, faces, process=False)
     assert hull.is_convex, "the exact test needs a convex mesh"
-    grid, report = dexmorph.offset(sphere, [("dilate", r)], delta, shape=family, report=True)
+    grid, report = dexmorph.offset(
+        sphere, [("dilate", r)], delta, shape=family, method="dexel", report=True
+    )
     assert report["resamplings"] == 0
     rounding, _ = dexels.lattice_errors(report, grid.frame)
     margin = 2 * delta + rounding
@@ -372,7 +377,9 @@ def test_dilated_sphere_matches_exact_membership(
 
 def test_lattice_rounding_stays_inside_the_frame(sphere: Mesh) -> None:
     """No interval of the result lies in the frame's outermost columns."""
-    grid = dexmorph.offset(sphere, [("dilate", 0.3)], 0.02, shape="truncated-cuboctahedron")
+    grid = dexmorph.offset(
+        sphere, [("dilate", 0.3)], 0.02, shape="truncated-cuboctahedron", method="dexel"
+    )
     counts = np.diff(np.asarray(grid.offsets)).reshape(grid.frame.nw, grid.frame.nu)
     assert counts[0].sum() + counts[-1].sum() + counts[:, 0].sum() + counts[:, -1].sum() == 0
 
@@ -418,9 +425,9 @@ def test_erosion_is_dual_to_dilation_ray_by_ray(
     frame = dexmorph.Frame.covering(mesh.bbox, "z", delta, 2 * r + 3 * delta)
     m = mesh.dexelize_in(frame)
     lo, hi = m.domain
-    eroded = dexmorph.offset(m, [("erode", r)], delta, shape=shape)
+    eroded = dexmorph.offset(m, [("erode", r)], delta, shape=shape, method="dexel")
     outside = m.with_domain((lo - 1, hi + 1)).complement()
-    grown = dexmorph.offset(outside, [("dilate", r)], delta, shape=shape)
+    grown = dexmorph.offset(outside, [("dilate", r)], delta, shape=shape, method="dexel")
     shift = float(np.dot(np.subtract(frame.origin, grown.frame.origin), frame.direction))
     domain = (outside.domain[0] + shift, outside.domain[1] + shift)
     dual = grown.with_domain(domain).complement().resample(eroded.frame)
@@ -447,8 +454,12 @@ def test_closing_and_opening_bracket_the_solid(
     """
     mesh, area = fandisk
     delta, r = 0.05, 0.2
-    closed, close_report = dexmorph.offset(mesh, [("close", r)], delta, shape=shape, report=True)
-    opened, open_report = dexmorph.offset(mesh, [("open", r)], delta, shape=shape, report=True)
+    closed, close_report = dexmorph.offset(
+        mesh, [("close", r)], delta, shape=shape, method="dexel", report=True
+    )
+    opened, open_report = dexmorph.offset(
+        mesh, [("open", r)], delta, shape=shape, method="dexel", report=True
+    )
     m_closed, m_opened = mesh.dexelize_in(closed.frame), mesh.dexelize_in(opened.frame)
     outside_closing = m_closed - closed
     outside_m = opened - m_opened

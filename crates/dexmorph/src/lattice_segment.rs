@@ -465,8 +465,9 @@ mod tests {
         // One prism, column 5 of 11, depths [1, 2], dilated by g = (2.6 delta, 0, 1.3): at the
         // centre of column 5 + k, `s` runs over [k - 1/2, k + 1/2] clipped to [-2.6, 2.6] and
         // the prism is swept over `s * 0.5` in depth, in closed form.
-        let frame = Frame::new([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0; 3], 1.0, 11, 1)
-            .unwrap();
+        let frame =
+            Frame::new([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0; 3], 1.0, 11, 1)
+                .unwrap();
         let mut offsets = vec![0u32; 12];
         offsets[6..].fill(2);
         let g = DexelGrid::from_parts(frame, [0.0, 4.0], offsets, vec![1.0, 2.0]).unwrap();

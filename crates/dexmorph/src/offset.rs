@@ -142,8 +142,8 @@ pub struct OffsetOptions {
 }
 
 impl OffsetOptions {
-    /// Output along z at `resolution`, no oversampling, lattice shortcut on, dexel path,
-    /// default memory limit.
+    /// Output along z at `resolution`, no oversampling, lattice shortcut on, the mesh path
+    /// where it is exact ([`Method::Auto`]), default memory limit.
     pub fn new(resolution: f64) -> OffsetOptions {
         OffsetOptions {
             resolution,
@@ -151,7 +151,7 @@ impl OffsetOptions {
             oversample: 1.0,
             lattice_shortcut: true,
             dexelize: DexelizeOptions::default(),
-            method: Method::Dexel,
+            method: Method::Auto,
             max_memory: None,
         }
     }
@@ -612,7 +612,7 @@ mod tests {
         let mesh = Mesh::new(cuboid([0.0; 3], [2.0, 1.5, 1.0])).unwrap();
         let p = Progress::new();
         for lattice_shortcut in [true, false] {
-            let mut options = OffsetOptions::new(0.125);
+            let mut options = dexel_options(0.125);
             options.lattice_shortcut = lattice_shortcut;
             let run =
                 |op| offset(Solid::Mesh(&mesh), &[op], &unit_cube_tool, &options, &p).unwrap();
@@ -639,7 +639,7 @@ mod tests {
         ]))
         .unwrap();
         let shape = |r| Zonotope::truncated_octahedron(r, Fit::Best);
-        let options = OffsetOptions::new(0.05);
+        let options = dexel_options(0.05);
         let p = Progress::new();
         let m = offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.0)], &shape, &options, &p)
             .unwrap()
@@ -680,7 +680,7 @@ mod tests {
         let mesh = Mesh::new(cuboid([0.03, 0.0, 0.0], [2.03, 1.5, 1.0])).unwrap();
         let tool = |r: f64| Zonotope::from_generators(vec![[r, 0.0, 0.0]]);
         let p = Progress::new();
-        let mut options = OffsetOptions::new(0.125);
+        let mut options = dexel_options(0.125);
         let width = |o: &OffsetOptions| {
             let d = offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.18)], &tool, o, &p).unwrap();
             let b = GridStats::of(&d.grid).bbox;
@@ -699,7 +699,7 @@ mod tests {
     #[test]
     fn radius_zero_is_the_identity_and_bad_radii_are_errors() {
         let mesh = Mesh::new(cuboid([0.0; 3], [1.0; 3])).unwrap();
-        let options = OffsetOptions::new(0.1);
+        let options = dexel_options(0.1);
         let p = Progress::new();
         let ops = [Operation::Dilate(0.0), Operation::Erode(0.0)];
         let id = offset(Solid::Mesh(&mesh), &ops, &unit_cube_tool, &options, &p).unwrap();
@@ -719,6 +719,11 @@ mod tests {
                 let (x, y) = (a.ray(r), b.ray(r));
                 x.len() == y.len() && x.iter().zip(y).all(|(p, q)| (p - q).abs() <= tol)
             })
+    }
+
+    /// Every operation on dexels: the tests of the chain itself.
+    fn dexel_options(resolution: f64) -> OffsetOptions {
+        OffsetOptions { method: Method::Dexel, ..OffsetOptions::new(resolution) }
     }
 
     fn mesh_options(resolution: f64) -> OffsetOptions {
@@ -817,7 +822,7 @@ mod tests {
         .unwrap();
         let shape = |r| Zonotope::truncated_octahedron(r, Fit::Best);
         let p = Progress::new();
-        let dexel = OffsetOptions::new(0.05);
+        let dexel = dexel_options(0.05);
         let auto = OffsetOptions { method: Method::Auto, ..dexel.clone() };
         let run = |ops: &[Operation], o: &OffsetOptions| {
             offset(Solid::Mesh(&mesh), ops, &shape, o, &p).unwrap()
@@ -851,7 +856,7 @@ mod tests {
                 .unwrap();
         let shape = |r| Zonotope::cube(r, Fit::Best);
         let p = Progress::new();
-        let auto = OffsetOptions { method: Method::Auto, ..OffsetOptions::new(0.05) };
+        let auto = OffsetOptions::new(0.05);
         let d = offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &auto, &p).unwrap();
         assert_eq!(d.runs[0].method, Method::Mesh);
         let e = offset(Solid::Mesh(&mesh), &[Operation::Erode(0.2)], &shape, &auto, &p).unwrap();

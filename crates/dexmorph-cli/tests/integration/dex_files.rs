@@ -253,7 +253,18 @@ fn real_models_offset_alike_from_the_mesh_and_from_its_grid() {
     let made = json_of(&dexmorph(&["dexelize", s(&servo), "-r", "0.4", "-o", s(&grid), "--json"]));
     let info = json_of(&dexmorph(&["info", s(&grid), "--json"]));
     assert_eq!(info["volume"], made["volume"]);
-    let offset = ["-r", "0.4", "--shape", "truncated-octahedron", "--close", "2", "--json"];
+    // On dexels both: a grid has no mesh path.
+    let offset = [
+        "-r",
+        "0.4",
+        "--shape",
+        "truncated-octahedron",
+        "--close",
+        "2",
+        "--method",
+        "dexel",
+        "--json",
+    ];
     let a = json_of(&dexmorph(&[&["offset", s(&servo)], &offset[..]].concat()));
     let b = json_of(&dexmorph(&[&["offset", s(&grid)], &offset[..]].concat()));
     let (va, vb) = (a["volume"].as_f64().unwrap(), b["volume"].as_f64().unwrap());

@@ -36,11 +36,13 @@ fn the_mesh_path_grows_the_unit_cube_exactly_and_reports_itself() {
     assert!(e["fragments"].as_u64().unwrap() >= v["fragments"].as_u64().unwrap());
     assert!(e["bytes"].as_u64().unwrap() > 0);
     assert!(v["seconds"]["surface"].as_f64().is_some());
-    // The same on dexels (whole lattice steps: exact too), and the default is the dexel path.
-    let d = offset_json(&[&[p][..], &tool].concat());
+    // The same on dexels (whole lattice steps: exact too); the default (auto) is the mesh path.
+    let d = offset_json(&[&[p, "--method", "dexel"][..], &tool].concat());
     assert_eq!(runs(&d), [("dexel".to_owned(), 3)]);
     assert_eq!(d["volume"], v["volume"]);
     assert_eq!(d["memory_estimate"], Value::Null);
+    let a = offset_json(&[&[p][..], &tool].concat());
+    assert_eq!((a["method"].as_str(), runs(&a)), (Some("auto"), vec![("mesh".to_owned(), 3)]));
 }
 
 #[test]

@@ -12,9 +12,10 @@ into a closed, oriented triangle mesh, decimated under a bounded error if asked.
 :func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
 Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated
 cuboctahedron families, a ball approximation within a tolerance, or any generators), as the
-chain of segment operations of Martinez et al. (2015), and says how each step ran; with
-``method="mesh"`` (or ``"auto"``) the leading run of dilations or erosions of a closed mesh is
-computed exactly on the mesh (the paper's section 5) before the dexel path takes over.
+chain of segment operations of Martinez et al. (2015), and says how each step ran; by default
+(``method="auto"``) the leading run of dilations or erosions of a closed mesh is computed
+exactly on the mesh (the paper's section 5), where that is exact, before the dexel path takes
+over; ``method="dexel"`` runs every step on dexels.
 
 :func:`slice` cuts a solid into printer layers, bottom-up, as numpy images (binary, or gray
 coverage with ``antialias``); :func:`layer_contours` and :func:`layer_svg` turn a layer image

@@ -329,7 +329,7 @@ def offset(
     lattice_shortcut: bool = True,
     allow_unbalanced: bool = False,
     report: Literal[False] = False,
-    method: MethodName = "dexel",
+    method: MethodName = "auto",
     max_memory: int | str | None = None,
 ) -> DexelGrid: ...
 @overload
@@ -346,7 +346,7 @@ def offset(
     allow_unbalanced: bool = False,
     *,
     report: Literal[True],
-    method: MethodName = "dexel",
+    method: MethodName = "auto",
     max_memory: int | str | None = None,
 ) -> tuple[DexelGrid, OffsetReport]: ...
 @overload
@@ -362,7 +362,7 @@ def offset(
     lattice_shortcut: bool = True,
     allow_unbalanced: bool = False,
     report: bool = False,
-    method: MethodName = "dexel",
+    method: MethodName = "auto",
     max_memory: int | str | None = None,
 ) -> DexelGrid | tuple[DexelGrid, OffsetReport]: ...
 
