@@ -31,6 +31,7 @@ from offset_vs_peers import (
     OUT,
     SHAPES,
     THREADS,
+    dexmorph_xor,
     fmt_s,
     key_of,
     run_child,
@@ -106,6 +107,9 @@ def main() -> None:
                                         json.dumps(c["mesh"]["generators"]), str(exact)],
                                        args.timeout)
                 c["manifold3d"] = {**(lines[-1] if lines else {}), "error": err}
+                if exact.exists():
+                    for method, key in (("auto", "mesh"), ("dexel", "dexel")):
+                        c[key]["xor_volume"] = dexmorph_xor(path, c, str(exact), method)
             cases[k] = c
             print(f"{k}: mesh {c['mesh']['seconds']['total']:.3f} s, "
                   f"dexel {c['dexel']['seconds']['total']:.3f} s", file=sys.stderr)
@@ -113,16 +117,24 @@ def main() -> None:
     print_table(report)
 
 
+def xor(run: Json, exact: Json) -> str:
+    """The symmetric difference with manifold3d's exact result over its volume, in %."""
+    if run.get("xor_volume") is None or not exact.get("volume"):
+        return "-"
+    return f"{100.0 * run['xor_volume'] / exact['volume']:.3f}"
+
+
 def print_table(report: Json) -> None:
     """The side-by-side table and the goals per case."""
     head = (f"{'model':<9}{'shape':<24}{'op':<11}{'ran':>6}{'mesh s':>8}{'surface':>8}{'fragments':>10}"
-            f"{'dexel s':>8}{'fragments':>10}{'mf3d s':>9}{'x mesh':>8}{'paper':>7}"
+            f"{'xor':>7}{'dexel s':>8}{'fragments':>10}{'xor':>7}{'mf3d s':>9}{'x mesh':>8}"
+            f"{'x dexel':>8}{'paper':>7}"
             f"{'>=100x':>7}{'<paper':>7}")
     print(head)
     print("-" * len(head))
     for c in report["cases"].values():
         mesh, dexel = c["mesh"], c["dexel"]
-        ours = mesh["seconds"]["total"]
+        ours, on_dexels = mesh["seconds"]["total"], dexel["seconds"]["total"]
         mf = c.get("manifold3d", {})
         mf_s = mf.get("seconds")
         paper = paper_ms(c["op"], c["radius"], c["shape"])
@@ -134,14 +146,17 @@ def print_table(report: Json) -> None:
         ran = mesh["runs"][0]["method"]
         print(f"{c['model']:<9}{c['shape']:<24}{c['op'] + ' ' + str(c['radius']):<11}"
               f"{ran:>6}{ours:>8.3f}{mesh['seconds'].get('surface', 0.0):>8.3f}{mesh['fragments']:>10}"
-              f"{dexel['seconds']['total']:>8.3f}{dexel['fragments']:>10}"
-              f"{fmt_s(mf_s, mf.get('error')):>9}"
+              f"{xor(mesh, mf):>7}{on_dexels:>8.3f}{dexel['fragments']:>10}"
+              f"{xor(dexel, mf):>7}{fmt_s(mf_s, mf.get('error')):>9}"
               f"{(f'{mf_s / ours:.0f}x' if mf_s else '-'):>8}"
+              f"{(f'{mf_s / on_dexels:.0f}x' if mf_s else '-'):>8}"
               f"{(f'{paper:.0f}' if paper else '-'):>7}{goal100:>7}{below:>7}")
     print()
     print(f"seconds: total (load + surface + dexelization), {report['threads']} threads, best "
           f"of {report['reps']}; surface: building the mesh path's surface; manifold3d: the "
           "Minkowski call only (* = timed out, the timeout is >= 100x ours).")
+    print("xor: the symmetric difference with manifold3d's exact result, dexelized exactly in "
+          "the same frame, over the exact volume, %.")
     print("paper: Table 2, mesh-based (GPU, 0.05 mm), the comparable case, ms:")
     for label, times in report["paper_mesh"].items():
         print(f"  {label:<24}" + " / ".join(f"{t:.0f}" for t in times) + " ms")

@@ -2,8 +2,10 @@
 
 The issue's benchmark: each shared organic model scaled to 64 mm (largest extent), at
 0.05 mm, offset by the cube, truncated octahedron and truncated cuboctahedron with dilation
-0.2 mm, erosion 0.1 mm and dilation 2.0 mm. dexmorph runs on 2 threads (RAYON_NUM_THREADS=2,
-best of 3 by total seconds, load and dexelization included). The peers run on a subset of the
+0.2 mm, erosion 0.1 mm and dilation 2.0 mm. dexmorph runs the chained segment method on dexels
+(``--method dexel``; ``--method auto``, the default of ``dexmorph offset``, has its own
+benchmark in mesh_path_vs_peers.py) on 2 threads (RAYON_NUM_THREADS=2, best of 3 by total
+seconds, load and dexelization included). The peers run on a subset of the
 matrix (``--peer-models`` x ``--peer-shapes``, all three operations), each in a child process
 with a timeout:
 
@@ -92,11 +94,15 @@ def scaled_copy(stem: str) -> Path:
     return path
 
 
+#: The method every dexmorph run of this benchmark uses (`--method`).
+METHOD = "dexel"
+
+
 def run_dexmorph(path: Path, shape: str, op: str, radius: float) -> Json:
     """One offset in a child process on THREADS threads; its JSON, trimmed."""
     env = dict(os.environ, RAYON_NUM_THREADS=str(THREADS))
     cmd = [str(BIN), "offset", str(path), "-r", str(DELTA), "--shape", shape,
-           f"--{op}", str(radius), "--json", "--quiet"]
+           f"--{op}", str(radius), "--method", METHOD, "--json", "--quiet"]
     out = subprocess.run(cmd, check=True, capture_output=True, env=env, text=True)
     stats = json.loads(out.stdout)
     return {
@@ -110,14 +116,15 @@ def run_dexmorph(path: Path, shape: str, op: str, radius: float) -> Json:
     }
 
 
-def dexmorph_xor(path: Path, case: Json, exact: str) -> float:
+def dexmorph_xor(path: Path, case: Json, exact: str, method: str = METHOD) -> float:
     """The symmetric difference of dexmorph's result (recomputed through the Python package,
     the same core) and the exact result dexelized in its output frame, mm^3."""
     import dexmorph
 
     mesh = trimesh.load(path, force="mesh")
     ours = dexmorph.offset(dexmorph.Mesh(mesh.vertices, mesh.faces),
-                           [(case["op"], case["radius"])], resolution=DELTA, shape=case["shape"])
+                           [(case["op"], case["radius"])], resolution=DELTA, shape=case["shape"],
+                           method=method)
     return xor_volume(ours, exact_grid(exact, ours.frame))
 
 
