@@ -63,16 +63,18 @@ type Fragment = u64;
 /// `f32` bits mapped to an unsigned integer of the same order, shifted left by one, with the
 /// low bit set for an exit: integer order is depth order, entries first.
 fn sort_key(depth: f32, entry: bool) -> u64 {
-    // Adding +0 turns -0 into +0, so that the two zeros tie.
+    // Adding +0 turns -0 into +0, so that the two zeros tie. Negative values have all their
+    // bits flipped, others only the sign bit (without a branch: this runs per fragment).
     let b = (depth + 0.0).to_bits();
-    let ordered = if b >> 31 == 1 { !b } else { b | 0x8000_0000 };
+    let ordered = b ^ (((b as i32 >> 31) as u32) | 0x8000_0000);
     (u64::from(ordered) << 1) | u64::from(!entry)
 }
 
 /// The depth and entry flag of a [`sort_key`].
 fn from_key(key: u64) -> (f32, bool) {
     let ordered = (key >> 1) as u32;
-    let b = if ordered >> 31 == 1 { ordered & 0x7fff_ffff } else { !ordered };
+    // The sign bit of `ordered` is set for depths >= 0, whose sign bit alone was flipped.
+    let b = ordered ^ ((!(ordered as i32 >> 31) as u32) | 0x8000_0000);
     (f32::from_bits(b), key & 1 == 0)
 }
 
@@ -251,6 +253,9 @@ fn left_of(p: Coord<f64>, q: Coord<f64>, pt: Coord<f64>) -> bool {
 struct Scratch {
     fragments: Vec<Fragment>,
     sorted: Vec<u64>,
+    /// Per ray of the band: first the difference array of the fragment counts (a row of
+    /// fragments over rays `l..=r` adds 1 at `l + 1` and takes 1 at `r + 2`), then the rays'
+    /// starts in `sorted`.
     starts: Vec<u32>,
 }
 
@@ -274,19 +279,25 @@ fn rasterize_band(
     nu: usize,
     scratch: &mut Scratch,
 ) -> Band {
+    let rays = rows.len() * nu;
     scratch.fragments.clear();
+    scratch.starts.clear();
+    scratch.starts.resize(rays + 2, 0);
     for &t in triangles {
         let tri = mesh.triangles()[t as usize].map(|v| projected[v as usize]);
-        rasterize_triangle(tri, &rows, nu, &mut scratch.fragments);
+        rasterize_triangle(tri, &rows, nu, &mut scratch.fragments, &mut scratch.starts);
     }
-    resolve_rays(scratch, rows.len() * nu)
+    resolve_rays(scratch, rays)
 }
 
+/// Appends the triangle's fragments on the band's `rows` to `out`, and their counts per ray to
+/// the difference array `counts` (see [`Scratch::starts`]).
 fn rasterize_triangle(
     tri: [Projected; 3],
     rows: &std::ops::Range<usize>,
     nu: usize,
     out: &mut Vec<Fragment>,
+    counts: &mut [u32],
 ) {
     let c = |p: &Projected| Coord { x: p[0], y: p[1] };
     let o = orient2d(c(&tri[0]), c(&tri[1]), c(&tri[2]));
@@ -361,10 +372,14 @@ fn rasterize_triangle(
         let zr =
             if r > l { interpolate_depth(&a, &b, &cc, r as f64, y).clamp(zlo, zhi) } else { zl };
         let step = if r > l { (zr - zl) / (r - l) as f64 } else { 0.0 };
-        for i in l..=r {
-            let depth = if i == r { zr } else { zl + (i - l) as f64 * step };
-            out.push(((row + i as u64) << 33) | sort_key(depth as f32, entry));
-        }
+        let first = row as usize + l;
+        counts[first + 1] = counts[first + 1].wrapping_add(1);
+        counts[first + r - l + 2] = counts[first + r - l + 2].wrapping_sub(1);
+        out.extend((l..r).map(|i| {
+            let depth = zl + (i - l) as f64 * step;
+            ((row + i as u64) << 33) | sort_key(depth as f32, entry)
+        }));
+        out.push(((row + r as u64) << 33) | sort_key(zr as f32, entry));
     }
 }
 
@@ -385,14 +400,16 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
 /// first, and keeps the stretches of positive winding.
 fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
     let Scratch { fragments, sorted, starts } = scratch;
-    starts.clear();
-    starts.resize(rays + 1, 0);
-    for f in fragments.iter() {
-        starts[(f >> 33) as usize + 1] += 1;
+    // Two prefix sums of the difference array: `starts[r + 1]` is then the number of
+    // fragments of rays `0..=r`.
+    for _ in 0..2 {
+        let mut sum = 0u32;
+        for c in starts.iter_mut() {
+            sum = sum.wrapping_add(*c);
+            *c = sum;
+        }
     }
-    for r in 0..rays {
-        starts[r + 1] += starts[r];
-    }
+    starts.truncate(rays + 1);
     sorted.clear();
     sorted.resize(fragments.len(), 0);
     // Each ray's slots fill from its end: `starts[r + 1]` ends as the ray's start.
