@@ -14,6 +14,8 @@
 //! shifted copies are united along the lattice lines in three merges per column whatever `m`
 //! ([`crate::line_window`]).
 
+use std::borrow::Cow;
+
 use crate::dexel_grid::{build_rays, DexelGrid};
 use crate::error::Result;
 use crate::frame::Frame;
@@ -98,18 +100,19 @@ pub fn translate(grid: &DexelGrid, di: i64, dj: i64, dz: f64) -> Result<DexelGri
 /// `op` (union or intersection) of the copies of `grid` moved by `k` times `unit` for every
 /// `k` in `[-half, half]`: one three-way pass for `half = 1`, else the sliding window along
 /// the lattice lines ([`window_along_lines`]), whose cost does not grow with `half`. Columns
-/// moved off the frame are empty, which is right for an intersection whatever the frame.
+/// moved off the frame are empty, which is right for an intersection whatever the frame;
+/// `grid` itself, not a copy, for `half = 0`.
 fn combine_copies(
     grid: &DexelGrid,
     unit: (i64, i64, f64),
     half: usize,
     op: SetOp,
-) -> Result<DexelGrid> {
-    match half {
-        0 => Ok(grid.clone()),
-        1 => with_shifted(grid, unit, op),
-        _ => window_along_lines(grid, unit, half, op),
-    }
+) -> Result<Cow<'_, DexelGrid>> {
+    Ok(match half {
+        0 => Cow::Borrowed(grid),
+        1 => Cow::Owned(with_shifted(grid, unit, op)?),
+        _ => Cow::Owned(window_along_lines(grid, unit, half, op)?),
+    })
 }
 
 /// `op(A, A moved by s, A moved by -s)` in one pass over the rays, merging the three sorted
@@ -140,6 +143,7 @@ struct Moved<'a> {
 
 impl<'a> Moved<'a> {
     /// The moved ray arriving at column `(i, j)`.
+    #[inline]
     fn ray(&self, i: i64, j: i64) -> &'a [f32] {
         let f = self.grid.frame();
         let (i, j) = (i - self.di, j - self.dj);
@@ -152,6 +156,7 @@ impl<'a> Moved<'a> {
 
     /// The `k`-th interval of the moved ray, or `None` past its end; empty (`a >= b`) when
     /// shrinking removed it.
+    #[inline]
     fn interval(&self, ray: &[f32], k: usize) -> Option<(f32, f32)> {
         ray.get(2 * k..2 * k + 2).map(|p| (p[0] + self.dz - self.grow, p[1] + self.dz + self.grow))
     }
@@ -169,40 +174,49 @@ fn merge3(sources: [Moved<'_>; 3], op: SetOp) -> Result<DexelGrid> {
     }
     build_rays(f, domain, |r, out| {
         let (i, j) = (r as i64 % nu, r as i64 / nu);
-        let rays = sources.map(|s| (s, s.ray(i, j)));
+        // The sources stay in place and only the three slices move: copying the sources per
+        // ray made this loop twice as slow.
+        let rays = [sources[0].ray(i, j), sources[1].ray(i, j), sources[2].ray(i, j)];
+        let heads = Heads::new(&sources, rays);
         match op {
-            SetOp::Intersection => intersect3(rays, out),
-            _ => union3(rays, out),
+            SetOp::Intersection => intersect3(heads, out),
+            _ => union3(heads, out),
         }
     })
 }
 
 /// The three moved rays being merged, each with its next interval (`a = +inf` once exhausted).
-struct Heads<'a> {
-    rays: [(Moved<'a>, &'a [f32]); 3],
+struct Heads<'a, 's> {
+    sources: &'s [Moved<'a>; 3],
+    rays: [&'a [f32]; 3],
     at: [usize; 3],
     head: [(f32, f32); 3],
 }
 
-impl<'a> Heads<'a> {
-    fn new(rays: [(Moved<'a>, &'a [f32]); 3]) -> Heads<'a> {
-        let head = [0, 1, 2].map(|s| Self::read(&rays[s], 0));
-        Heads { rays, at: [0; 3], head }
+impl<'a, 's> Heads<'a, 's> {
+    #[inline]
+    fn new(sources: &'s [Moved<'a>; 3], rays: [&'a [f32]; 3]) -> Heads<'a, 's> {
+        let mut h = Heads { sources, rays, at: [0; 3], head: [(0.0, 0.0); 3] };
+        for s in 0..3 {
+            h.head[s] = h.read(s, 0);
+        }
+        h
     }
 
-    fn read((m, ray): &(Moved<'a>, &'a [f32]), k: usize) -> (f32, f32) {
-        m.interval(ray, k).unwrap_or((f32::INFINITY, f32::INFINITY))
+    #[inline]
+    fn read(&self, s: usize, k: usize) -> (f32, f32) {
+        self.sources[s].interval(self.rays[s], k).unwrap_or((f32::INFINITY, f32::INFINITY))
     }
 
+    #[inline]
     fn advance(&mut self, s: usize) {
         self.at[s] += 1;
-        self.head[s] = Self::read(&self.rays[s], self.at[s]);
+        self.head[s] = self.read(s, self.at[s]);
     }
 }
 
 /// Appends the union of three moved rays (touching intervals merge).
-fn union3(rays: [(Moved<'_>, &[f32]); 3], out: &mut Vec<f32>) {
-    let mut h = Heads::new(rays);
+fn union3(mut h: Heads<'_, '_>, out: &mut Vec<f32>) {
     let mut current: Option<(f32, f32)> = None;
     loop {
         let [x, y, z] = [h.head[0].0, h.head[1].0, h.head[2].0];
@@ -241,9 +255,8 @@ fn union3(rays: [(Moved<'_>, &[f32]); 3], out: &mut Vec<f32>) {
 
 /// Appends the intersection of three moved rays (intervals of positive length only; an
 /// emptied interval ends before the latest start, so it yields nothing and is passed over).
-fn intersect3(rays: [(Moved<'_>, &[f32]); 3], out: &mut Vec<f32>) {
+fn intersect3(mut h: Heads<'_, '_>, out: &mut Vec<f32>) {
     let start = out.len();
-    let mut h = Heads::new(rays);
     loop {
         let [p, q, r] = h.head;
         if p.0 == f32::INFINITY || q.0 == f32::INFINITY || r.0 == f32::INFINITY {
@@ -282,7 +295,7 @@ pub fn dilate_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid>
     }
     let unit = (du, dw, dv);
     if dv == 0.0 {
-        return combine_copies(grid, unit, m, SetOp::Union);
+        return Ok(combine_copies(grid, unit, m, SetOp::Union)?.into_owned());
     }
     // Copies 1 - m .. m - 1 sweep [(k - 1/2) dv, (k + 1/2) dv] in depth, the end copies from
     // (m - 1/2) dv to the segment's end: the inner union grown by dv / 2 and the two end
@@ -312,7 +325,7 @@ pub fn erode_lattice(grid: &DexelGrid, step: &LatticeStep) -> Result<DexelGrid> 
     }
     let unit = (du, dw, dv);
     if dv == 0.0 {
-        return combine_copies(grid, unit, m, SetOp::Intersection);
+        return Ok(combine_copies(grid, unit, m, SetOp::Intersection)?.into_owned());
     }
     let inner = combine_copies(grid, unit, m - 1, SetOp::Intersection)?;
     let (centre, half) = step.end_sweep();
@@ -450,7 +463,8 @@ mod tests {
             let fast = dilate_lattice(&g, &step).unwrap();
             assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{gen:?}");
             let eroded = erode_along(&g, half).unwrap();
-            let mut slow = combine_copies(&eroded, unit, m - 1, SetOp::Intersection).unwrap();
+            let mut slow =
+                combine_copies(&eroded, unit, m - 1, SetOp::Intersection).unwrap().into_owned();
             for (di, dj, dz) in [(-mi * du, -mi * dw, -centre), (mi * du, mi * dw, centre)] {
                 slow = inter(&slow, &erode_along(&translate(&g, di, dj, dz).unwrap(), q).unwrap());
             }
