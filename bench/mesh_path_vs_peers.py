@@ -144,6 +144,9 @@ def print_table(report: Json) -> None:
                 float(mf["error"].split(">")[1].split()[0]) >= 100 * ours else "-"
         below = "-" if paper is None else ("yes" if 1000 * ours < paper else "NO")
         ran = mesh["runs"][0]["method"]
+        if ran != "mesh":
+            # auto declined the mesh path (the input is not exact on it): no mesh-path goals.
+            goal100 = below = "n/a"
         print(f"{c['model']:<9}{c['shape']:<24}{c['op'] + ' ' + str(c['radius']):<11}"
               f"{ran:>6}{ours:>8.3f}{mesh['seconds'].get('surface', 0.0):>8.3f}{mesh['fragments']:>10}"
               f"{xor(mesh, mf):>7}{on_dexels:>8.3f}{dexel['fragments']:>10}"
