@@ -13,6 +13,15 @@ have the same interval count with every endpoint within 1e-5 of the extent (6.4e
 that on no ray the symmetric difference holds an interval longer than 2 delta (what is left:
 rays through a vertex or edge of one surface that the other meets a rounding away).
 
+When the two disagree beyond that, each interval of the symmetric difference longer than the
+tolerance is judged by an exact test of its midpoint p, independent of both: p is in M (-) Z
+when p is inside M (trimesh) and no triangle of M meets p + Z, and in M (+) Z when p is
+inside M or some triangle meets p + Z (a separating-axis test of a triangle against the
+zonotope: its facet normals g_i x g_j, the triangle's normal, and g_i x each edge). Rays where
+the test sides with us are manifold3d's error (its Minkowski difference misses slivers of
+fandisk eroded by the cube: up to 3.5 delta, at points whose whole box lies inside M); the
+criterion holds on the others.
+
 A few small cases run by default; the rest is marked slow (``make bench-accuracy``).
 Also: the method and memory keywords, and mixed sequences against the pure dexel path.
 """
@@ -192,6 +201,76 @@ def cases() -> list[Any]:
     return out
 
 
+def zonotope_meets_triangles(
+    triangles: np.ndarray, centre: np.ndarray, generators: np.ndarray
+) -> bool:
+    """Whether the zonotope `centre + sum [-1, 1] g_i` meets any of `triangles` (n, 3, 3).
+
+    The separating-axis theorem for two convex polytopes, with every candidate axis.
+    """
+    v = triangles - centre
+    lo, hi = v.min(axis=1), v.max(axis=1)
+    reach = np.abs(generators).sum(axis=0)
+    near = np.all((lo <= reach) & (hi >= -reach), axis=1)
+    v = v[near]
+    if len(v) == 0:
+        return False
+    edges = [v[:, 1] - v[:, 0], v[:, 2] - v[:, 1], v[:, 0] - v[:, 2]]
+    axes = [np.broadcast_to(np.cross(a, b), v[:, 0].shape)
+            for a, b in itertools.combinations(generators, 2)]
+    axes.append(np.cross(edges[0], edges[1]))
+    axes += [np.cross(np.broadcast_to(g, e.shape), e) for g in generators for e in edges]
+    meets = np.ones(len(v), dtype=bool)
+    for ax in axes:
+        proj = np.einsum("nij,nj->ni", v, ax)
+        support = np.abs(ax @ generators.T).sum(axis=1)
+        meets &= ~((proj.min(axis=1) > support) | (proj.max(axis=1) < -support))
+    return bool(meets.any())
+
+
+def truly_inside(
+    model: Scaled, op: str, generators: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """Exact membership of `points` in M (+) Z or M (-) Z (module docstring)."""
+    tri = trimesh.Trimesh(np.asarray(model.mesh.vertices), np.asarray(model.mesh.faces),
+                          process=False)
+    triangles = np.asarray(model.mesh.vertices)[np.asarray(model.mesh.faces)]
+    inside = tri.contains(points)
+    meets = np.array([zonotope_meets_triangles(triangles, p, generators) for p in points])
+    return (inside | meets) if op == "dilate" else (inside & ~meets)
+
+
+def judged(
+    model: Scaled, op: str, generators: np.ndarray, grids: tuple[DexelGrid, DexelGrid],
+    tolerance: float,
+) -> tuple[set[int], set[int], float]:
+    """Judges the symmetric difference of `grids` (ours, manifold3d's) by the exact test.
+
+    Every interval longer than `tolerance` is judged at its midpoint. Returns the rays where
+    manifold3d is wrong, those where we are, and our longest wrong interval.
+    """
+    ours, exact = grids
+    frame = ours.frame
+    rays, points, ours_in, lengths = [], [], [], []
+    for diff, claim in ((ours - exact, True), (exact - ours, False)):
+        off, dep = np.asarray(diff.offsets), np.asarray(diff.depths, dtype=np.float64)
+        for r in np.nonzero(np.diff(off))[0]:
+            for lo, hi in dep[off[r]:off[r + 1]].reshape(-1, 2):
+                if hi - lo > tolerance:
+                    i, j = int(r % frame.nu), int(r // frame.nu)
+                    rays.append(int(r))
+                    points.append(frame.point(i, j, 0.5 * (lo + hi)))
+                    ours_in.append(claim)
+                    lengths.append(hi - lo)
+    if not points:
+        return set(), set(), 0.0
+    truth = truly_inside(model, op, generators, np.asarray(points))
+    oracle_wrong = {r for r, t, c in zip(rays, truth, ours_in) if t == c}
+    ours_wrong = {r for r, t, c in zip(rays, truth, ours_in) if t != c}
+    worst = max((n for n, t, c in zip(lengths, truth, ours_in) if t != c), default=0.0)
+    return oracle_wrong - ours_wrong, ours_wrong, worst
+
+
 @dataclass(frozen=True)
 class Case:
     """One model, zonotope family, radius and operation."""
@@ -231,12 +310,22 @@ def test_mesh_path_equals_the_exact_offset(
     )
     assert exact.clipped_triangles == 0, "the exact result must fit in our frame"
     a = agreement(ours, exact, 1e-5 * EXTENT)
-    measured[f"mesh path {name} {op} {family} {radius}"] = (
+    key = f"mesh path {name} {op} {family} {radius}"
+    measured[key] = (
         f"rays {a.rays}, same {100 * a.same:.4f}%, worst {a.worst / DELTA:.3f} delta; "
         f"dexmorph {seconds:.3f} s, manifold3d {seconds_exact:.2f} s"
     )
-    assert a.same >= 0.9999, a
-    assert a.worst <= 2 * DELTA, a
+    if a.same >= 0.9999 and a.worst <= 2 * DELTA:
+        return
+    generators = np.asarray(report["operations"][0]["generators"])
+    oracle_wrong, ours_wrong, worst = judged(model, op, generators, (ours, exact), 1e-5 * EXTENT)
+    same = a.same + len(oracle_wrong) / a.rays
+    measured[key] += (
+        f"; judged exactly: manifold3d wrong on {len(oracle_wrong)} rays, dexmorph on "
+        f"{len(ours_wrong)} (longest {worst / DELTA:.3f} delta), same {100 * same:.4f}%"
+    )
+    assert same >= 0.9999, (a, len(oracle_wrong), len(ours_wrong))
+    assert worst <= 2 * DELTA, (a, worst)
 
 
 def test_method_and_memory_keywords() -> None:
@@ -319,3 +408,22 @@ def test_mixed_sequences_agree_with_the_dexel_path(
         f"volumes {va:.1f} vs {vb:.1f}"
     )
     assert worst <= bound
+
+
+def test_the_exact_membership_test_against_closed_forms() -> None:
+    """The judge of the oracle's disagreements, on a box, whose offsets by a box are boxes."""
+    triangle = np.array([[[-5.0, -5.0, 1.5], [5.0, -5.0, 1.5], [0.0, 5.0, 1.5]]])
+    cube = np.eye(3)
+    assert not zonotope_meets_triangles(triangle, np.zeros(3), cube)
+    assert zonotope_meets_triangles(triangle, np.array([0.0, 0.0, 0.6]), cube)
+    # A diagonal generator reaches a corner region an axis box would not.
+    corner = np.array([[[0.9, 1.2, -5.0], [0.9, 1.2, 5.0], [9.0, 1.2, 0.0]]])
+    assert not zonotope_meets_triangles(corner, np.zeros(3), cube)
+    assert zonotope_meets_triangles(corner, np.zeros(3), np.array([[1.3, 1.3, 0.0]]))
+    assert not zonotope_meets_triangles(corner, np.zeros(3), np.array([[1.1, 1.1, 0.0]]))
+    vertices, faces = shapes.box((0.0, 0.0, 0.0), (4.0, 2.0, 2.0))
+    model = Scaled(dexmorph.Mesh(vertices, faces), None, [], None)
+    g = 0.25 * np.eye(3)
+    points = np.array([[0.2, 1.0, 1.0], [0.3, 1.0, 1.0], [-0.2, 1.0, 1.0], [-0.3, 1.0, 1.0]])
+    np.testing.assert_array_equal(truly_inside(model, "erode", g, points), [0, 1, 0, 0])
+    np.testing.assert_array_equal(truly_inside(model, "dilate", g, points), [1, 1, 1, 0])
