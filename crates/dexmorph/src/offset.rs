@@ -36,7 +36,7 @@ use crate::dexel_grid::DexelGrid;
 use crate::dexelize_mesh::{dexelize, DexelizeOptions};
 use crate::error::{Error, Result};
 use crate::frame::{Axis, Frame};
-use crate::geometry::{dot, norm, Aabb, Vec3};
+use crate::geometry::{cross, dot, norm, Aabb, Vec3};
 use crate::lattice_segment::{dilate_lattice, erode_lattice, LatticeStep};
 use crate::memory_estimate::{self, estimate_dexelization, MemoryEstimate};
 use crate::mesh::Mesh;
@@ -499,8 +499,9 @@ fn mesh_run(
     chain: &mut Chain<'_>,
 ) -> Result<(Mesh, MemoryEstimate)> {
     let dilate = run[0].0;
-    let generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
     let (output, progress) = (chain.output, chain.progress);
+    let mut generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
+    generators.sort_by_key(|&g| surface_order(&output, g));
     // The requirements' probe (a dexelization of the input) runs alongside the construction,
     // which is partly sequential.
     let build = || -> Result<(OffsetSurface, f64)> {
@@ -555,6 +556,26 @@ fn mesh_run(
         rounding: 0.0,
     }));
     Ok((result, estimate))
+}
+
+/// Where a generator goes in the mesh path's chain (ascending; the sort is stable). The sum is
+/// the same in any order, but not the self-overlapping surface, whose dexelization is most of
+/// the cost. A generator along the rays goes last: its silhouette quads are parallel to the
+/// rays and cover nothing, and any later generator would sweep their silhouettes too. The
+/// generators along the other two axes of the frame go just before it: measured on the
+/// truncated cuboctahedron (the only family with both axis and diagonal generators) at
+/// r = 2 mm, 0.05 mm, this order cuts the bound of the final dexelization's fragments by 1.1
+/// to 3.5 times on cheburashka, fandisk, homer and rocker-arm, dilated or eroded, against the
+/// family's order (axes first).
+fn surface_order(frame: &Frame, g: Vec3) -> u8 {
+    let along = |axis: Vec3| norm(cross(g, axis)) <= 1e-9 * norm(g);
+    if along(frame.direction()) {
+        2
+    } else if along(frame.u()) || along(frame.w()) {
+        1
+    } else {
+        0
+    }
 }
 
 /// The odd refinement of the output lattice for an oversampling factor.
