@@ -835,6 +835,28 @@ mod tests {
     }
 
     #[test]
+    fn the_mesh_path_runs_axis_generators_last_and_the_ray_axis_at_the_end() {
+        let mesh = Mesh::new(icosphere([0.0; 3], 1.0, 3)).unwrap();
+        let shape = |r| Zonotope::truncated_cuboctahedron(r, Fit::Best);
+        let p = Progress::new();
+        let ops = [Operation::Dilate(0.3)];
+        let o = offset(Solid::Mesh(&mesh), &ops, &shape, &mesh_options(0.05), &p).unwrap();
+        let order: Vec<u8> =
+            o.chain.iter().map(|s| surface_order(o.grid.frame(), s.generator)).collect();
+        assert_eq!(order, [0, 0, 0, 0, 0, 0, 1, 1, 2]);
+        let last = o.chain[8].generator;
+        assert!(last[0] == 0.0 && last[1] == 0.0 && last[2] != 0.0, "{last:?}");
+        // The family lists the axes first: the mesh path reorders it (the closed forms of
+        // `mesh_path_box_offsets_are_their_closed_forms` hold in the new order).
+        let z = shape(0.3).unwrap();
+        assert_eq!(z.generators().len(), 9);
+        assert!(
+            surface_order(o.grid.frame(), z.generators()[0]) > 0,
+            "the family starts with axes"
+        );
+    }
+
+    #[test]
     fn mixed_sequences_run_the_leading_run_on_the_mesh() {
         let mesh = Mesh::new(merge(&[
             icosphere([0.0; 3], 1.0, 3),
