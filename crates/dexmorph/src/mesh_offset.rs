@@ -277,6 +277,12 @@ impl OffsetSurface {
         Ok(())
     }
 
+    /// The silhouette edges for `g`: the quads [`OffsetSurface::dilate`] would add.
+    pub fn silhouette_edges(&self, g: Vec3) -> usize {
+        let back = self.classify(g);
+        (0..self.twins.len()).filter(|&h| back[h / 3] && !back[self.twins[h] as usize / 3]).count()
+    }
+
     /// Per triangle: whether it is a back face for `g` (module documentation).
     fn classify(&self, g: Vec3) -> Vec<bool> {
         let c3 = |p: Vec3| Coord3D { x: p[0], y: p[1], z: p[2] };
@@ -397,6 +403,14 @@ mod tests {
                 assert_oriented_manifold(&s);
             }
         }
+    }
+
+    #[test]
+    fn a_box_has_six_silhouette_edges_for_a_generic_direction() {
+        // Back faces +x, +y, +z against front faces -x, -y, -z: the skew hexagon of the box.
+        let s = OffsetSurface::new(&Mesh::new(cuboid([0.0; 3], [1.0, 2.0, 3.0])).unwrap()).unwrap();
+        assert_eq!(s.silhouette_edges([1.0, 0.1, 0.2]), 6);
+        assert_eq!(s.silhouette_edges([-0.3, 1.0, -0.7]), 6);
     }
 
     #[test]

@@ -500,19 +500,19 @@ fn mesh_run(
 ) -> Result<(Mesh, MemoryEstimate)> {
     let dilate = run[0].0;
     let (output, progress) = (chain.output, chain.progress);
-    let mut generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
-    generators.sort_by_key(|&g| surface_order(&output, g));
+    let generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
     // The requirements' probe (a dexelization of the input) runs alongside the construction,
     // which is partly sequential.
-    let build = || -> Result<(OffsetSurface, f64)> {
+    let build = || -> Result<(OffsetSurface, Vec<Vec3>, f64)> {
         let t = Instant::now();
         let mut surface =
             if dilate { OffsetSurface::new(mesh)? } else { OffsetSurface::complement(mesh)? };
-        for &g in &generators {
+        let order = surface_order(&surface, &output, &generators);
+        for &g in &order {
             progress.check()?;
             surface.dilate(g)?;
         }
-        Ok((surface, t.elapsed().as_secs_f64()))
+        Ok((surface, order, t.elapsed().as_secs_f64()))
     };
     let probe = || -> Result<(crate::dexelize_mesh::Dexelization, f64)> {
         let t = Instant::now();
@@ -521,7 +521,7 @@ fn mesh_run(
         Ok((d, t.elapsed().as_secs_f64()))
     };
     let (built, probed) = rayon::join(build, probe);
-    let (surface, seconds) = built?;
+    let (surface, generators, seconds) = built?;
     chain.seconds[3] += seconds;
     let (probe, seconds) = probed?;
     chain.seconds[0] += seconds;
@@ -558,16 +558,33 @@ fn mesh_run(
     Ok((result, estimate))
 }
 
-/// Where a generator goes in the mesh path's chain (ascending; the sort is stable). The sum is
+/// The mesh path's generators in the order whose surface is cheapest to dexelize. The sum is
 /// the same in any order, but not the self-overlapping surface, whose dexelization is most of
-/// the cost. A generator along the rays goes last: its silhouette quads are parallel to the
-/// rays and cover nothing, and any later generator would sweep their silhouettes too. The
-/// generators along the other two axes of the frame go just before it: measured on the
-/// truncated cuboctahedron (the only family with both axis and diagonal generators) at
-/// r = 2 mm, 0.05 mm, this order cuts the bound of the final dexelization's fragments by 1.1
-/// to 3.5 times on cheburashka, fandisk, homer and rocker-arm, dilated or eroded, against the
-/// family's order (axes first).
-fn surface_order(frame: &Frame, g: Vec3) -> u8 {
+/// the cost: every generator sweeps the quads of the ones before it.
+///
+/// - A generator along the rays goes last: its quads are parallel to the rays and cover
+///   nothing, while any later generator would sweep their silhouettes too.
+/// - The generators along the other two axes of the frame go just before it.
+/// - Within each of these groups, the generator with the fewer silhouette edges on the input
+///   goes first (the sort is stable), so that fewer quads are swept again.
+///
+/// Measured by the bound of the final dexelization's fragments at 0.05 mm against the
+/// family's order:
+/// - truncated cuboctahedron (axes first in the family) at r = 2 mm: 1.1 to 4.5 times fewer
+///   on cheburashka, fandisk, homer and rocker-arm, dilated or eroded;
+/// - cube at r = 2 mm: fandisk 2.4 times fewer (548 silhouette edges along y, 2963 along x,
+///   from its nearly flat faces), rocker-arm 1.5 times; homer and cheburashka keep x first.
+fn surface_order(surface: &OffsetSurface, frame: &Frame, generators: &[Vec3]) -> Vec<Vec3> {
+    let mut keyed: Vec<(u8, usize, Vec3)> = generators
+        .iter()
+        .map(|&g| (generator_group(frame, g), surface.silhouette_edges(g), g))
+        .collect();
+    keyed.sort_by_key(|&(group, silhouette, _)| (group, silhouette));
+    keyed.into_iter().map(|(_, _, g)| g).collect()
+}
+
+/// The group of [`surface_order`]: 2 along the rays, 1 along the frame's other axes, else 0.
+fn generator_group(frame: &Frame, g: Vec3) -> u8 {
     let along = |axis: Vec3| norm(cross(g, axis)) <= 1e-9 * norm(g);
     if along(frame.direction()) {
         2
@@ -842,7 +859,7 @@ mod tests {
         let ops = [Operation::Dilate(0.3)];
         let o = offset(Solid::Mesh(&mesh), &ops, &shape, &mesh_options(0.05), &p).unwrap();
         let order: Vec<u8> =
-            o.chain.iter().map(|s| surface_order(o.grid.frame(), s.generator)).collect();
+            o.chain.iter().map(|s| generator_group(o.grid.frame(), s.generator)).collect();
         assert_eq!(order, [0, 0, 0, 0, 0, 0, 1, 1, 2]);
         let last = o.chain[8].generator;
         assert!(last[0] == 0.0 && last[1] == 0.0 && last[2] != 0.0, "{last:?}");
@@ -851,7 +868,7 @@ mod tests {
         let z = shape(0.3).unwrap();
         assert_eq!(z.generators().len(), 9);
         assert!(
-            surface_order(o.grid.frame(), z.generators()[0]) > 0,
+            generator_group(o.grid.frame(), z.generators()[0]) > 0,
             "the family starts with axes"
         );
     }
