@@ -148,6 +148,12 @@ def exact_offset(
         vertices.append(v)
         faces.append(np.asarray(mesh.tri_verts, dtype=np.int64) + base)
         base += len(v)
+    if base == 0:
+        # The erosion removed everything (thin parts eroded by more than half their
+        # thickness): the empty grid.
+        offsets = np.zeros(frame.rays + 1, dtype=np.uint32)
+        empty = DexelGrid.from_arrays(frame, (0.0, 0.0), offsets, np.zeros(0, dtype=np.float32))
+        return empty, seconds
     exact = dexmorph.Mesh(np.concatenate(vertices), np.concatenate(faces))
     return exact.dexelize_in(frame), seconds
 
@@ -182,7 +188,8 @@ def agreement(a: DexelGrid, b: DexelGrid, tolerance: float) -> Agreement:
     xor = [(a - b).depths, (b - a).depths]
     worst = max((float(np.max(np.diff(d)[::2])) if len(d) else 0.0) for d in xor)
     n = int(met.sum())
-    return Agreement(rays=n, same=float(agree.sum()) / max(n, 1), worst=worst)
+    # Two empty solids (a thin part eroded away) agree on every ray.
+    return Agreement(rays=n, same=float(agree.sum()) / n if n else 1.0, worst=worst)
 
 
 def cases() -> list[Any]:
