@@ -58,7 +58,8 @@ bench: setup build develop
 	$(PY) bench/export_bench.py
 	$(PY) bench/mesh_path_vs_peers.py
 
-# The slow accuracy sweeps (all models, all families) against the exact oracles.
+# The slow accuracy sweeps (all models, all families) against the exact oracles. The mesh
+# path's manifold3d results are kept in bench-out/oracle-cache: a stopped run resumes quickly.
 bench-accuracy: setup develop
 	$(PY) -m pytest -q -m slow $(PYCRATE)/tests
 

@@ -28,10 +28,12 @@ Also: the method and memory keywords, and mixed sequences against the pure dexel
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import time
 from dataclasses import dataclass
 from functools import lru_cache
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -121,15 +123,29 @@ def scaled(models: Path, folder: str, name: str) -> Scaled:
     return Scaled(ours, manifold, shells, None)
 
 
-def exact_offset(
-    model: Scaled, op: str, generators: np.ndarray, frame: dexmorph.Frame
-) -> tuple[DexelGrid, float]:
-    """manifold3d's exact result dexelized in `frame`, and its seconds.
+#: manifold3d's results kept between runs (`make bench-accuracy` takes hours: a run that is
+#: stopped goes on where it was), keyed by the input, the operation, the generators and the
+#: manifold3d version. Only the peer's output is kept; the comparison always runs.
+CACHE = Path(__file__).resolve().parents[3] / "bench-out" / "oracle-cache"
+
+
+def exact_mesh(
+    model: Scaled, op: str, generators: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """manifold3d's exact result as arrays, and its seconds when it ran (cached, see CACHE).
 
     The union of the shells' Minkowski sums for a dilation, the whole's difference for an
     erosion.
     """
     assert model.manifold is not None
+    key = hashlib.sha1(usedforsecurity=False)
+    for array in (model.mesh.vertices, model.mesh.faces, generators):
+        key.update(np.ascontiguousarray(array).tobytes())
+    key.update(f"{op} {version('manifold3d')}".encode())
+    path = CACHE / f"{key.hexdigest()}.npz"
+    if path.exists():
+        kept = np.load(path)
+        return kept["vertices"], kept["faces"], float(kept["seconds"])
     zonotope = manifold3d.Manifold.hull_points(
         dexmorph.Zonotope.from_generators(generators).vertices()
     )
@@ -139,8 +155,8 @@ def exact_offset(
     else:
         results = [model.manifold.minkowski_difference(zonotope)]
     seconds = time.perf_counter() - start
-    vertices: list[np.ndarray] = []
-    faces: list[np.ndarray] = []
+    vertices: list[np.ndarray] = [np.zeros((0, 3))]
+    faces: list[np.ndarray] = [np.zeros((0, 3), dtype=np.int64)]
     base = 0
     for r in results:
         mesh = r.to_mesh64()
@@ -148,14 +164,26 @@ def exact_offset(
         vertices.append(v)
         faces.append(np.asarray(mesh.tri_verts, dtype=np.int64) + base)
         base += len(v)
-    if base == 0:
+    out = (np.concatenate(vertices), np.concatenate(faces), seconds)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".part.npz")
+    np.savez(partial, vertices=out[0], faces=out[1], seconds=seconds)
+    partial.replace(path)
+    return out
+
+
+def exact_offset(
+    model: Scaled, op: str, generators: np.ndarray, frame: dexmorph.Frame
+) -> tuple[DexelGrid, float]:
+    """manifold3d's exact result dexelized in `frame`, and its seconds."""
+    vertices, faces, seconds = exact_mesh(model, op, generators)
+    if len(faces) == 0:
         # The erosion removed everything (thin parts eroded by more than half their
         # thickness): the empty grid.
         offsets = np.zeros(frame.rays + 1, dtype=np.uint32)
         empty = DexelGrid.from_arrays(frame, (0.0, 0.0), offsets, np.zeros(0, dtype=np.float32))
         return empty, seconds
-    exact = dexmorph.Mesh(np.concatenate(vertices), np.concatenate(faces))
-    return exact.dexelize_in(frame), seconds
+    return dexmorph.Mesh(vertices, faces).dexelize_in(frame), seconds
 
 
 @dataclass
