@@ -34,7 +34,7 @@ use crate::dexel_grid::DexelGrid;
 use crate::error::Result;
 use crate::progress::Progress;
 use crate::resample_oblique::FirstHits;
-use crate::shade::Surface;
+use crate::shade::{transpose, Surface};
 
 /// A neighbour farther in depth than this many source cells (or pixels, if larger) is
 /// across an occluding edge.
@@ -197,17 +197,6 @@ where
             x = end;
         }
     });
-}
-
-/// The `h x w` transpose of a `w`-wide row-major array.
-fn transpose(a: &[f32], w: usize, h: usize) -> Vec<f32> {
-    let mut out = vec![0f32; a.len()];
-    out.par_chunks_mut(h).enumerate().for_each(|(x, col)| {
-        for (y, v) in col.iter_mut().enumerate() {
-            *v = a[y * w + x];
-        }
-    });
-    out
 }
 
 #[cfg(test)]

@@ -216,7 +216,7 @@ fn box_rows(a: &[f32], w: usize, radius: usize) -> Vec<f32> {
 }
 
 /// The `h x w` transpose of a `w`-wide row-major array.
-fn transpose(a: &[f32], w: usize, h: usize) -> Vec<f32> {
+pub(crate) fn transpose(a: &[f32], w: usize, h: usize) -> Vec<f32> {
     let mut out = vec![0f32; a.len()];
     out.par_chunks_mut(h).enumerate().for_each(|(x, col)| {
         for (y, v) in col.iter_mut().enumerate() {
