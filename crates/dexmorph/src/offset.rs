@@ -23,17 +23,19 @@
 //!   apart are merged and T-junctions split);
 //! - its winding number is never negative and, for an erosion, never above one (shells that
 //!   overlap are eroded on the dexel path): the input is dexelized in the output frame to
-//!   check, alongside the construction;
+//!   check, alongside the construction (which stops early when the check fails; the dexel
+//!   path then starts from that grid when its first frame is the output frame);
 //! - the memory bound of the surface's dexelization ([`crate::memory_estimate`]) fits the
 //!   limit.
 //!
 //! [`Method::Auto`] takes the mesh path when all of them hold and says why not otherwise;
 //! [`Method::Mesh`] fails instead.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::dexel_grid::DexelGrid;
-use crate::dexelize_mesh::{dexelize, DexelizeOptions};
+use crate::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
 use crate::error::{Error, Result};
 use crate::frame::{Axis, Frame};
 use crate::geometry::{cross, dot, norm, Aabb, Vec3};
@@ -252,6 +254,10 @@ struct Chain<'a> {
     resamplings: usize,
     unbalanced: u64,
     seconds: [f64; 4],
+    /// The mesh path's probe, the input dexelized in the output frame, kept when the mesh
+    /// path is declined: the dexel path's first dexelization of the input, if it is in that
+    /// frame, is this one.
+    probe: Option<Dexelization>,
 }
 
 impl Chain<'_> {
@@ -283,6 +289,13 @@ impl Chain<'_> {
                 Ok(r.grid)
             }
             (None, Some(m)) => {
+                if let Some(d) = self.probe.take().filter(|d| d.grid.frame() == frame) {
+                    if d.unbalanced_rays > 0 && !self.options.dexelize.allow_unbalanced {
+                        return Err(Error::Unbalanced { rays: d.unbalanced_rays });
+                    }
+                    self.unbalanced += d.unbalanced_rays;
+                    return Ok(d.grid);
+                }
                 let estimate = estimate_dexelization(m, frame);
                 memory_estimate::check(&estimate, self.options.memory_limit(), "dexelizing")?;
                 let (opts, progress) = (self.options.dexelize, self.progress);
@@ -371,6 +384,7 @@ pub fn offset(
         resamplings: 0,
         unbalanced: 0,
         seconds: [0.0; 4],
+        probe: None,
     };
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
@@ -501,8 +515,15 @@ fn mesh_run(
     let dilate = run[0].0;
     let (output, progress) = (chain.output, chain.progress);
     let generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
+    memory_estimate::check(
+        &estimate_dexelization(mesh, &output),
+        chain.options.memory_limit(),
+        "dexelizing the input to check the mesh path's requirements",
+    )?;
     // The requirements' probe (a dexelization of the input) runs alongside the construction,
-    // which is partly sequential.
+    // which is partly sequential. When the probe fails them, the construction stops at its
+    // next generator: its surface, then partial, is dropped unused.
+    let declined = AtomicBool::new(false);
     let build = || -> Result<(OffsetSurface, Vec<Vec3>, f64)> {
         let t = Instant::now();
         let mut surface =
@@ -510,21 +531,55 @@ fn mesh_run(
         let order = surface_order(&surface, &output, &generators);
         for &g in &order {
             progress.check()?;
+            if declined.load(Ordering::Relaxed) {
+                break;
+            }
             surface.dilate(g)?;
         }
         Ok((surface, order, t.elapsed().as_secs_f64()))
     };
-    let probe = || -> Result<(crate::dexelize_mesh::Dexelization, f64)> {
+    let probe = || -> Result<(Dexelization, Result<()>, f64)> {
         let t = Instant::now();
         let options = DexelizeOptions { allow_unbalanced: true };
         let d = dexelize(mesh, &output, &options, progress)?;
-        Ok((d, t.elapsed().as_secs_f64()))
+        let verdict = mesh_requirements(&d, dilate);
+        declined.store(verdict.is_err(), Ordering::Relaxed);
+        Ok((d, verdict, t.elapsed().as_secs_f64()))
     };
-    let (built, probed) = rayon::join(build, probe);
-    let (surface, generators, seconds) = built?;
-    chain.seconds[3] += seconds;
-    let (probe, seconds) = probed?;
+    // The probe first: on one thread the construction runs after it, and then stops before
+    // its first generator if the probe failed.
+    let (probed, built) = rayon::join(probe, build);
+    let (probe, verdict, seconds) = probed?;
     chain.seconds[0] += seconds;
+    // Kept for the dexel path until the mesh path is taken.
+    chain.probe = Some(probe);
+    // The construction's errors come first: they say more about the input.
+    let (surface, generators, seconds) = built.and_then(|b| verdict.map(|()| b))?;
+    chain.seconds[3] += seconds;
+    let t = Instant::now();
+    let result = if dilate { surface.into_mesh()? } else { surface.into_eroded_mesh()? };
+    chain.seconds[3] += t.elapsed().as_secs_f64();
+    let estimate = estimate_dexelization(&result, &output);
+    memory_estimate::check(
+        &estimate,
+        chain.options.memory_limit(),
+        "dexelizing the offset surface",
+    )?;
+    // Only now that the mesh path is taken do its steps enter the chain, and the probe, of
+    // the input, is of no more use.
+    chain.probe = None;
+    chain.chain.extend(generators.iter().map(|&g| ChainStep {
+        dilate,
+        generator: g,
+        method: SegmentMethod::Mesh,
+        rounding: 0.0,
+    }));
+    Ok((result, estimate))
+}
+
+/// The mesh path's requirements on the winding numbers of the input, read from its
+/// dexelization in the output frame (module documentation).
+fn mesh_requirements(probe: &Dexelization, dilate: bool) -> Result<()> {
     if probe.negative_winding_rays > 0 {
         return Err(Error::InvalidMesh(format!(
             "the mesh path needs a winding number >= 0 everywhere, but {} rays of the output \
@@ -539,23 +594,7 @@ fn mesh_run(
             probe.overlapping_rays
         )));
     }
-    let t = Instant::now();
-    let result = if dilate { surface.into_mesh()? } else { surface.into_eroded_mesh()? };
-    chain.seconds[3] += t.elapsed().as_secs_f64();
-    let estimate = estimate_dexelization(&result, &output);
-    memory_estimate::check(
-        &estimate,
-        chain.options.memory_limit(),
-        "dexelizing the offset surface",
-    )?;
-    // Only now that the mesh path is taken do its steps enter the chain.
-    chain.chain.extend(generators.iter().map(|&g| ChainStep {
-        dilate,
-        generator: g,
-        method: SegmentMethod::Mesh,
-        rounding: 0.0,
-    }));
-    Ok((result, estimate))
+    Ok(())
 }
 
 /// The mesh path's generators in the order whose surface is cheapest to dexelize. The sum is
@@ -922,6 +961,10 @@ mod tests {
         let e = offset(Solid::Mesh(&mesh), &[Operation::Erode(0.2)], &shape, &auto, &p).unwrap();
         assert_eq!(e.runs[0].method, Method::Dexel);
         assert!(e.mesh_declined.as_deref().unwrap().contains("overlapping shells"));
+        // The dexel path starts from the probe's grid, which is the dexel method's own.
+        let dexel = dexel_options(0.05);
+        let on_dexels = |op, o: &OffsetOptions| offset(Solid::Mesh(&mesh), &[op], &shape, o, &p);
+        assert_eq!(e.grid, on_dexels(Operation::Erode(0.2), &dexel).unwrap().grid);
         let err =
             offset(Solid::Mesh(&mesh), &[Operation::Erode(0.2)], &shape, &mesh_options(0.05), &p)
                 .unwrap_err();
@@ -946,8 +989,32 @@ mod tests {
             offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &tight_auto, &p).unwrap();
         assert_eq!(r.runs[0].method, Method::Dexel);
         assert!(r.mesh_declined.unwrap().contains("memory limit"));
+        assert_eq!(r.grid, on_dexels(Operation::Dilate(0.2), &dexel).unwrap().grid);
         // Regression: the declined mesh steps are not in the chain.
         assert_eq!(r.chain.len(), 3);
         assert!(r.chain.iter().all(|s| s.method != SegmentMethod::Mesh));
+    }
+
+    #[test]
+    fn a_declined_open_mesh_is_dexelized_as_the_dexel_path_would() {
+        let mut open = cuboid([0.0; 3], [1.0, 1.0, 0.5]);
+        open.triangles.drain(..2);
+        let mesh = Mesh::new(open).unwrap();
+        let shape = |r| Zonotope::cube(r, Fit::Best);
+        let p = Progress::new();
+        let ops = [Operation::Dilate(0.1)];
+        let run = |o: &OffsetOptions| offset(Solid::Mesh(&mesh), &ops, &shape, o, &p);
+        let (auto, dexel) = (OffsetOptions::new(0.05), dexel_options(0.05));
+        let (a, d) = (run(&auto).unwrap_err(), run(&dexel).unwrap_err());
+        assert!(matches!(a, Error::Unbalanced { rays } if rays > 0), "{a}");
+        assert_eq!(a.to_string(), d.to_string());
+        let tolerant = |o: &OffsetOptions| OffsetOptions {
+            dexelize: DexelizeOptions { allow_unbalanced: true },
+            ..o.clone()
+        };
+        let (a, d) = (run(&tolerant(&auto)).unwrap(), run(&tolerant(&dexel)).unwrap());
+        assert!(a.mesh_declined.unwrap().contains("closed"));
+        assert!(a.unbalanced_rays > 0);
+        assert_eq!((a.grid, a.unbalanced_rays), (d.grid, d.unbalanced_rays));
     }
 }
