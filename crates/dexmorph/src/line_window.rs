@@ -89,16 +89,18 @@ struct LineOut {
     depths: Vec<f32>,
 }
 
-/// Per-line scratch: block depths, suffixes and prefixes (CSR over the line's columns).
+/// Per-line scratch: the block depths (CSR over the line's columns), the suffixes and the
+/// running prefix.
 #[derive(Default)]
 struct Scratch {
     e_off: Vec<u32>,
     e: Vec<f32>,
-    s_off: Vec<u32>,
-    s: Vec<f32>,
-    p_off: Vec<u32>,
-    p: Vec<f32>,
-    tmp: Vec<f32>,
+    /// The suffix of column `s` lies in `suf[s % 2]`, at `suf_at[s]`: each is merged from the
+    /// next column's, in the other buffer, straight into its own.
+    suf: [Vec<f32>; 2],
+    suf_at: Vec<(u32, u32)>,
+    pre: Vec<f32>,
+    next: Vec<f32>,
 }
 
 fn slice<'a>(off: &[u32], data: &'a [f32], k: usize) -> &'a [f32] {
@@ -214,7 +216,7 @@ fn line_window<'a>(
     let n = w / 2;
     let base = |s: usize| s - s % w;
     let dz = |steps: i64| (steps as f64 * dv) as f32;
-    let Scratch { e_off, e, s_off, s: suf, p_off, p: pre, tmp } = sc;
+    let Scratch { e_off, e, suf, suf_at, pre, next } = sc;
     // E: each column in the depths of its block (the column itself when nothing moves).
     e_off.clear();
     e.clear();
@@ -226,36 +228,43 @@ fn line_window<'a>(
         }
     }
     let e_of = |s: usize| if dv == 0.0 { column(s) } else { slice(e_off, e, s) };
-    // Prefixes, forward within each block.
-    p_off.clear();
-    pre.clear();
-    p_off.push(0);
-    for s in 0..len {
-        if s == base(s) {
-            pre.extend_from_slice(e_of(s));
-        } else {
-            tmp.clear();
-            combine_rays(op, &pre[p_off[s - 1] as usize..], e_of(s), tmp);
-            pre.extend_from_slice(tmp);
-        }
-        p_off.push(pre.len() as u32);
-    }
-    // Suffixes, backward within each block, stored in reverse column order.
-    s_off.clear();
-    suf.clear();
-    s_off.push(0);
+    // Suffixes, backward within each block.
+    suf.iter_mut().for_each(Vec::clear);
+    suf_at.clear();
+    suf_at.resize(len, (0, 0));
     for s in (0..len).rev() {
+        let [even, odd] = &mut *suf;
+        let (own, other) = if s % 2 == 0 { (even, &*odd) } else { (odd, &*even) };
+        let start = own.len();
         if s + 1 == len || (s + 1) % w == 0 {
-            suf.extend_from_slice(e_of(s));
+            own.extend_from_slice(e_of(s));
         } else {
-            tmp.clear();
-            combine_rays(op, e_of(s), &suf[s_off[len - 2 - s] as usize..], tmp);
-            suf.extend_from_slice(tmp);
+            let (a, b) = suf_at[s + 1];
+            combine_rays(op, e_of(s), &other[a as usize..b as usize], own);
         }
-        s_off.push(suf.len() as u32);
+        suf_at[s] = (start as u32, own.len() as u32);
     }
-    let suffix = |s: usize| slice(s_off, suf, len - 1 - s);
-    let prefix = |s: usize| slice(p_off, pre, s);
+    let suffix = |s: usize| {
+        let (a, b) = suf_at[s];
+        &suf[s % 2][a as usize..b as usize]
+    };
+    // Prefixes, forward within each block, made as the windows need them: `pre` is the prefix
+    // of column `reached`, `None` before the first.
+    let mut reached: Option<usize> = None;
+    let mut prefix_to = |hi: usize, pre: &mut Vec<f32>| {
+        while reached.is_none_or(|r| r < hi) {
+            let s = reached.map_or(0, |r| r + 1);
+            if s == base(s) {
+                pre.clear();
+                pre.extend_from_slice(e_of(s));
+            } else {
+                next.clear();
+                combine_rays(op, pre, e_of(s), next);
+                std::mem::swap(pre, next);
+            }
+            reached = Some(s);
+        }
+    };
     let mut out = LineOut { offsets: Vec::with_capacity(len + 1), depths: Vec::new() };
     out.offsets.push(0);
     for t in 0..len {
@@ -267,13 +276,17 @@ fn line_window<'a>(
         let (lo, hi) = (lo.max(0) as usize, hi.min(len - 1));
         let (b1, b2) = (base(lo), base(hi));
         let here = |b: usize| dz(t as i64 - b as i64);
-        if b1 == b2 {
-            // The window is one block, or clipped at an end of the line to a prefix or suffix.
-            let list = if lo == b1 { prefix(hi) } else { suffix(lo) };
-            push_shifted(list, here(b1), &mut out.depths);
+        if b1 == b2 && lo != b1 {
+            // The window is clipped at the end of the line to a suffix.
+            push_shifted(suffix(lo), here(b1), &mut out.depths);
         } else {
-            let (a, b) = ((suffix(lo), here(b1)), (prefix(hi), here(b2)));
-            push_combined(op, a, b, &mut out.depths);
+            prefix_to(hi, pre);
+            if b1 == b2 {
+                // The window is one block, or clipped at the start of the line to a prefix.
+                push_shifted(pre, here(b1), &mut out.depths);
+            } else {
+                push_combined(op, (suffix(lo), here(b1)), (pre, here(b2)), &mut out.depths);
+            }
         }
         out.offsets.push(out.depths.len() as u32);
     }
