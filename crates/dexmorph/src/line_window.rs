@@ -248,12 +248,11 @@ fn line_window<'a>(
         let (a, b) = suf_at[s];
         &suf[s % 2][a as usize..b as usize]
     };
-    // Prefixes, forward within each block, made as the windows need them: `pre` is the prefix
-    // of column `reached`, `None` before the first.
-    let mut reached: Option<usize> = None;
+    // Prefixes, forward within each block, made as the windows need them (their last column
+    // never decreases): `pre` is the prefix of column `made - 1`.
+    let mut made = 0;
     let mut prefix_to = |hi: usize, pre: &mut Vec<f32>| {
-        while reached.is_none_or(|r| r < hi) {
-            let s = reached.map_or(0, |r| r + 1);
+        for s in made..=hi {
             if s == base(s) {
                 pre.clear();
                 pre.extend_from_slice(e_of(s));
@@ -262,8 +261,8 @@ fn line_window<'a>(
                 combine_rays(op, pre, e_of(s), next);
                 std::mem::swap(pre, next);
             }
-            reached = Some(s);
         }
+        made = made.max(hi + 1);
     };
     let mut out = LineOut { offsets: Vec::with_capacity(len + 1), depths: Vec::new() };
     out.offsets.push(0);
