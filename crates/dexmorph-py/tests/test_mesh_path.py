@@ -144,8 +144,8 @@ def exact_mesh(
     key.update(f"{op} {version('manifold3d')}".encode())
     path = CACHE / f"{key.hexdigest()}.npz"
     if path.exists():
-        kept = np.load(path)
-        return kept["vertices"], kept["faces"], float(kept["seconds"])
+        with np.load(path) as kept:
+            return kept["vertices"], kept["faces"], float(kept["seconds"])
     zonotope = manifold3d.Manifold.hull_points(
         dexmorph.Zonotope.from_generators(generators).vertices()
     )
