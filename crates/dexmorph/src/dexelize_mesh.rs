@@ -56,26 +56,18 @@ pub struct Dexelization {
     pub overlapping_rays: u64,
 }
 
-/// A fragment packed in one word: the ray within its band (high 31 bits), then a sort key
-/// that orders by depth and puts entries before exits at equal depth (see [`sort_key`]).
-type Fragment = u64;
-
-/// `f32` bits mapped to an unsigned integer of the same order, shifted left by one, with the
-/// low bit set for an exit: integer order is depth order, entries first.
-fn sort_key(depth: f32, entry: bool) -> u64 {
+/// `f32` bits mapped to an unsigned integer of the same order: integer order is depth order.
+fn depth_key(depth: f32) -> u32 {
     // Adding +0 turns -0 into +0, so that the two zeros tie. Negative values have all their
     // bits flipped, others only the sign bit (without a branch: this runs per fragment).
     let b = (depth + 0.0).to_bits();
-    let ordered = b ^ (((b as i32 >> 31) as u32) | 0x8000_0000);
-    (u64::from(ordered) << 1) | u64::from(!entry)
+    b ^ (((b as i32 >> 31) as u32) | 0x8000_0000)
 }
 
-/// The depth and entry flag of a [`sort_key`].
-fn from_key(key: u64) -> (f32, bool) {
-    let ordered = (key >> 1) as u32;
-    // The sign bit of `ordered` is set for depths >= 0, whose sign bit alone was flipped.
-    let b = ordered ^ ((!(ordered as i32 >> 31) as u32) | 0x8000_0000);
-    (f32::from_bits(b), key & 1 == 0)
+/// The depth of a [`depth_key`].
+fn key_depth(key: u32) -> f32 {
+    // The sign bit of `key` is set for depths >= 0, whose sign bit alone was flipped.
+    f32::from_bits(key ^ ((!(key as i32 >> 31) as u32) | 0x8000_0000))
 }
 
 /// A projected vertex: `x, y` in ray units, `z` the depth.
@@ -121,7 +113,7 @@ pub fn dexelize(
             progress.check()?;
             let rows = b * rows_per_band..((b + 1) * rows_per_band).min(nw);
             let tris = &binned.triangles[binned.starts[b]..binned.starts[b + 1]];
-            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu, scratch);
+            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu, scratch)?;
             progress.advance("dexelize", rows.len() as u64)?;
             Ok(band)
         })
@@ -149,13 +141,13 @@ pub fn dexelize(
     })
 }
 
-/// Rays in one band must fit the 31 bits a [`Fragment`] gives them.
+/// Rays in one band must fit the 31 bits a [`Span`] gives its length.
 const MAX_BAND_RAYS: usize = (1 << 31) - 1;
 
 /// Rows per band: enough bands to balance the threads, few enough to keep per-band setup
 /// cheap, at most 16 so that a band's fragments stay in cache while they are grouped by ray
 /// (64 rows made the dexelization of offset surfaces a third slower), and at most the rays a
-/// [`Fragment`] can address.
+/// [`Span`] can address.
 pub(crate) fn band_rows(nu: usize, nw: usize) -> usize {
     let threads = rayon::current_num_threads().max(1);
     (nw / (8 * threads)).clamp(4, 16).min(MAX_BAND_RAYS / nu).max(1)
@@ -248,15 +240,43 @@ fn left_of(p: Coord<f64>, q: Coord<f64>, pt: Coord<f64>) -> bool {
     }
 }
 
+/// The fragments of one triangle on one row: consecutive rays, all entries or all exits, at
+/// depths linear from `z_first` to `z_last`.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    /// The first ray, numbered within the band.
+    ray: u32,
+    /// The rays covered, shifted left by one; the low bit is set for exits.
+    len_exit: u32,
+    z_first: f64,
+    z_last: f64,
+}
+
+impl Span {
+    fn len(&self) -> usize {
+        (self.len_exit >> 1) as usize
+    }
+
+    fn is_exit(&self) -> bool {
+        self.len_exit & 1 == 1
+    }
+}
+
 /// Buffers a worker thread reuses from band to band (fresh pages are expensive).
 #[derive(Default)]
 struct Scratch {
-    fragments: Vec<Fragment>,
-    sorted: Vec<u64>,
-    /// Per ray of the band: first the difference array of the fragment counts (a row of
-    /// fragments over rays `l..=r` adds 1 at `l + 1` and takes 1 at `r + 2`), then the rays'
-    /// starts in `sorted`.
-    starts: Vec<u32>,
+    spans: Vec<Span>,
+    /// Per ray of the band: first a difference array of its fragment count (a span over rays
+    /// `a..a + n` adds 1 at `a` and takes 1 at `a + n`), then the count.
+    counts: Vec<u32>,
+    /// The same for the entries alone.
+    entries: Vec<u32>,
+    /// Per ray, where its next entry goes (entries fill the ray's slots upward from its start)
+    /// and where its last exit went (exits fill them downward from its end).
+    up: Vec<u32>,
+    down: Vec<u32>,
+    /// The fragments' [`depth_key`]s, ray after ray, each ray's entries before its exits.
+    keys: Vec<u32>,
 }
 
 /// The resolved rays of one band of rows.
@@ -271,6 +291,8 @@ struct Band {
 }
 
 /// Rasterizes the band's triangles on `rows` and resolves each ray of the band into intervals.
+///
+/// Fails with [`Error::ResourceLimit`] when the band has more fragments than its 2^32 slots.
 fn rasterize_band(
     mesh: &Mesh,
     projected: &[Projected],
@@ -278,26 +300,89 @@ fn rasterize_band(
     rows: std::ops::Range<usize>,
     nu: usize,
     scratch: &mut Scratch,
-) -> Band {
+) -> Result<Band> {
     let rays = rows.len() * nu;
-    scratch.fragments.clear();
-    scratch.starts.clear();
-    scratch.starts.resize(rays + 2, 0);
+    scratch.spans.clear();
     for &t in triangles {
         let tri = mesh.triangles()[t as usize].map(|v| projected[v as usize]);
-        rasterize_triangle(tri, &rows, nu, &mut scratch.fragments, &mut scratch.starts);
+        rasterize_triangle(tri, &rows, nu, &mut scratch.spans);
     }
-    resolve_rays(scratch, rays)
+    group_by_ray(scratch, rays)?;
+    Ok(resolve_rays(scratch, rays))
 }
 
-/// Appends the triangle's fragments on the band's `rows` to `out`, and their counts per ray to
-/// the difference array `counts` (see [`Scratch::starts`]).
+/// Writes the spans' fragments into [`Scratch::keys`], grouped by ray (a counting sort), each
+/// ray's entries before its exits; [`Scratch::counts`] and [`Scratch::entries`] then hold the
+/// counts per ray.
+fn group_by_ray(scratch: &mut Scratch, rays: usize) -> Result<()> {
+    let Scratch { spans, counts, entries, up, down, keys } = scratch;
+    for c in [&mut *counts, &mut *entries] {
+        c.clear();
+        c.resize(rays + 1, 0);
+    }
+    let mut total = 0u64;
+    for s in spans.iter() {
+        let (a, n) = (s.ray as usize, s.len());
+        total += n as u64;
+        counts[a] = counts[a].wrapping_add(1);
+        counts[a + n] = counts[a + n].wrapping_sub(1);
+        if !s.is_exit() {
+            entries[a] = entries[a].wrapping_add(1);
+            entries[a + n] = entries[a + n].wrapping_sub(1);
+        }
+    }
+    let total = u32::try_from(total).map_err(|_| {
+        Error::ResourceLimit(format!(
+            "a band of rows would hold {total} fragments, more than the 2^32 it can address"
+        ))
+    })?;
+    for c in [&mut *counts, &mut *entries] {
+        let mut sum = 0u32;
+        for x in c.iter_mut() {
+            sum = sum.wrapping_add(*x);
+            *x = sum;
+        }
+    }
+    up.clear();
+    down.clear();
+    let mut end = 0u32;
+    for &c in &counts[..rays] {
+        up.push(end);
+        end += c;
+        down.push(end);
+    }
+    keys.clear();
+    keys.resize(total as usize, 0);
+    for s in spans.iter() {
+        let (a, n) = (s.ray as usize, s.len());
+        // The depth is linear along the row: exact (robust) values at both ends, and
+        // interpolation between them.
+        let step = if n > 1 { (s.z_last - s.z_first) / (n - 1) as f64 } else { 0.0 };
+        let key = |k: usize| {
+            let depth = if k + 1 == n { s.z_last } else { s.z_first + k as f64 * step };
+            depth_key(depth as f32)
+        };
+        if s.is_exit() {
+            for (k, slot) in down[a..a + n].iter_mut().enumerate() {
+                *slot -= 1;
+                keys[*slot as usize] = key(k);
+            }
+        } else {
+            for (k, slot) in up[a..a + n].iter_mut().enumerate() {
+                keys[*slot as usize] = key(k);
+                *slot += 1;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Appends the triangle's spans on the band's `rows` to `out`.
 fn rasterize_triangle(
     tri: [Projected; 3],
     rows: &std::ops::Range<usize>,
     nu: usize,
-    out: &mut Vec<Fragment>,
-    counts: &mut [u32],
+    out: &mut Vec<Span>,
 ) {
     let c = |p: &Projected| Coord { x: p[0], y: p[1] };
     let o = orient2d(c(&tri[0]), c(&tri[1]), c(&tri[2]));
@@ -365,21 +450,15 @@ fn rasterize_triangle(
             continue;
         }
         let (l, r) = (l as usize, r as usize);
-        let row = ((j - rows.start) * nu) as u64;
-        // The depth is linear along the row: exact (robust) values at both ends, and
-        // interpolation between them.
         let zl = interpolate_depth(&a, &b, &cc, l as f64, y).clamp(zlo, zhi);
         let zr =
             if r > l { interpolate_depth(&a, &b, &cc, r as f64, y).clamp(zlo, zhi) } else { zl };
-        let step = if r > l { (zr - zl) / (r - l) as f64 } else { 0.0 };
-        let first = row as usize + l;
-        counts[first + 1] = counts[first + 1].wrapping_add(1);
-        counts[first + r - l + 2] = counts[first + r - l + 2].wrapping_sub(1);
-        out.extend((l..r).map(|i| {
-            let depth = zl + (i - l) as f64 * step;
-            ((row + i as u64) << 33) | sort_key(depth as f32, entry)
-        }));
-        out.push(((row + r as u64) << 33) | sort_key(zr as f32, entry));
+        out.push(Span {
+            ray: ((j - rows.start) * nu + l) as u32,
+            len_exit: ((r - l + 1) << 1 | usize::from(!entry)) as u32,
+            z_first: zl,
+            z_last: zr,
+        });
     }
 }
 
@@ -396,64 +475,49 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
     }
 }
 
-/// Groups fragments by ray (counting sort), orders each ray's fragments by depth with entries
-/// first, and keeps the stretches of positive winding.
+/// Orders each ray's entries and exits by depth and keeps the stretches of positive winding,
+/// entries first at equal depth.
 fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
-    let Scratch { fragments, sorted, starts } = scratch;
-    // Two prefix sums of the difference array: `starts[r + 1]` is then the number of
-    // fragments of rays `0..=r`.
-    for _ in 0..2 {
-        let mut sum = 0u32;
-        for c in starts.iter_mut() {
-            sum = sum.wrapping_add(*c);
-            *c = sum;
-        }
-    }
-    starts.truncate(rays + 1);
-    sorted.clear();
-    sorted.resize(fragments.len(), 0);
-    // Each ray's slots fill from its end: `starts[r + 1]` ends as the ray's start.
-    for &f in fragments.iter() {
-        let r = (f >> 33) as usize;
-        starts[r + 1] -= 1;
-        sorted[starts[r + 1] as usize] = f & ((1 << 33) - 1);
-    }
-    // Now ray r holds sorted[starts[r + 1]..end of ray r]; restore the starts.
-    starts.rotate_left(1);
-    starts[rays] = fragments.len() as u32;
-
+    let Scratch { counts: per_ray, entries, keys, .. } = scratch;
     let mut counts = Vec::with_capacity(rays);
-    let mut depths = Vec::with_capacity(sorted.len());
+    let mut depths = Vec::new();
     let (mut unbalanced, mut negative, mut overlapping) = (0, 0, 0);
+    let mut end = 0usize;
     for r in 0..rays {
-        let ray = &mut sorted[starts[r] as usize..starts[r + 1] as usize];
-        let before = depths.len();
-        if ray.is_empty() {
+        let (n, ne) = (per_ray[r] as usize, entries[r] as usize);
+        let ray = &mut keys[end..end + n];
+        end += n;
+        // The winding count ends at entries - exits.
+        if 2 * ne != n {
+            unbalanced += 1;
             counts.push(0);
             continue;
         }
-        ray.sort_unstable();
-        let (mut count, mut start, mut dipped, mut above) = (0i32, 0f32, false, false);
-        for &key in ray.iter() {
-            let (depth, entry) = from_key(key);
-            let was = count;
-            count += if entry { 1 } else { -1 };
+        let before = depths.len();
+        let (e, x) = ray.split_at_mut(ne);
+        e.sort_unstable();
+        x.sort_unstable();
+        let (mut i, mut count, mut start, mut dipped, mut above) = (0, 0i32, 0f32, false, false);
+        // Balanced: the entries left after the last exit only bring the count back to zero.
+        for &exit in x.iter() {
+            while i < ne && e[i] <= exit {
+                count += 1;
+                above |= count > 1;
+                if count == 1 {
+                    start = key_depth(e[i]);
+                }
+                i += 1;
+            }
+            count -= 1;
             dipped |= count < 0;
-            above |= count > 1;
-            if was <= 0 && count > 0 {
-                start = depth;
-            } else if was > 0 && count <= 0 && depth > start {
+            let depth = key_depth(exit);
+            if count == 0 && depth > start {
                 depths.push(start);
                 depths.push(depth);
             }
         }
-        if count != 0 {
-            depths.truncate(before);
-            unbalanced += 1;
-        } else {
-            negative += u64::from(dipped);
-            overlapping += u64::from(above);
-        }
+        negative += u64::from(dipped);
+        overlapping += u64::from(above);
         counts.push((depths.len() - before) as u32);
     }
     Band { counts, depths, unbalanced, negative, overlapping }
@@ -505,19 +569,13 @@ mod tests {
     }
 
     #[test]
-    fn sort_keys_order_by_depth_then_entries_first() {
-        assert_eq!(sort_key(-0.0, true), sort_key(0.0, true));
-        let depths = [-3.5f32, -1e-30, 0.0, 1e-30, 0.25, 7.0, f32::MAX];
-        let mut keys: Vec<u64> =
-            depths.iter().flat_map(|&d| [sort_key(d, false), sort_key(d, true)]).collect();
-        keys.sort_unstable();
-        let back: Vec<(f32, bool)> = keys.iter().map(|&k| from_key(k)).collect();
-        let mut expect: Vec<(f32, bool)> =
-            depths.iter().flat_map(|&d| [(d, true), (d, false)]).collect();
-        expect.sort_by(|p, q| p.0.total_cmp(&q.0).then(q.1.cmp(&p.1)));
-        assert_eq!(back.len(), expect.len());
-        for (b, e) in back.iter().zip(&expect) {
-            assert_eq!((b.0.to_bits(), b.1), (e.0.to_bits(), e.1));
+    fn depth_keys_order_by_depth_and_round_trip() {
+        assert_eq!(depth_key(-0.0), depth_key(0.0));
+        let depths = [-f32::MAX, -3.5f32, -1e-30, 0.0, 1e-30, 0.25, 7.0, f32::MAX];
+        let keys: Vec<u32> = depths.iter().map(|&d| depth_key(d)).collect();
+        assert!(keys.windows(2).all(|k| k[0] < k[1]), "{keys:?}");
+        for (&d, &k) in depths.iter().zip(&keys) {
+            assert_eq!(key_depth(k).to_bits(), d.to_bits());
         }
     }
 

@@ -8,10 +8,12 @@
 //! points is at most `A + P / 2 + 1` (Nosarzewska 1948), and at most the rays of its bounding
 //! box inside the frame; the smaller of the two bounds each triangle. The dexelization
 //! ([`crate::dexelize_mesh`]) holds, besides the mesh and its projected vertices: per band of
-//! rows in flight (one per thread), the band's fragments twice (8 bytes each, packed and
-//! sorted); for every band, its resolved endpoints (4 bytes each, at most one per fragment),
-//! and the assembled grid, a copy of them, with its offsets. The estimate adds these up from
-//! the fragment bounds, with each triangle's bound counted in every band its rows reach.
+//! rows in flight (one per thread), the band's spans (a triangle's fragments on one row, 24
+//! bytes each: at most one per fragment and per row of the triangle), its fragments (4 bytes
+//! each) and four counters per ray; for every band, its resolved endpoints (4 bytes each, at
+//! most one per fragment), and the assembled grid, a copy of them, with its offsets. The
+//! estimate adds these up from the bounds, with each triangle's bounds counted in every band
+//! its rows reach.
 
 use rayon::prelude::*;
 
@@ -43,8 +45,8 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
             [x, y]
         })
         .collect();
-    // Per triangle: its fragment bound and the bands it reaches.
-    let per_triangle: Vec<(u64, usize, usize)> = mesh
+    // Per triangle: its fragment and span bounds and the bands it reaches.
+    let per_triangle: Vec<(u64, u64, usize, usize)> = mesh
         .triangles()
         .par_iter()
         .filter_map(|t| {
@@ -60,24 +62,26 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
             let side = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
             let perimeter = side(a, b) + side(b, c) + side(c, a);
             let bound = in_box.min((area + 0.5 * perimeter + 1.0).floor());
-            Some((bound as u64, y0 as usize / rows, y1 as usize / rows))
+            let spans = bound.min(y1 - y0 + 1.0);
+            Some((bound as u64, spans as u64, y0 as usize / rows, y1 as usize / rows))
         })
         .collect();
-    let mut band_fragments = vec![0u64; bands];
+    // Per band: the bytes of its fragments and spans.
+    let mut band_bytes = vec![0u64; bands];
     let mut binned = 0u64;
     let mut fragments = 0u64;
-    for &(f, b0, b1) in &per_triangle {
+    for &(f, s, b0, b1) in &per_triangle {
         fragments += f;
         binned += (b1 - b0 + 1) as u64;
-        band_fragments[b0..=b1].iter_mut().for_each(|x| *x += f);
+        band_bytes[b0..=b1].iter_mut().for_each(|x| *x += 4 * f + 24 * s);
     }
-    band_fragments.sort_unstable_by(|x, y| y.cmp(x));
+    band_bytes.sort_unstable_by(|x, y| y.cmp(x));
     let threads = rayon::current_num_threads().max(1);
-    let in_flight: u64 = band_fragments.iter().take(threads).sum();
+    let in_flight: u64 = band_bytes.iter().take(threads).sum();
     let (v, t, rays) = (mesh.vertices().len() as u64, mesh.triangles().len() as u64, frame.rays());
     let bytes = 24 * v + 12 * t // the mesh
         + 24 * v + 24 * t + 4 * binned // projected vertices, row spans, bins
-        + 16 * in_flight + 4 * (threads * rows * nu) as u64 // band scratch
+        + in_flight + 16 * (threads * rows * nu) as u64 // band scratch
         + 8 * fragments // resolved endpoints, then the assembled grid
         + 8 * rays as u64; // counts and offsets
     MemoryEstimate { fragments, bytes }
