@@ -258,6 +258,9 @@ struct Chain<'a> {
     /// path is declined: the dexel path's first dexelization of the input, if it is in that
     /// frame, is this one.
     probe: Option<Dexelization>,
+    /// Whether the memory bound of dexelizing the mesh path's surface in the output frame
+    /// has been checked: the mesh path checks it before it is taken.
+    surface_checked: bool,
 }
 
 impl Chain<'_> {
@@ -296,8 +299,10 @@ impl Chain<'_> {
                     self.unbalanced += d.unbalanced_rays;
                     return Ok(d.grid);
                 }
-                let estimate = estimate_dexelization(m, frame);
-                memory_estimate::check(&estimate, self.options.memory_limit(), "dexelizing")?;
+                if !(self.surface_checked && frame == &self.output) {
+                    let estimate = estimate_dexelization(m, frame);
+                    memory_estimate::check(&estimate, self.options.memory_limit(), "dexelizing")?;
+                }
                 let (opts, progress) = (self.options.dexelize, self.progress);
                 let d = self.timed(0, || dexelize(m, frame, &opts, progress))?;
                 self.unbalanced += d.unbalanced_rays;
@@ -385,6 +390,7 @@ pub fn offset(
         unbalanced: 0,
         seconds: [0.0; 4],
         probe: None,
+        surface_checked: false,
     };
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
@@ -568,6 +574,7 @@ fn mesh_run(
     // Only now that the mesh path is taken do its steps enter the chain, and the probe, of
     // the input, is of no more use.
     chain.probe = None;
+    chain.surface_checked = true;
     chain.chain.extend(generators.iter().map(|&g| ChainStep {
         dilate,
         generator: g,
