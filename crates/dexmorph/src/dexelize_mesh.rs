@@ -170,8 +170,8 @@ struct Binned {
 /// The rows `[first, last]` whose ray centres may lie in the projected triangle, clamped to
 /// the frame; `None` if no row can.
 fn row_span(p: [&Projected; 3], nw: usize) -> Option<(usize, usize)> {
-    let lo = p.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min).ceil().max(0.0);
-    let hi = p.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max).floor().min(nw as f64 - 1.0);
+    let lo = ceil(p.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min)).max(0.0);
+    let hi = floor(p.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max)).min(nw as f64 - 1.0);
     (lo <= hi).then_some((lo as usize, hi as usize))
 }
 
@@ -391,37 +391,55 @@ fn rasterize_triangle(
     }
     // Positive projected orientation: the normal points along the ray, a back face.
     let (entry, [a, b, cc]) = if o > 0.0 { (false, tri) } else { (true, [tri[0], tri[2], tri[1]]) };
-    let edges = [(a, b), (b, cc), (cc, a)];
-    let xmin = a[0].min(b[0]).min(cc[0]).ceil().max(0.0);
-    let xmax = a[0].max(b[0]).max(cc[0]).floor().min(nu as f64 - 1.0);
+    let xmin = ceil(a[0].min(b[0]).min(cc[0])).max(0.0);
+    let xmax = floor(a[0].max(b[0]).max(cc[0])).min(nu as f64 - 1.0);
     let Some((ja, jb)) = row_span([&a, &b, &cc], rows.end) else { return };
     let (ja, jb) = (ja.max(rows.start), jb);
     if xmin > xmax || ja > jb {
         return;
     }
-    let (zlo, zhi) = (a[2].min(b[2]).min(cc[2]), a[2].max(b[2]).max(cc[2]));
-    // dx/dy of each non-horizontal edge, so a row's crossings cost no division.
-    let slopes = edges.map(|(p, q)| if p[1] == q[1] { 0.0 } else { (q[0] - p[0]) / (q[1] - p[1]) });
+    let edges = [(a, b), (b, cc), (cc, a)];
     let inside = |x: f64, y: f64| {
         let pt = Coord { x, y };
         edges.iter().all(|(p, q)| left_of(c(p), c(q), pt))
     };
+    // The vertices by row, and dx/dy of the edges between them, so that a row's crossings
+    // cost no division: the long edge spans all rows, the two short ones meet at `mid`.
+    let [top, mid, bot] = {
+        let mut v = [a, b, cc];
+        v.sort_unstable_by(|p, q| p[1].total_cmp(&q[1]));
+        v
+    };
+    let slope =
+        |p: Projected, q: Projected| if p[1] == q[1] { 0.0 } else { (q[0] - p[0]) / (q[1] - p[1]) };
+    let (long, upper, lower) = (slope(top, bot), slope(top, mid), slope(mid, bot));
+    // Clamped to the edge's own extent, which the exact value respects.
+    let cross = |p: Projected, q: Projected, slope: f64, y: f64| {
+        (p[0] + (y - p[1]) * slope).clamp(p[0].min(q[0]), p[0].max(q[0]))
+    };
+    let depth = plane_depth(&a, &b, &cc, o.abs());
     for j in ja..=jb {
         let y = j as f64;
-        let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
-        for ((p, q), slope) in edges.iter().zip(slopes) {
-            if (p[1] <= y && y <= q[1]) || (q[1] <= y && y <= p[1]) {
-                let (x0, x1) = if p[1] == q[1] {
-                    (p[0].min(q[0]), p[0].max(q[0]))
-                } else {
-                    // Clamped to the edge's own extent, which the exact value respects.
-                    let x = (p[0] + (y - p[1]) * slope).clamp(p[0].min(q[0]), p[0].max(q[0]));
-                    (x, x)
-                };
-                xl = xl.min(x0);
-                xr = xr.max(x1);
-            }
-        }
+        let on_vertex = top[1] == y || mid[1] == y || bot[1] == y;
+        let (xl, xr) = if on_vertex {
+            // Edges along the row cross it over their whole extent.
+            edges.iter().filter(|(p, q)| p[1].min(q[1]) <= y && y <= p[1].max(q[1])).fold(
+                (f64::INFINITY, f64::NEG_INFINITY),
+                |(xl, xr), &(p, q)| {
+                    let (x0, x1) = if p[1] == q[1] {
+                        (p[0].min(q[0]), p[0].max(q[0]))
+                    } else {
+                        let x = cross(p, q, slope(p, q), y);
+                        (x, x)
+                    };
+                    (xl.min(x0), xr.max(x1))
+                },
+            )
+        } else {
+            let x0 = cross(top, bot, long, y);
+            let x1 = if y < mid[1] { cross(top, mid, upper, y) } else { cross(mid, bot, lower, y) };
+            (x0.min(x1), x0.max(x1))
+        };
         let lo = (ceil(xl) - 1.0).max(xmin);
         let hi = (floor(xr) + 1.0).min(xmax);
         if lo > hi {
@@ -430,7 +448,6 @@ fn rasterize_triangle(
         // Off the vertices' rows, the centres strictly between the row's crossings xl < xr
         // are inside and the others outside; the float crossings are within 1e-10 of the
         // true ones, so only a crossing near a centre needs the exact test.
-        let on_vertex = a[1] == y || b[1] == y || cc[1] == y;
         let tol = 1e-9 * (1.0 + xl.abs().max(xr.abs()));
         let near = |x: f64| (x - floor(x + 0.5)).abs() <= tol;
         let (lo, hi) = (lo as i64, hi as i64);
@@ -450,15 +467,42 @@ fn rasterize_triangle(
             continue;
         }
         let (l, r) = (l as usize, r as usize);
-        let zl = interpolate_depth(&a, &b, &cc, l as f64, y).clamp(zlo, zhi);
-        let zr =
-            if r > l { interpolate_depth(&a, &b, &cc, r as f64, y).clamp(zlo, zhi) } else { zl };
+        let zl = depth(l as f64, y);
         out.push(Span {
             ray: ((j - rows.start) * nu + l) as u32,
             len_exit: ((r - l + 1) << 1 | usize::from(!entry)) as u32,
             z_first: zl,
-            z_last: zr,
+            z_last: if r > l { depth(r as f64, y) } else { zl },
         });
+    }
+}
+
+/// The depth of the plane of the counter-clockwise projected triangle `a, b, c` at a ray
+/// centre inside it, clamped to the vertices' depths; `area2` is twice its projected area.
+///
+/// The plane's gradient costs no division per point, but its error grows as the triangle
+/// turns parallel to the rays: its slopes are the normal's components over `area2`. When
+/// `area2` is below 1e-6 of the product of two sides, the gradient would lose more than 1e-10
+/// per ray unit, and the barycentric weights of [`interpolate_depth`] are used instead.
+fn plane_depth<'a>(
+    a: &'a Projected,
+    b: &'a Projected,
+    c: &'a Projected,
+    area2: f64,
+) -> impl Fn(f64, f64) -> f64 + 'a {
+    let (zlo, zhi) = (a[2].min(b[2]).min(c[2]), a[2].max(b[2]).max(c[2]));
+    let (u, v) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+    let length = |w: [f64; 3]| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    let gradient = (area2 >= 1e-6 * length(u) * length(v)).then(|| {
+        let (nx, ny) = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2]);
+        [-nx / area2, -ny / area2]
+    });
+    move |x: f64, y: f64| {
+        let z = match gradient {
+            Some([gx, gy]) => a[2] + gx * (x - a[0]) + gy * (y - a[1]),
+            None => interpolate_depth(a, b, c, x, y),
+        };
+        z.clamp(zlo, zhi)
     }
 }
 
