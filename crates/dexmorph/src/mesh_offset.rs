@@ -73,6 +73,8 @@
 //! that is `{w - N > 0}` everywhere (`w <= 1`, `N >= 0`; outside `B`, `w = 0`). The final
 //! surface is the reversed `S`, dilated, reversed again: its winding is `w - N`.
 
+use std::sync::atomic::{AtomicU32, Ordering};
+
 use rayon::prelude::*;
 use robust::{orient2d, orient3d, Coord, Coord3D};
 
@@ -91,6 +93,35 @@ pub struct OffsetSurface {
     vertices: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
     twins: Vec<u32>,
+    /// A half-edge leaving each vertex, [`NONE`] for a vertex of no triangle. Every vertex
+    /// has a single umbrella: [`OffsetSurface::new`] splits a pinched vertex into one per
+    /// umbrella, and [`OffsetSurface::dilate`] keeps it so.
+    leaving: Vec<u32>,
+}
+
+/// Vertices per chunk of the parallel umbrella walk ([`OffsetSurface::dilate`]).
+const UMBRELLA_CHUNK: usize = 2048;
+
+/// The first half-edge of quad `q` (its lower triangle's) on a surface of `nt` triangles
+/// before the quads: quads follow the old triangles, two triangles each.
+fn quad_half_edge(nt: usize, q: u32) -> u32 {
+    3 * (nt + 2 * q as usize) as u32
+}
+
+/// What the umbrella walk of [`OffsetSurface::dilate`] makes.
+struct Copies {
+    /// The new vertices, chunk after chunk.
+    vertices: Vec<Vec3>,
+    /// A half-edge leaving each new vertex.
+    leaving: Vec<u32>,
+    /// Per corner (half-edge) of the old triangles: its copy, numbered within its chunk.
+    corner: Vec<AtomicU32>,
+    /// Per chunk of old vertices: the number of its first copy.
+    chunk_starts: Vec<u32>,
+    /// Per quad: the twin of its upper triangle's vertical half-edge (edge 2) and of its
+    /// lower one's (edge 1).
+    up_twin: Vec<AtomicU32>,
+    low_twin: Vec<AtomicU32>,
 }
 
 impl OffsetSurface {
@@ -142,7 +173,8 @@ impl OffsetSurface {
                 unpaired.len()
             )));
         }
-        Ok(OffsetSurface { vertices, triangles, twins })
+        let (vertices, triangles, leaving) = split_umbrellas(vertices, triangles, &twins)?;
+        Ok(OffsetSurface { vertices, triangles, twins, leaving })
     }
 
     /// Vertex positions (copies of one vertex are distinct entries).
@@ -162,119 +194,176 @@ impl OffsetSurface {
         let nt = self.triangles.len();
         let back = self.classify(g);
         let is_back = |h: usize| back[h / 3];
-        // Quads, one per silhouette edge, numbered by its back-face half-edge.
-        let mut quad_of = vec![NONE; 3 * nt];
-        let mut quads = 0u32;
-        for (h, (q, &twin)) in quad_of.iter_mut().zip(&self.twins).enumerate() {
-            if is_back(h) && !is_back(twin as usize) {
-                *q = quads;
-                quads += 1;
-            }
-        }
-        let total = nt + 2 * quads as usize;
+        let twins = &self.twins;
+        // Quads, one per silhouette edge, numbered by its back-face half-edge in index order.
+        let silhouettes: Vec<u32> = (0..3 * nt as u32)
+            .into_par_iter()
+            .filter(|&h| is_back(h as usize) && !is_back(twins[h as usize] as usize))
+            .collect();
+        let quads = silhouettes.len();
+        let total = nt + 2 * quads;
         if u32::try_from(3 * total).is_err() {
             return Err(Error::ResourceLimit(format!(
                 "the offset surface would have {total} triangles, more than the half-edge \
                  indices can address"
             )));
         }
-        let t1 = |q: u32| nt + 2 * q as usize;
-        // The quads' half-edges follow the old ones; the old ones keep their twins until the
-        // quads are built (the umbrella walk reads them).
-        let twins = &mut self.twins;
-        twins.resize(3 * total, NONE);
-
-        // Copies of every vertex, corner by corner, walking each umbrella once.
-        let mut copy = vec![NONE; 3 * nt];
-        let mut vertices: Vec<Vec3> = Vec::with_capacity(self.vertices.len() + 2 * quads as usize);
-        let mut ring: Vec<usize> = Vec::new();
-        let prev = |h: usize| 3 * (h / 3) + (h + 2) % 3;
-        let next = |h: usize| 3 * (h / 3) + (h + 1) % 3;
-        let origin = |h: usize| self.triangles[h / 3][h % 3];
-        for h0 in 0..3 * nt {
-            if copy[h0] != NONE {
-                continue;
-            }
-            ring.clear();
-            let mut h = h0;
-            loop {
-                ring.push(h);
-                h = twins[prev(h)] as usize;
-                if h == h0 {
-                    break;
-                }
-            }
-            let p = self.vertices[origin(h0) as usize];
-            let plus = [p[0] + g[0], p[1] + g[1], p[2] + g[2]];
-            let minus = [p[0] - g[0], p[1] - g[1], p[2] - g[2]];
-            let m = ring.len();
-            let at = |i: usize| ring[i % m];
-            let Some(start) = (0..m).find(|&i| is_back(at(i)) && !is_back(at(i + m - 1))) else {
-                vertices.push(if is_back(h0) { plus } else { minus });
-                let v = (vertices.len() - 1) as u32;
-                ring.iter().for_each(|&h| copy[h] = v);
-                continue;
-            };
-            vertices.push(minus);
-            let front = (vertices.len() - 1) as u32;
-            let (mut run, mut first) = (NONE, 0usize);
-            for i in start..start + m {
-                let h = at(i);
-                if !is_back(h) {
-                    copy[h] = front;
-                    continue;
-                }
-                if !is_back(at(i + m - 1)) {
-                    vertices.push(plus);
-                    run = (vertices.len() - 1) as u32;
-                    first = h;
-                }
-                copy[h] = run;
-                if !is_back(at(i + 1)) {
-                    // The run ends: the quad that opened it (on `first`, leaving this vertex)
-                    // and the one that closes it (on `prev(h)`, entering it) share the
-                    // vertical edge between this run's copy and the cycle's front copy.
-                    let opened = t1(quad_of[first]) + 1;
-                    let closed = t1(quad_of[prev(h)]);
-                    twins[3 * opened + 2] = (3 * closed + 1) as u32;
-                    twins[3 * closed + 1] = (3 * opened + 2) as u32;
-                }
-            }
-        }
-        if u32::try_from(vertices.len()).is_err() {
+        let copies = self.umbrellas(g, &back, &silhouettes);
+        if u32::try_from(copies.vertices.len()).is_err() {
             return Err(Error::ResourceLimit(format!(
                 "the offset surface would have {} vertices, more than 2^32",
-                vertices.len()
+                copies.vertices.len()
             )));
         }
-
-        let triangles = &mut self.triangles;
-        for (t, tri) in triangles.iter_mut().enumerate() {
-            *tri = [copy[3 * t], copy[3 * t + 1], copy[3 * t + 2]];
-        }
-        triangles.resize(total, [0; 3]);
-        for h in 0..3 * nt {
-            let q = quad_of[h];
-            if q == NONE {
-                continue;
+        let Copies { vertices, leaving, corner, chunk_starts, up_twin, low_twin } = copies;
+        // Every corner moves to its copy: chunk-local numbers, offset by their chunk's start.
+        self.triangles.par_iter_mut().enumerate().for_each(|(t, tri)| {
+            for (k, v) in tri.iter_mut().enumerate() {
+                let local = corner[3 * t + k].load(Ordering::Relaxed);
+                *v = local + chunk_starts[*v as usize / UMBRELLA_CHUNK];
             }
-            let f = twins[h] as usize;
-            let (a_back, b_back) = (copy[h], copy[next(h)]);
-            let (b_front, a_front) = (copy[f], copy[next(f)]);
-            let (lower, upper) = (t1(q), t1(q) + 1);
-            triangles[lower] = [a_front, b_front, b_back];
-            triangles[upper] = [a_front, b_back, a_back];
-            let mut link = |x: usize, y: usize| {
-                twins[x] = y as u32;
-                twins[y] = x as u32;
-            };
-            link(3 * lower, f);
-            link(3 * lower + 2, 3 * upper);
-            link(3 * upper + 1, h);
+        });
+
+        self.triangles.resize(total, [0; 3]);
+        let (triangles, quad_triangles) = self.triangles.split_at_mut(nt);
+        let at = |h: usize| triangles[h / 3][h % 3];
+        let next = |h: usize| 3 * (h / 3) + (h + 1) % 3;
+        let twins = &mut self.twins;
+        twins.resize(3 * total, NONE);
+        let (old, new) = twins.split_at_mut(3 * nt);
+        quad_triangles
+            .par_chunks_mut(2)
+            .zip(new.par_chunks_mut(6))
+            .zip(silhouettes.par_iter())
+            .enumerate()
+            .for_each(|(q, ((tris, tw), &h))| {
+                let (h, f) = (h as usize, old[h as usize] as usize);
+                let (a_back, b_back, b_front, a_front) = (at(h), at(next(h)), at(f), at(next(f)));
+                tris[0] = [a_front, b_front, b_back];
+                tris[1] = [a_front, b_back, a_back];
+                // The lower triangle's bottom edge pairs with the front face, its top with the
+                // back face's; the diagonal is internal, and the two vertical edges meet the
+                // neighbouring quads' (found by the umbrella walk).
+                let l = quad_half_edge(nt, q as u32);
+                let vertical =
+                    (low_twin[q].load(Ordering::Relaxed), up_twin[q].load(Ordering::Relaxed));
+                tw.copy_from_slice(&[f as u32, vertical.0, l + 3, l + 2, h as u32, vertical.1]);
+            });
+        for (q, &h) in silhouettes.iter().enumerate() {
+            let l = quad_half_edge(nt, q as u32);
+            let f = old[h as usize];
+            old[h as usize] = l + 4;
+            old[f as usize] = l;
         }
-        debug_assert!(twins.iter().all(|&t| t != NONE));
+        debug_assert!(self.twins.iter().all(|&t| t != NONE));
         self.vertices = vertices;
+        self.leaving = leaving;
         Ok(())
+    }
+
+    /// The copies of every vertex for [`OffsetSurface::dilate`] by `g`, walking each vertex's
+    /// umbrella once from its leaving half-edge (module documentation).
+    ///
+    /// Vertices are walked in parallel, in chunks of [`UMBRELLA_CHUNK`]: an umbrella's
+    /// half-edges all leave its vertex, so each corner is set by one walk, and each vertical
+    /// half-edge of a quad at its own end's walk. Copies are numbered within their chunk, in
+    /// vertex order: the result does not depend on the threads.
+    fn umbrellas(&self, g: Vec3, back: &[bool], silhouettes: &[u32]) -> Copies {
+        let nt = self.triangles.len();
+        let is_back = |h: usize| back[h / 3];
+        let twins = &self.twins;
+        let atomics =
+            |n: usize| -> Vec<AtomicU32> { (0..n).map(|_| AtomicU32::new(NONE)).collect() };
+        let (corner, up_twin, low_twin) =
+            (atomics(3 * nt), atomics(silhouettes.len()), atomics(silhouettes.len()));
+        // A back run is bounded by silhouette edges: its opening half-edge's twin and its
+        // closing face's entering half-edge's twin are front faces.
+        let quad = |h: usize| {
+            silhouettes.binary_search(&(h as u32)).expect("a back run opens and closes on quads")
+                as u32
+        };
+        let prev = |h: usize| 3 * (h / 3) + (h + 2) % 3;
+        let nv = self.vertices.len();
+        let chunks: Vec<(Vec<Vec3>, Vec<u32>)> = (0..nv.div_ceil(UMBRELLA_CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let (mut vertices, mut leaving, mut ring) = (Vec::new(), Vec::new(), Vec::new());
+                let mut copy = |p: Vec3, h: usize| {
+                    vertices.push(p);
+                    leaving.push(h as u32);
+                    vertices.len() as u32 - 1
+                };
+                for v in c * UMBRELLA_CHUNK..((c + 1) * UMBRELLA_CHUNK).min(nv) {
+                    let h0 = self.leaving[v] as usize;
+                    if h0 == NONE as usize {
+                        continue;
+                    }
+                    ring.clear();
+                    let mut h = h0;
+                    loop {
+                        ring.push((h, is_back(h)));
+                        h = twins[prev(h)] as usize;
+                        if h == h0 {
+                            break;
+                        }
+                    }
+                    let set = |h: usize, v: u32| corner[h].store(v, Ordering::Relaxed);
+                    let p = self.vertices[v];
+                    let plus = [p[0] + g[0], p[1] + g[1], p[2] + g[2]];
+                    let minus = [p[0] - g[0], p[1] - g[1], p[2] - g[2]];
+                    let m = ring.len();
+                    // A back run opens where a back face follows a front one.
+                    let opens = |i: usize| ring[i].1 && !ring[if i == 0 { m } else { i } - 1].1;
+                    let Some(start) = (0..m).find(|&i| opens(i)) else {
+                        let v = copy(if ring[0].1 { plus } else { minus }, h0);
+                        ring.iter().for_each(|&(h, _)| set(h, v));
+                        continue;
+                    };
+                    // From the first run's opening on, the cycle ends with a front face.
+                    ring.rotate_left(start);
+                    let front_h = ring[m - 1].0;
+                    let front = copy(minus, front_h);
+                    let mut run = (0, 0);
+                    for i in 0..m {
+                        let (h, b) = ring[i];
+                        if !b {
+                            set(h, front);
+                            continue;
+                        }
+                        if i == 0 || !ring[i - 1].1 {
+                            run = (copy(plus, h), h);
+                        }
+                        set(h, run.0);
+                        if !ring[i + 1].1 {
+                            // The run ends: the quad that opened it (on `run.1`, leaving this
+                            // vertex) and the one that closes it (on `prev(h)`, entering it)
+                            // share the vertical edge between this run's copy and the cycle's
+                            // front copy.
+                            let (opened, closed) = (quad(run.1), quad(prev(h)));
+                            let (o, c) = (quad_half_edge(nt, opened), quad_half_edge(nt, closed));
+                            up_twin[opened as usize].store(c + 1, Ordering::Relaxed);
+                            low_twin[closed as usize].store(o + 5, Ordering::Relaxed);
+                        }
+                    }
+                }
+                (vertices, leaving)
+            })
+            .collect();
+        let count = chunks.iter().map(|c| c.0.len()).sum();
+        let mut copies = Copies {
+            vertices: Vec::with_capacity(count),
+            leaving: Vec::with_capacity(count),
+            corner,
+            chunk_starts: Vec::with_capacity(chunks.len()),
+            up_twin,
+            low_twin,
+        };
+        for (vertices, leaving) in chunks {
+            copies.chunk_starts.push(copies.vertices.len() as u32);
+            copies.vertices.extend_from_slice(&vertices);
+            copies.leaving.extend_from_slice(&leaving);
+        }
+        copies
     }
 
     /// The silhouette edges for `g`: the quads [`OffsetSurface::dilate`] would add.
@@ -319,6 +408,47 @@ impl OffsetSurface {
         let triangles = self.triangles.into_iter().map(|[a, b, c]| [a, c, b]).collect();
         Mesh::from_surface(MeshBuffer { vertices: self.vertices, triangles })
     }
+}
+
+/// Gives each umbrella its own vertex: a vertex whose faces form several cycles (a pinched
+/// vertex, shared by shells or sheets that touch there) is copied once per extra cycle, at
+/// the same position, so the surface's point set and winding are unchanged. Returns the
+/// vertices, the triangles and a half-edge leaving each vertex.
+#[allow(clippy::type_complexity)]
+fn split_umbrellas(
+    mut vertices: Vec<Vec3>,
+    mut triangles: Vec<[u32; 3]>,
+    twins: &[u32],
+) -> Result<(Vec<Vec3>, Vec<[u32; 3]>, Vec<u32>)> {
+    let prev = |h: usize| 3 * (h / 3) + (h + 2) % 3;
+    let mut seen = vec![false; twins.len()];
+    let mut leaving = vec![NONE; vertices.len()];
+    for h0 in 0..twins.len() {
+        if seen[h0] {
+            continue;
+        }
+        let v = triangles[h0 / 3][h0 % 3] as usize;
+        let owner = if leaving[v] == NONE {
+            leaving[v] = h0 as u32;
+            v as u32
+        } else {
+            vertices.push(vertices[v]);
+            leaving.push(h0 as u32);
+            u32::try_from(vertices.len() - 1).map_err(|_| {
+                Error::ResourceLimit("the surface would have more than 2^32 vertices".into())
+            })?
+        };
+        let mut h = h0;
+        loop {
+            seen[h] = true;
+            triangles[h / 3][h % 3] = owner;
+            h = twins[prev(h)] as usize;
+            if h == h0 {
+                break;
+            }
+        }
+    }
+    Ok((vertices, triangles, leaving))
 }
 
 /// The twin of every half-edge, found by sorting the edges, and the half-edges left without
