@@ -417,7 +417,7 @@ fn rasterize_triangle(
     let cross = |p: Projected, q: Projected, slope: f64, y: f64| {
         (p[0] + (y - p[1]) * slope).clamp(p[0].min(q[0]), p[0].max(q[0]))
     };
-    let depth = plane_depth(&a, &b, &cc, o.abs());
+    let plane = Plane::new(&a, &b, &cc, o.abs());
     for j in ja..=jb {
         let y = j as f64;
         let on_vertex = top[1] == y || mid[1] == y || bot[1] == y;
@@ -467,42 +467,55 @@ fn rasterize_triangle(
             continue;
         }
         let (l, r) = (l as usize, r as usize);
-        let zl = depth(l as f64, y);
+        let zl = plane.depth(l as f64, y);
         out.push(Span {
             ray: ((j - rows.start) * nu + l) as u32,
             len_exit: ((r - l + 1) << 1 | usize::from(!entry)) as u32,
             z_first: zl,
-            z_last: if r > l { depth(r as f64, y) } else { zl },
+            z_last: if r > l { plane.depth(r as f64, y) } else { zl },
         });
     }
 }
 
-/// The depth of the plane of the counter-clockwise projected triangle `a, b, c` at a ray
-/// centre inside it, clamped to the vertices' depths; `area2` is twice its projected area.
+/// The depth of the plane of a counter-clockwise projected triangle at the ray centres inside
+/// it, clamped to the vertices' depths.
 ///
 /// The plane's gradient costs no division per point, but its error grows as the triangle
-/// turns parallel to the rays: its slopes are the normal's components over `area2`. When
-/// `area2` is below 1e-6 of the product of two sides, the gradient would lose more than 1e-10
-/// per ray unit, and the barycentric weights of [`interpolate_depth`] are used instead.
-fn plane_depth<'a>(
-    a: &'a Projected,
-    b: &'a Projected,
-    c: &'a Projected,
-    area2: f64,
-) -> impl Fn(f64, f64) -> f64 + 'a {
-    let (zlo, zhi) = (a[2].min(b[2]).min(c[2]), a[2].max(b[2]).max(c[2]));
-    let (u, v) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
-    let length = |w: [f64; 3]| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-    let gradient = (area2 >= 1e-6 * length(u) * length(v)).then(|| {
-        let (nx, ny) = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2]);
-        [-nx / area2, -ny / area2]
-    });
-    move |x: f64, y: f64| {
-        let z = match gradient {
+/// turns parallel to the rays: its slopes are the normal's components over twice the
+/// projected area. When that is below 1e-6 of the product of two sides, the gradient would
+/// lose more than 1e-10 per ray unit, and the barycentric weights of [`interpolate_depth`] are
+/// used instead.
+struct Plane<'a> {
+    corners: [&'a Projected; 3],
+    /// `dz/dx, dz/dy`, or `None` for the barycentric weights.
+    gradient: Option<[f64; 2]>,
+    z_range: [f64; 2],
+}
+
+impl<'a> Plane<'a> {
+    /// The plane of `a, b, c`, counter-clockwise in projection; `area2` is twice its
+    /// projected area.
+    fn new(a: &'a Projected, b: &'a Projected, c: &'a Projected, area2: f64) -> Plane<'a> {
+        let z_range = [a[2].min(b[2]).min(c[2]), a[2].max(b[2]).max(c[2])];
+        let (u, v) =
+            ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+        let length = |w: [f64; 3]| (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let gradient = (area2 >= 1e-6 * length(u) * length(v)).then(|| {
+            let (nx, ny) = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2]);
+            [-nx / area2, -ny / area2]
+        });
+        Plane { corners: [a, b, c], gradient, z_range }
+    }
+
+    /// The depth at the ray centre `(x, y)`.
+    #[inline]
+    fn depth(&self, x: f64, y: f64) -> f64 {
+        let [a, b, c] = self.corners;
+        let z = match self.gradient {
             Some([gx, gy]) => a[2] + gx * (x - a[0]) + gy * (y - a[1]),
             None => interpolate_depth(a, b, c, x, y),
         };
-        z.clamp(zlo, zhi)
+        z.clamp(self.z_range[0], self.z_range[1])
     }
 }
 

@@ -59,7 +59,10 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
             }
             let in_box = (x1 - x0 + 1.0) * (y1 - y0 + 1.0);
             let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).abs();
-            let side = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+            let side = |p: [f64; 2], q: [f64; 2]| {
+                let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+                (dx * dx + dy * dy).sqrt()
+            };
             let perimeter = side(a, b) + side(b, c) + side(c, a);
             let bound = in_box.min((area + 0.5 * perimeter + 1.0).floor());
             let spans = bound.min(y1 - y0 + 1.0);
