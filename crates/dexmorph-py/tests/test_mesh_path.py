@@ -373,7 +373,8 @@ def test_method_and_memory_keywords() -> None:
     [run] = report["runs"]
     assert (run["method"], run["segments"]) == ("mesh", 3)
     assert run["surface_triangles"] > 12
-    assert {s["method"] for s in report["chain"]} == {"mesh"}
+    # The generator along the rays (z) is applied to the surface's dexelization.
+    assert [s["method"] for s in report["chain"]] == ["mesh", "mesh", "along-rays"]
     estimate = report["memory_estimate"]
     assert estimate is not None
     assert estimate["fragments"] >= grid.stats()["fragments"]

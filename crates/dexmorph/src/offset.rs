@@ -17,8 +17,13 @@
 //! operations of one kind (all dilations or all erosions, e.g. the dilation of a closing) on a
 //! closed mesh and builds its exact offset surface ([`crate::mesh_offset`]), with no
 //! resampling; the rest of the sequence continues on the dexel path from that surface, which
-//! is dexelized where the chain first needs a grid, as an input mesh would be. Its
-//! requirements are checked first:
+//! is dexelized where the chain first needs a grid, as an input mesh would be. When the run
+//! is the whole sequence, its generators along the output rays are left out of the surface
+//! and applied to its dexelization, ray by ray ([`crate::segment_morphology`]): the swept
+//! surface's positive-winding set on a ray is the unswept one's grown (or, through the
+//! complement, shrunk) by the segment, so this is the same exact result, short of the `f32`
+//! rounding of the moved endpoints, without the surface's largest step. Its requirements are
+//! checked first:
 //! - the mesh is closed and consistently oriented by its indices (once vertices a rounding
 //!   apart are merged and T-junctions split);
 //! - its winding number is never negative and, for an erosion, never above one (shells that
@@ -397,31 +402,36 @@ pub fn offset(
     // The mesh path, for the leading run of one kind.
     let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
     let mut surface: Option<Mesh> = None;
+    // The mesh path's generators along the output rays, applied to its dexelization.
+    let mut along: Vec<Vec3> = Vec::new();
     let (mut runs, mut memory, mut mesh_declined) = (Vec::new(), None, None);
     match (options.method, mesh) {
         (Method::Dexel, _) => {}
         (Method::Mesh, None) => {
             return Err(Error::InvalidParameter("the mesh path needs a mesh, not a grid".into()))
         }
-        (_, Some(m)) if leading > 0 => match mesh_run(m, &steps[..leading], &mut chain) {
-            Ok((s, estimate)) => {
-                runs.push(Run {
-                    method: Method::Mesh,
-                    segments: chain.chain.len(),
-                    surface_triangles: s.triangles().len(),
-                });
-                memory = Some(estimate);
-                surface = Some(s);
-                for (dilate, z) in &steps[..leading] {
-                    for g in z.generators().iter().filter(|_| *dilate) {
-                        bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
+        (_, Some(m)) if leading > 0 => {
+            match mesh_run(m, &steps[..leading], &mut chain, leading == steps.len()) {
+                Ok((s, estimate, rays)) => {
+                    along = rays;
+                    runs.push(Run {
+                        method: Method::Mesh,
+                        segments: chain.chain.len(),
+                        surface_triangles: s.triangles().len(),
+                    });
+                    memory = Some(estimate);
+                    surface = Some(s);
+                    for (dilate, z) in &steps[..leading] {
+                        for g in z.generators().iter().filter(|_| *dilate) {
+                            bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
+                        }
                     }
                 }
+                Err(Error::Cancelled) => return Err(Error::Cancelled),
+                Err(e) if options.method == Method::Auto => mesh_declined = Some(e.to_string()),
+                Err(e) => return Err(e),
             }
-            Err(Error::Cancelled) => return Err(Error::Cancelled),
-            Err(e) if options.method == Method::Auto => mesh_declined = Some(e.to_string()),
-            Err(e) => return Err(e),
-        },
+        }
         _ => {}
     }
     let first = if surface.is_some() { leading } else { 0 };
@@ -486,7 +496,17 @@ pub fn offset(
         runs.push(Run { method: Method::Dexel, segments: dexel_segments, surface_triangles: 0 });
     }
     let output = chain.output;
-    let grid = chain.grid_in(&mut current, mesh, &output)?;
+    let mut grid = chain.grid_in(&mut current, mesh, &output)?;
+    for &g in &along {
+        let d = dot(g, output.direction()).abs();
+        grid = chain.timed(2, || {
+            if steps[0].0 {
+                dilate_along(&grid, d)
+            } else {
+                erode_along(&grid, d)
+            }
+        })?;
+    }
     let grid = if k == 1 { grid } else { coarse_centres(&grid, &coarse, k)? };
     if touches_border(&grid) {
         return Err(Error::ResourceLimit(
@@ -513,14 +533,22 @@ pub fn offset(
 /// The mesh path for `run`, elementary operations all of one kind: checks its requirements
 /// (module documentation), builds the offset surface and bounds its dexelization in the
 /// output frame. Errors say which requirement failed.
+///
+/// When `whole`, the run is the whole sequence, and its generators along the output rays are
+/// left out of the surface and returned, to be applied to its dexelization (module
+/// documentation); they enter the chain after the surface's, as [`SegmentMethod::AlongRays`].
 fn mesh_run(
     mesh: &Mesh,
     run: &[(bool, Zonotope)],
     chain: &mut Chain<'_>,
-) -> Result<(Mesh, MemoryEstimate)> {
+    whole: bool,
+) -> Result<(Mesh, MemoryEstimate, Vec<Vec3>)> {
     let dilate = run[0].0;
     let (output, progress) = (chain.output, chain.progress);
-    let generators: Vec<Vec3> = run.iter().flat_map(|s| s.1.generators().to_vec()).collect();
+    let (along, generators): (Vec<Vec3>, Vec<Vec3>) = run
+        .iter()
+        .flat_map(|s| s.1.generators().to_vec())
+        .partition(|&g| whole && generator_group(&output, g) == 2);
     memory_estimate::check(
         &estimate_dexelization(mesh, &output),
         chain.options.memory_limit(),
@@ -581,7 +609,13 @@ fn mesh_run(
         method: SegmentMethod::Mesh,
         rounding: 0.0,
     }));
-    Ok((result, estimate))
+    chain.chain.extend(along.iter().map(|&g| ChainStep {
+        dilate,
+        generator: g,
+        method: SegmentMethod::AlongRays,
+        rounding: 0.0,
+    }));
+    Ok((result, estimate, along))
 }
 
 /// The mesh path's requirements on the winding numbers of the input, read from its
@@ -841,7 +875,12 @@ mod tests {
             .unwrap();
             assert_eq!(d.runs.len(), 1);
             assert_eq!((d.runs[0].method, d.resamplings), (Method::Mesh, 0));
-            assert!(d.chain.iter().all(|s| s.method == SegmentMethod::Mesh && s.dilate));
+            // The generators along the rays are applied to the surface's dexelization.
+            for s in &d.chain {
+                let along = generator_group(d.grid.frame(), s.generator) == 2;
+                let method = if along { SegmentMethod::AlongRays } else { SegmentMethod::Mesh };
+                assert_eq!((s.method, s.dilate), (method, true), "{z:?}");
+            }
             let mut gens = z.generators().to_vec();
             gens.extend([0, 1, 2].map(|k| {
                 let mut g = [0.0; 3];
@@ -872,6 +911,25 @@ mod tests {
                 Mesh::new(cuboid([0, 1, 2].map(|k| lo[k] + h[k]), [0, 1, 2].map(|k| hi[k] - h[k])))
                     .unwrap();
             assert!(close_to(&e.grid, &grid_of(&shrunk, e.grid.frame()), 2e-5), "{z:?}");
+        }
+    }
+
+    #[test]
+    fn mesh_path_segments_along_the_rays_alone_move_the_box_faces() {
+        // No generator left for the surface: the input itself is dexelized, and its rays
+        // grow or shrink by the segment.
+        let mesh = Mesh::new(cuboid([0.1, -0.2, 0.05], [2.1, 1.3, 1.05])).unwrap();
+        let shape = |r: f64| Zonotope::from_generators(vec![[0.0, 0.0, r]]);
+        let p = Progress::new();
+        for (op, lo, hi) in
+            [(Operation::Dilate(0.25), -0.2, 1.3), (Operation::Erode(0.25), 0.3, 0.8)]
+        {
+            let d = offset(Solid::Mesh(&mesh), &[op], &shape, &mesh_options(0.05), &p).unwrap();
+            assert_eq!((d.runs.len(), d.runs[0].method), (1, Method::Mesh));
+            assert_eq!(d.chain.len(), 1);
+            assert_eq!(d.chain[0].method, SegmentMethod::AlongRays);
+            let exact = Mesh::new(cuboid([0.1, -0.2, lo], [2.1, 1.3, hi])).unwrap();
+            assert!(close_to(&d.grid, &grid_of(&exact, d.grid.frame()), 2e-5), "{op:?}");
         }
     }
 

@@ -31,7 +31,10 @@ fn the_mesh_path_grows_the_unit_cube_exactly_and_reports_itself() {
     let v = offset_json(&[&[p, "--method", "mesh"][..], &tool].concat());
     assert_eq!(v["volume"].as_f64().unwrap(), 1.5f64.powi(3));
     assert_eq!(runs(&v), [("mesh".to_owned(), 3)]);
-    assert!(v["chain"].as_array().unwrap().iter().all(|s| s["method"] == "mesh"));
+    // The generator along the rays (z) is applied to the surface's dexelization.
+    let methods: Vec<&str> =
+        v["chain"].as_array().unwrap().iter().map(|s| s["method"].as_str().unwrap()).collect();
+    assert_eq!(methods, ["mesh", "mesh", "along-rays"]);
     let e = &v["memory_estimate"];
     assert!(e["fragments"].as_u64().unwrap() >= v["fragments"].as_u64().unwrap());
     assert!(e["bytes"].as_u64().unwrap() > 0);
