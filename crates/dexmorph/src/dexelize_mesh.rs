@@ -30,6 +30,7 @@ use crate::frame::Frame;
 use crate::geometry::Aabb;
 use crate::mesh::Mesh;
 use crate::progress::Progress;
+use crate::segment_morphology::{dilate_ray, erode_ray};
 
 /// Options of [`dexelize`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -83,6 +84,27 @@ pub fn dexelize(
     options: &DexelizeOptions,
     progress: &Progress,
 ) -> Result<Dexelization> {
+    dexelize_along(mesh, frame, options, progress, &AlongRays::default())
+}
+
+/// Segments along the rays applied to every ray of a dexelization as it is resolved:
+/// dilations (or erosions) by `[-d, d]` for each half-length `d` in order, exactly as
+/// [`crate::segment_morphology::dilate_along`] (or `erode_along`) would apply them to the
+/// grid, without building it again.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct AlongRays {
+    pub dilate: bool,
+    pub half_lengths: Vec<f32>,
+}
+
+/// [`dexelize`], then `along` on every ray.
+pub(crate) fn dexelize_along(
+    mesh: &Mesh,
+    frame: &Frame,
+    options: &DexelizeOptions,
+    progress: &Progress,
+    along: &AlongRays,
+) -> Result<Dexelization> {
     let (nu, nw) = (frame.nu(), frame.nw());
     let projected: Vec<Projected> = mesh
         .vertices()
@@ -104,7 +126,12 @@ pub fn dexelize(
     let rows_per_band = band_rows(nu, nw);
     let bands = nw.div_ceil(rows_per_band);
     let binned = bin_triangles(mesh, &projected, nw, rows_per_band, bands);
-    let domain = depth_domain(&projected);
+    let mut domain = depth_domain(&projected);
+    if along.dilate {
+        for &d in &along.half_lengths {
+            domain = [domain[0] - d, domain[1] + d];
+        }
+    }
 
     progress.start("dexelize", nw as u64);
     let results: Vec<Result<Band>> = (0..bands)
@@ -113,7 +140,7 @@ pub fn dexelize(
             progress.check()?;
             let rows = b * rows_per_band..((b + 1) * rows_per_band).min(nw);
             let tris = &binned.triangles[binned.starts[b]..binned.starts[b + 1]];
-            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu, scratch)?;
+            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu, along, scratch)?;
             progress.advance("dexelize", rows.len() as u64)?;
             Ok(band)
         })
@@ -277,6 +304,8 @@ struct Scratch {
     down: Vec<u32>,
     /// The fragments' [`depth_key`]s, ray after ray, each ray's entries before its exits.
     keys: Vec<u32>,
+    /// A ray's intervals moved by [`AlongRays`].
+    moved: Vec<f32>,
 }
 
 /// The resolved rays of one band of rows.
@@ -299,6 +328,7 @@ fn rasterize_band(
     triangles: &[u32],
     rows: std::ops::Range<usize>,
     nu: usize,
+    along: &AlongRays,
     scratch: &mut Scratch,
 ) -> Result<Band> {
     let rays = rows.len() * nu;
@@ -308,14 +338,14 @@ fn rasterize_band(
         rasterize_triangle(tri, &rows, nu, &mut scratch.spans);
     }
     group_by_ray(scratch, rays)?;
-    Ok(resolve_rays(scratch, rays))
+    Ok(resolve_rays(scratch, rays, along))
 }
 
 /// Writes the spans' fragments into [`Scratch::keys`], grouped by ray (a counting sort), each
 /// ray's entries before its exits; [`Scratch::counts`] and [`Scratch::entries`] then hold the
 /// counts per ray.
 fn group_by_ray(scratch: &mut Scratch, rays: usize) -> Result<()> {
-    let Scratch { spans, counts, entries, up, down, keys } = scratch;
+    let Scratch { spans, counts, entries, up, down, keys, .. } = scratch;
     for c in [&mut *counts, &mut *entries] {
         c.clear();
         c.resize(rays + 1, 0);
@@ -532,10 +562,10 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
     }
 }
 
-/// Orders each ray's entries and exits by depth and keeps the stretches of positive winding,
-/// entries first at equal depth.
-fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
-    let Scratch { counts: per_ray, entries, keys, .. } = scratch;
+/// Orders each ray's entries and exits by depth, keeps the stretches of positive winding
+/// (entries first at equal depth), and applies `along` to them.
+fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Band {
+    let Scratch { counts: per_ray, entries, keys, moved, .. } = scratch;
     let mut counts = Vec::with_capacity(rays);
     let mut depths = Vec::new();
     let (mut unbalanced, mut negative, mut overlapping) = (0, 0, 0);
@@ -575,6 +605,20 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize) -> Band {
         }
         negative += u64::from(dipped);
         overlapping += u64::from(above);
+        for &d in &along.half_lengths {
+            if depths.len() == before {
+                break;
+            }
+            moved.clear();
+            let ray = &depths[before..];
+            if along.dilate {
+                dilate_ray(ray, d, moved);
+            } else {
+                erode_ray(ray, d, moved);
+            }
+            depths.truncate(before);
+            depths.extend_from_slice(moved);
+        }
         counts.push((depths.len() - before) as u32);
     }
     Band { counts, depths, unbalanced, negative, overlapping }

@@ -40,7 +40,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::dexel_grid::DexelGrid;
-use crate::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
+use crate::dexelize_mesh::{dexelize, dexelize_along, AlongRays, Dexelization, DexelizeOptions};
 use crate::error::{Error, Result};
 use crate::frame::{Axis, Frame};
 use crate::geometry::{cross, dot, norm, Aabb, Vec3};
@@ -266,6 +266,9 @@ struct Chain<'a> {
     /// Whether the memory bound of dexelizing the mesh path's surface in the output frame
     /// has been checked: the mesh path checks it before it is taken.
     surface_checked: bool,
+    /// The mesh path's generators along the output rays, applied to every ray of its
+    /// surface's dexelization in the output frame.
+    along: AlongRays,
 }
 
 impl Chain<'_> {
@@ -309,7 +312,9 @@ impl Chain<'_> {
                     memory_estimate::check(&estimate, self.options.memory_limit(), "dexelizing")?;
                 }
                 let (opts, progress) = (self.options.dexelize, self.progress);
-                let d = self.timed(0, || dexelize(m, frame, &opts, progress))?;
+                let along =
+                    if frame == &self.output { self.along.clone() } else { AlongRays::default() };
+                let d = self.timed(0, || dexelize_along(m, frame, &opts, progress, &along))?;
                 self.unbalanced += d.unbalanced_rays;
                 Ok(d.grid)
             }
@@ -396,14 +401,13 @@ pub fn offset(
         seconds: [0.0; 4],
         probe: None,
         surface_checked: false,
+        along: AlongRays::default(),
     };
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
     // The mesh path, for the leading run of one kind.
     let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
     let mut surface: Option<Mesh> = None;
-    // The mesh path's generators along the output rays, applied to its dexelization.
-    let mut along: Vec<Vec3> = Vec::new();
     let (mut runs, mut memory, mut mesh_declined) = (Vec::new(), None, None);
     match (options.method, mesh) {
         (Method::Dexel, _) => {}
@@ -413,7 +417,13 @@ pub fn offset(
         (_, Some(m)) if leading > 0 => {
             match mesh_run(m, &steps[..leading], &mut chain, leading == steps.len()) {
                 Ok((s, estimate, rays)) => {
-                    along = rays;
+                    chain.along = AlongRays {
+                        dilate: steps[0].0,
+                        half_lengths: rays
+                            .iter()
+                            .map(|&g| dot(g, output.direction()).abs() as f32)
+                            .collect(),
+                    };
                     runs.push(Run {
                         method: Method::Mesh,
                         segments: chain.chain.len(),
@@ -496,17 +506,7 @@ pub fn offset(
         runs.push(Run { method: Method::Dexel, segments: dexel_segments, surface_triangles: 0 });
     }
     let output = chain.output;
-    let mut grid = chain.grid_in(&mut current, mesh, &output)?;
-    for &g in &along {
-        let d = dot(g, output.direction()).abs();
-        grid = chain.timed(2, || {
-            if steps[0].0 {
-                dilate_along(&grid, d)
-            } else {
-                erode_along(&grid, d)
-            }
-        })?;
-    }
+    let grid = chain.grid_in(&mut current, mesh, &output)?;
     let grid = if k == 1 { grid } else { coarse_centres(&grid, &coarse, k)? };
     if touches_border(&grid) {
         return Err(Error::ResourceLimit(
