@@ -263,12 +263,10 @@ struct Chain<'a> {
     /// path is declined: the dexel path's first dexelization of the input, if it is in that
     /// frame, is this one.
     probe: Option<Dexelization>,
-    /// Whether the memory bound of dexelizing the mesh path's surface in the output frame
-    /// has been checked: the mesh path checks it before it is taken.
-    surface_checked: bool,
-    /// The mesh path's generators along the output rays, applied to every ray of its
-    /// surface's dexelization in the output frame.
-    along: AlongRays,
+    /// Set when the mesh path is taken: the memory bound of dexelizing its surface in the
+    /// output frame is checked, and its generators along the output rays are left for that
+    /// dexelization, which takes them.
+    surface: Option<AlongRays>,
 }
 
 impl Chain<'_> {
@@ -307,13 +305,13 @@ impl Chain<'_> {
                     self.unbalanced += d.unbalanced_rays;
                     return Ok(d.grid);
                 }
-                if !(self.surface_checked && frame == &self.output) {
+                let surface = if frame == &self.output { self.surface.take() } else { None };
+                if surface.is_none() {
                     let estimate = estimate_dexelization(m, frame);
                     memory_estimate::check(&estimate, self.options.memory_limit(), "dexelizing")?;
                 }
                 let (opts, progress) = (self.options.dexelize, self.progress);
-                let along =
-                    if frame == &self.output { self.along.clone() } else { AlongRays::default() };
+                let along = surface.unwrap_or_default();
                 let d = self.timed(0, || dexelize_along(m, frame, &opts, progress, &along))?;
                 self.unbalanced += d.unbalanced_rays;
                 Ok(d.grid)
@@ -400,8 +398,7 @@ pub fn offset(
         unbalanced: 0,
         seconds: [0.0; 4],
         probe: None,
-        surface_checked: false,
-        along: AlongRays::default(),
+        surface: None,
     };
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
@@ -416,14 +413,7 @@ pub fn offset(
         }
         (_, Some(m)) if leading > 0 => {
             match mesh_run(m, &steps[..leading], &mut chain, leading == steps.len()) {
-                Ok((s, estimate, rays)) => {
-                    chain.along = AlongRays {
-                        dilate: steps[0].0,
-                        half_lengths: rays
-                            .iter()
-                            .map(|&g| dot(g, output.direction()).abs() as f32)
-                            .collect(),
-                    };
+                Ok((s, estimate)) => {
                     runs.push(Run {
                         method: Method::Mesh,
                         segments: chain.chain.len(),
@@ -535,14 +525,14 @@ pub fn offset(
 /// output frame. Errors say which requirement failed.
 ///
 /// When `whole`, the run is the whole sequence, and its generators along the output rays are
-/// left out of the surface and returned, to be applied to its dexelization (module
-/// documentation); they enter the chain after the surface's, as [`SegmentMethod::AlongRays`].
+/// left out of the surface, for its dexelization (module documentation); they enter the chain
+/// after the surface's, as [`SegmentMethod::AlongRays`].
 fn mesh_run(
     mesh: &Mesh,
     run: &[(bool, Zonotope)],
     chain: &mut Chain<'_>,
     whole: bool,
-) -> Result<(Mesh, MemoryEstimate, Vec<Vec3>)> {
+) -> Result<(Mesh, MemoryEstimate)> {
     let dilate = run[0].0;
     let (output, progress) = (chain.output, chain.progress);
     let (along, generators): (Vec<Vec3>, Vec<Vec3>) = run
@@ -602,7 +592,8 @@ fn mesh_run(
     // Only now that the mesh path is taken do its steps enter the chain, and the probe, of
     // the input, is of no more use.
     chain.probe = None;
-    chain.surface_checked = true;
+    let half_lengths = along.iter().map(|&g| dot(g, output.direction()).abs() as f32).collect();
+    chain.surface = Some(AlongRays { dilate, half_lengths });
     chain.chain.extend(generators.iter().map(|&g| ChainStep {
         dilate,
         generator: g,
@@ -615,7 +606,7 @@ fn mesh_run(
         method: SegmentMethod::AlongRays,
         rounding: 0.0,
     }));
-    Ok((result, estimate, along))
+    Ok((result, estimate))
 }
 
 /// The mesh path's requirements on the winding numbers of the input, read from its
