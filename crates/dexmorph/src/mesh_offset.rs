@@ -139,7 +139,7 @@ impl OffsetSurface {
         Self::from_parts(mesh.vertices().to_vec(), triangles)
     }
 
-    fn from_parts(vertices: Vec<Vec3>, mut triangles: Vec<[u32; 3]>) -> Result<OffsetSurface> {
+    fn from_parts(mut vertices: Vec<Vec3>, mut triangles: Vec<[u32; 3]>) -> Result<OffsetSurface> {
         let addressable = |triangles: &[[u32; 3]]| {
             if u32::try_from(3 * triangles.len()).is_ok() {
                 Ok(())
@@ -173,7 +173,7 @@ impl OffsetSurface {
                 unpaired.len()
             )));
         }
-        let (vertices, triangles, leaving) = split_umbrellas(vertices, triangles, &twins)?;
+        let leaving = split_umbrellas(&mut vertices, &mut triangles, &twins)?;
         Ok(OffsetSurface { vertices, triangles, twins, leaving })
     }
 
@@ -227,7 +227,6 @@ impl OffsetSurface {
         self.triangles.resize(total, [0; 3]);
         let (triangles, quad_triangles) = self.triangles.split_at_mut(nt);
         let at = |h: usize| triangles[h / 3][h % 3];
-        let next = |h: usize| 3 * (h / 3) + (h + 1) % 3;
         let twins = &mut self.twins;
         twins.resize(3 * total, NONE);
         let (old, new) = twins.split_at_mut(3 * nt);
@@ -282,7 +281,6 @@ impl OffsetSurface {
             silhouettes.binary_search(&(h as u32)).expect("a back run opens and closes on quads")
                 as u32
         };
-        let prev = |h: usize| 3 * (h / 3) + (h + 2) % 3;
         let nv = self.vertices.len();
         let chunks: Vec<(Vec<Vec3>, Vec<u32>)> = (0..nv.div_ceil(UMBRELLA_CHUNK))
             .into_par_iter()
@@ -299,14 +297,7 @@ impl OffsetSurface {
                         continue;
                     }
                     ring.clear();
-                    let mut h = h0;
-                    loop {
-                        ring.push((h, is_back(h)));
-                        h = twins[prev(h)] as usize;
-                        if h == h0 {
-                            break;
-                        }
-                    }
+                    ring.extend(umbrella(twins, h0).map(|h| (h, is_back(h))));
                     let set = |h: usize, v: u32| corner[h].store(v, Ordering::Relaxed);
                     let p = self.vertices[v];
                     let plus = [p[0] + g[0], p[1] + g[1], p[2] + g[2]];
@@ -412,15 +403,13 @@ impl OffsetSurface {
 
 /// Gives each umbrella its own vertex: a vertex whose faces form several cycles (a pinched
 /// vertex, shared by shells or sheets that touch there) is copied once per extra cycle, at
-/// the same position, so the surface's point set and winding are unchanged. Returns the
-/// vertices, the triangles and a half-edge leaving each vertex.
-#[allow(clippy::type_complexity)]
+/// the same position, so the surface's point set and winding are unchanged. Returns a
+/// half-edge leaving each vertex.
 fn split_umbrellas(
-    mut vertices: Vec<Vec3>,
-    mut triangles: Vec<[u32; 3]>,
+    vertices: &mut Vec<Vec3>,
+    triangles: &mut [[u32; 3]],
     twins: &[u32],
-) -> Result<(Vec<Vec3>, Vec<[u32; 3]>, Vec<u32>)> {
-    let prev = |h: usize| 3 * (h / 3) + (h + 2) % 3;
+) -> Result<Vec<u32>> {
     let mut seen = vec![false; twins.len()];
     let mut leaving = vec![NONE; vertices.len()];
     for h0 in 0..twins.len() {
@@ -438,17 +427,28 @@ fn split_umbrellas(
                 Error::ResourceLimit("the surface would have more than 2^32 vertices".into())
             })?
         };
-        let mut h = h0;
-        loop {
+        for h in umbrella(twins, h0) {
             seen[h] = true;
             triangles[h / 3][h % 3] = owner;
-            h = twins[prev(h)] as usize;
-            if h == h0 {
-                break;
-            }
         }
     }
-    Ok((vertices, triangles, leaving))
+    Ok(leaving)
+}
+
+/// The half-edge before `h` in its triangle (the one entering `h`'s origin).
+fn prev(h: usize) -> usize {
+    3 * (h / 3) + (h + 2) % 3
+}
+
+/// The half-edge after `h` in its triangle.
+fn next(h: usize) -> usize {
+    3 * (h / 3) + (h + 1) % 3
+}
+
+/// The half-edges leaving the origin of `h0` in its umbrella, from `h0` on: each is the twin
+/// of the one entering the vertex in the face before.
+fn umbrella(twins: &[u32], h0: usize) -> impl Iterator<Item = usize> + '_ {
+    std::iter::successors(Some(h0), move |&h| Some(twins[prev(h)] as usize).filter(|&n| n != h0))
 }
 
 /// The twin of every half-edge, found by sorting the edges, and the half-edges left without
