@@ -33,9 +33,11 @@ pub struct Args {
     #[arg(long)]
     pub tolerance: Option<f64>,
     /// Trade time for accuracy: intermediate frames use resolution / K, and lattice
-    /// generators run on the output lattice refined by the smallest odd integer >= K.
-    #[arg(long, value_name = "K", default_value_t = 1.0)]
-    pub oversample: f64,
+    /// generators run on the output lattice refined by the smallest odd integer >= K; auto
+    /// refines as far as needed to keep each lattice generator within a quarter of the ray
+    /// spacing of its length and each step's tool within one ray spacing of the zonotope.
+    #[arg(long, value_name = "K|auto", default_value = "auto", value_parser = parse_oversample)]
+    pub oversample: Oversample,
     /// Output ray direction: x, y, z or X,Y,Z.
     #[arg(long, short, default_value = "z", allow_hyphen_values = true)]
     pub direction: String,
@@ -194,6 +196,20 @@ fn method_name(m: SegmentMethod) -> &'static str {
     }
 }
 
+/// `--oversample`: a factor, or `auto` (`None`).
+#[derive(Debug, Clone, Copy)]
+pub struct Oversample(Option<f64>);
+
+fn parse_oversample(s: &str) -> std::result::Result<Oversample, String> {
+    if s == "auto" {
+        return Ok(Oversample(None));
+    }
+    match s.parse::<f64>() {
+        Ok(k) if k >= 1.0 && k.is_finite() => Ok(Oversample(Some(k))),
+        _ => Err(format!("'{s}' is neither 'auto' nor a finite number >= 1")),
+    }
+}
+
 /// `--max-memory`: [`dexmorph::memory_estimate::parse_bytes`], its error as clap wants it.
 fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
     dexmorph::memory_estimate::parse_bytes(s).map_err(|e| e.to_string())
@@ -209,9 +225,6 @@ fn parse_method(s: &str) -> Method {
 
 pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     check_length("resolution", args.resolution, true)?;
-    if !(args.oversample >= 1.0 && args.oversample.is_finite()) {
-        bail!("--oversample {} must be a finite number >= 1", args.oversample);
-    }
     let ops = operations(args, matches)?;
     let (shape, shape_name) = shape_of(args)?;
     let zonotopes: Vec<Option<Zonotope>> = ops
@@ -220,7 +233,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         .collect::<dexmorph::Result<_>>()?;
     let mut options = OffsetOptions::new(args.resolution);
     options.direction = parse_direction(&args.direction)?;
-    options.oversample = args.oversample;
+    options.oversample = args.oversample.0;
     options.lattice_shortcut = !args.no_lattice_shortcut;
     options.dexelize.allow_unbalanced = args.common.allow_unbalanced;
     options.method = parse_method(&args.method);
@@ -237,6 +250,16 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     };
     let result = offset(solid, &ops, &*shape, &options, ui.progress());
     ui.clear();
+    let result = result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
+    let tolerance = args.tolerance;
+    let ball = args.shape == "ball";
+    let bound =
+        result.error_bound(&ops, &zonotopes, &|r| ball.then(|| tolerance.unwrap_or(r / 10.0)));
+    let mut warnings = result.warnings.clone();
+    warnings.extend(bound.warning());
+    for w in &warnings {
+        ui.warn(w);
+    }
     let Offset {
         grid,
         chain,
@@ -246,7 +269,10 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         runs,
         memory_estimate,
         mesh_declined,
-    } = result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
+        mesh_tool,
+        oversample,
+        ..
+    } = result;
     let mut phases = serde_json::Map::new();
     for (name, s) in &seconds {
         phases.insert((*name).into(), json!(s));
@@ -265,7 +291,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             "command": "offset", "input": model::file_name(&args.model),
             "resolution": args.resolution, "direction": grid.frame().direction(),
             "shape": args.shape, "fit": args.fit, "tolerance": args.tolerance,
-            "oversample": args.oversample, "lattice_shortcut": !args.no_lattice_shortcut,
+            "oversample": oversample, "lattice_shortcut": !args.no_lattice_shortcut,
         });
         metadata.parameters = parameters.as_object().cloned().unwrap_or_default();
         written = output.write(&grid, &metadata, ui, &mut timer)?;
@@ -304,6 +330,14 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     );
     out.insert("max_memory".into(), json!(options.memory_limit()));
     out.insert("mesh_declined".into(), json!(mesh_declined));
+    out.insert("mesh_tool".into(), json!(mesh_tool.map(|t| t.name())));
+    out.insert("oversample".into(), json!(oversample));
+    out.insert(
+        "error_bound".into(),
+        json!({"tool": bound.tool, "shape": bound.shape, "total": bound.total,
+               "target": bound.target, "sampling": bound.sampling}),
+    );
+    out.insert("warnings".into(), json!(warnings));
     out.insert(
         "chain".into(),
         Value::Array(

@@ -133,6 +133,12 @@ impl Ui {
             bar.reset();
         }
     }
+
+    /// Prints a warning on stderr, one line, after clearing the progress bar.
+    pub fn warn(&self, message: &str) {
+        self.clear();
+        eprintln!("dexmorph: warning: {message}");
+    }
 }
 
 /// Where `-o FILE` writes a resulting solid, in the format its extension names; made before

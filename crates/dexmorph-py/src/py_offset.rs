@@ -8,7 +8,7 @@ use dexmorph::offset::{
 };
 use dexmorph::zonotope::Zonotope;
 use dexmorph::{Error, Fit};
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyTypeError, PyUserWarning};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
@@ -209,11 +209,11 @@ fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u6
 #[pyo3(
     signature = (
         solid, ops, resolution, shape = None, fit = FitArg::BEST, tolerance = None,
-        oversample = 1.0, direction = Direction::Z, lattice_shortcut = true,
+        oversample = None, direction = Direction::Z, lattice_shortcut = true,
         allow_unbalanced = false, report = false, method = "auto", max_memory = None,
     ),
     text_signature = "(solid, ops, resolution, shape='ball', fit='best', tolerance=None, \
-                      oversample=1.0, direction='z', lattice_shortcut=True, \
+                      oversample=None, direction='z', lattice_shortcut=True, \
                       allow_unbalanced=False, report=False, method='auto', max_memory=None)"
 )]
 #[allow(clippy::too_many_arguments)]
@@ -225,7 +225,7 @@ pub fn offset<'py>(
     shape: Option<&Bound<'py, PyAny>>,
     fit: FitArg,
     tolerance: Option<f64>,
-    oversample: f64,
+    oversample: Option<f64>,
     direction: Direction,
     lattice_shortcut: bool,
     allow_unbalanced: bool,
@@ -283,6 +283,14 @@ pub fn offset<'py>(
         let result = core_offset(solid, &ops, &lookup, &options, progress)?;
         Ok((zonotopes, result))
     })?;
+    let ball = matches!(shape, Shape::Named("ball", ..));
+    let bound =
+        result.error_bound(&ops, &zonotopes, &|r| ball.then(|| tolerance.unwrap_or(r / 10.0)));
+    let mut warnings = result.warnings.clone();
+    warnings.extend(bound.warning());
+    for w in &warnings {
+        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &std::ffi::CString::new(w.as_str())?, 1)?;
+    }
     let total = start.elapsed().as_secs_f64();
     let grid = PyDexelGrid::from_offset(result.grid, result.unbalanced_rays);
     if !report {
@@ -342,6 +350,16 @@ pub fn offset<'py>(
     }
     d.set_item("max_memory", options.memory_limit())?;
     d.set_item("mesh_declined", &result.mesh_declined)?;
+    d.set_item("mesh_tool", result.mesh_tool.map(|t| t.name()))?;
+    d.set_item("oversample", result.oversample)?;
+    let e = PyDict::new(py);
+    e.set_item("tool", bound.tool)?;
+    e.set_item("shape", bound.shape)?;
+    e.set_item("total", bound.total)?;
+    e.set_item("target", bound.target)?;
+    e.set_item("sampling", bound.sampling)?;
+    d.set_item("error_bound", e)?;
+    d.set_item("warnings", &warnings)?;
     d.set_item("unbalanced_rays", result.unbalanced_rays)?;
     let seconds = PyDict::new(py);
     for (name, s) in &result.seconds {

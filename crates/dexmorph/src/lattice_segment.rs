@@ -74,6 +74,39 @@ impl LatticeStep {
         (self.reach - self.steps as f64).abs()
     }
 
+    /// The generators of the zonotope that is the convex hull of the displacements this step
+    /// applies ([`dilate_lattice`]): copy `k` moves by `k (du, dw) delta` across columns and
+    /// sweeps `[(k - 1/2) dv, (k + 1/2) dv]` in depth, the end copies only to `+-reach dv`.
+    ///
+    /// In the plane of the step (columns `x`, depths `t` in units of `dv`) that hull is the
+    /// hexagon with vertices `(m, reach)`, `(m, m - 1/2)`, `(1 - m, 1/2 - m)` and their
+    /// opposites, for `m = steps >= 1`: the sum of the segments `((2m - 1) / 2) (1, 1)`,
+    /// `(1/2) (1, e)` and `(1/2) (0, e)` with `e = reach - m + 1/2`. With `steps = 0` the step
+    /// only sweeps the rays by `dv`. A closed solid eroded (or dilated) by these generators on
+    /// the mesh, then dilated (or eroded) by the step on dexels, stays inside (or contains)
+    /// the solid's own dexelization: each dexel step moves samples by displacements of the hull.
+    pub fn hull_generators(&self, frame: &Frame) -> Vec<Vec3> {
+        let v = frame.direction();
+        let along = |t: f64| v.map(|c| c * t * self.dv);
+        if self.steps == 0 {
+            return vec![along(1.0)];
+        }
+        let d = [0, 1, 2].map(|k| {
+            frame.delta() * (self.du as f64 * frame.u()[k] + self.dw as f64 * frame.w()[k])
+        });
+        let m = self.steps as f64;
+        let e = self.reach - m + 0.5;
+        let diagonal = along(1.0);
+        let mut out = vec![[0, 1, 2].map(|k| 0.5 * (2.0 * m - 1.0) * (d[k] + diagonal[k]))];
+        let last = along(e);
+        out.push([0, 1, 2].map(|k| 0.5 * (d[k] + last[k])));
+        if e * self.dv != 0.0 {
+            out.push(along(0.5 * e));
+        }
+        out.retain(|g| g.iter().any(|&c| c != 0.0));
+        out
+    }
+
     /// The centre and the half-width of the depth sweep of the end copy `k = steps`: its
     /// sweep runs from `(steps - 1/2) dv` to `reach dv`.
     fn end_sweep(&self) -> (f64, f64) {
@@ -345,7 +378,7 @@ mod tests {
     use super::*;
     use crate::dexelize_mesh::{dexelize, DexelizeOptions};
     use crate::frame::Axis;
-    use crate::geometry::Aabb;
+    use crate::geometry::{norm, Aabb};
     use crate::mesh::Mesh;
     use crate::primitives::cuboid;
     use crate::progress::Progress;
@@ -546,6 +579,77 @@ mod tests {
                 let depth = t as f32;
                 let got = d.ray(r).chunks_exact(2).any(|w| w[0] <= depth && depth <= w[1]);
                 assert_eq!(got, expected, "ray ({i}, {j}) depth {t}");
+            }
+        }
+    }
+
+    #[test]
+    fn hull_generators_are_the_hull_of_the_displacements() {
+        // Every displacement of the step (copy k: k columns, depths (k -+ 1/2) dv, the end copies
+        // only to reach dv) lies in the hull, and every vertex of the hull is a displacement.
+        let f = boxed([0.0; 3], [1.0; 3], 0.0, 0.1).frame().to_owned();
+        for g in [
+            [0.252, 0.0, 0.252],
+            [0.25, 0.25, 0.0],
+            [0.0, -0.3, 0.07],
+            [0.04, 0.0, 0.04],
+            [0.33, -0.33, -0.2],
+            [0.149, 0.0, 0.3],
+        ] {
+            let step = LatticeStep::of(&f, g).unwrap();
+            let hull =
+                crate::zonotope::Zonotope::from_generators(step.hull_generators(&f)).unwrap();
+            let d = f.delta();
+            let lateral = |k: f64| {
+                [0, 1, 2].map(|c| k * d * (step.du as f64 * f.u()[c] + step.dw as f64 * f.w()[c]))
+            };
+            // The hull lies in the plane of the lateral step and the rays (or on the rays):
+            // a point of that plane is inside when no direction of the plane separates it.
+            let v = f.direction();
+            let e = lateral(1.0);
+            let a = if norm(e) > 0.0 { e.map(|c| c / norm(e)) } else { f.u() };
+            let inside = |p: Vec3| {
+                let off_plane = [0, 1, 2].map(|c| p[c] - dot(p, a) * a[c] - dot(p, v) * v[c]);
+                norm(off_plane) < 1e-12
+                    && (0..3600).all(|i| {
+                        let t = i as f64 * std::f64::consts::PI / 1800.0;
+                        let n = [0, 1, 2].map(|c| t.cos() * a[c] + t.sin() * v[c]);
+                        dot(p, n) <= hull.support(n) + 1e-12
+                    })
+            };
+            let m = step.steps as i64;
+            let at = |k: i64, t: f64| {
+                let l = lateral(k as f64);
+                [0, 1, 2].map(|c| l[c] + t * step.dv * v[c])
+            };
+            let sweep = |k: i64| {
+                let (lo, hi) = (k as f64 - 0.5, k as f64 + 0.5);
+                if m == 0 {
+                    (-1.0, 1.0)
+                } else {
+                    (lo.max(-step.reach), hi.min(step.reach))
+                }
+            };
+            for k in -m..=m {
+                let (lo, hi) = sweep(k);
+                for i in 0..=10 {
+                    let t = lo + (hi - lo) * i as f64 / 10.0;
+                    assert!(inside(at(k, t)), "{g:?} {k} {t}");
+                }
+            }
+            for p in hull.vertices() {
+                let found = (-m..=m).any(|k| {
+                    let (lo, hi) = sweep(k);
+                    let base = at(k, 0.0);
+                    let off = [0, 1, 2].map(|c| p[c] - base[c]);
+                    if step.dv == 0.0 {
+                        return norm(off) < 1e-12;
+                    }
+                    let t = dot(off, v) / step.dv;
+                    let rest = [0, 1, 2].map(|c| off[c] - t * step.dv * v[c]);
+                    norm(rest) < 1e-12 && t >= lo - 1e-9 && t <= hi + 1e-9
+                });
+                assert!(found, "{g:?}: hull vertex {p:?} is no displacement");
             }
         }
     }

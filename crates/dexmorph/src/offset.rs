@@ -52,7 +52,7 @@ use crate::progress::Progress;
 use crate::resample::resample;
 use crate::segment_morphology::{dilate_along, erode_along};
 use crate::stats::GridStats;
-use crate::zonotope::Zonotope;
+use crate::zonotope::{hausdorff_between, Zonotope};
 
 /// A morphological operation by the zonotope scaled to a radius.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,8 +135,11 @@ pub struct OffsetOptions {
     /// Intermediate (generator-aligned) frames use `resolution / oversample`, and lattice
     /// generators run on the output lattice refined `k` times, `k` the smallest odd integer at
     /// least `oversample` (each coarse ray centre is a fine one, so the result is read off
-    /// exactly): lengths then round to `delta / (2k)` instead of `delta / 2`.
-    pub oversample: f64,
+    /// exactly): lengths then round to `delta / (2k)` instead of `delta / 2`. `None` chooses
+    /// `k` ([`auto_refinement`]): the smallest that keeps every lattice generator within a
+    /// quarter of the ray spacing of its length and the dexel tool within one ray spacing of
+    /// the zonotope, as far as the memory limit allows.
+    pub oversample: Option<f64>,
     /// Use shifted unions for lattice generators of the output frame (otherwise resample).
     pub lattice_shortcut: bool,
     /// Passed to the first dexelization of a mesh.
@@ -149,13 +152,13 @@ pub struct OffsetOptions {
 }
 
 impl OffsetOptions {
-    /// Output along z at `resolution`, no oversampling, lattice shortcut on, the mesh path
+    /// Output along z at `resolution`, oversampling chosen automatically, lattice shortcut on, the mesh path
     /// where it is exact ([`Method::Auto`]), default memory limit.
     pub fn new(resolution: f64) -> OffsetOptions {
         OffsetOptions {
             resolution,
             direction: Axis::Z.unit(),
-            oversample: 1.0,
+            oversample: None,
             lattice_shortcut: true,
             dexelize: DexelizeOptions::default(),
             method: Method::Auto,
@@ -214,6 +217,118 @@ pub struct Offset {
     pub memory_estimate: Option<MemoryEstimate>,
     /// [`Method::Auto`]: why the mesh path was not taken, when it was not.
     pub mesh_declined: Option<String>,
+    /// The zonotopes the mesh path ran, when it ran.
+    pub mesh_tool: Option<MeshTool>,
+    /// The refinement of the output lattice the dexel steps ran on (odd; 1 for none).
+    pub oversample: usize,
+    /// The sum, over the elementary steps, of the Hausdorff distance between the zonotope the
+    /// step ran (the hull of its displacements on dexels, [`LatticeStep::hull_generators`],
+    /// or of a resampling's generator and cells; the exact zonotope on the mesh) and the one
+    /// asked for. A dilation is within this distance of the exact one, up to the sampling of
+    /// the rays; an erosion, opening or closing is exact for a tool this close to the one
+    /// asked for (which bounds no distance: a feature thinner than the tool by less than this
+    /// may vanish or stay).
+    pub tool_error: f64,
+    /// What the caller should hear about: an oversampling cut short by the memory limit, a
+    /// guarantee that does not hold.
+    pub warnings: Vec<String>,
+}
+
+/// How far an offset may be from the exact one, for reports ([`Offset::error_bound`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorBound {
+    /// [`Offset::tool_error`]: the zonotopes that ran against the ones asked for.
+    pub tool: f64,
+    /// The ball approximations against their balls, summed over the elementary steps (0 for
+    /// a family or a tool, which are what was asked for).
+    pub shape: f64,
+    /// `tool + shape`.
+    pub total: f64,
+    /// What `total` is held to: the ball's tolerance per elementary step, or one ray spacing
+    /// per step for a family or a tool.
+    pub target: f64,
+    /// Half the diagonal of a ray cell: how far between rays the result is not sampled.
+    pub sampling: f64,
+}
+
+impl ErrorBound {
+    /// A warning when the bound exceeds its target.
+    pub fn warning(&self) -> Option<String> {
+        (self.total > self.target * (1.0 + 1e-9)).then(|| {
+            format!(
+                "the offset may be {} from the exact one (tool {}, ball {}), more than the {} \
+                 asked for: refine the resolution or raise the oversampling",
+                short(self.total),
+                short(self.tool),
+                short(self.shape),
+                short(self.target)
+            )
+        })
+    }
+}
+
+/// A length with 4 significant digits.
+fn short(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.digits$}")
+}
+
+/// The zonotopes the mesh path's run was computed with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshTool {
+    /// The zonotopes asked for: the run is the whole sequence, exact.
+    Exact,
+    /// The hull of what the dexel steps after it do with the same zonotopes
+    /// ([`LatticeStep::hull_generators`]), so that both halves of an opening or a closing use
+    /// one tool, and `open(M) <= M <= close(M)` holds on every ray of the output frame.
+    DexelHull,
+}
+
+impl MeshTool {
+    /// `"exact"` or `"dexel-hull"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MeshTool::Exact => "exact",
+            MeshTool::DexelHull => "dexel-hull",
+        }
+    }
+}
+
+impl Offset {
+    /// The error bound of this offset of `ops` by `zonotopes` (`None` for radius 0), where
+    /// `ball_tolerance(r)` is the tolerance of the ball approximation of radius `r`, or `None`
+    /// for a family or a tool.
+    pub fn error_bound(
+        &self,
+        ops: &[Operation],
+        zonotopes: &[Option<Zonotope>],
+        ball_tolerance: &dyn Fn(f64) -> Option<f64>,
+    ) -> ErrorBound {
+        let delta = self.grid.frame().delta();
+        let (mut shape, mut target) = (0.0, 0.0);
+        for (op, z) in ops.iter().zip(zonotopes) {
+            if let Some(z) = z {
+                let n = op.elementary().len() as f64;
+                match ball_tolerance(op.radius()) {
+                    Some(t) => {
+                        shape += n * z.hausdorff_to_ball(op.radius());
+                        target += n * t;
+                    }
+                    None => target += n * delta,
+                }
+            }
+        }
+        ErrorBound {
+            tool: self.tool_error,
+            shape,
+            total: self.tool_error + shape,
+            target,
+            sampling: delta * std::f64::consts::FRAC_1_SQRT_2,
+        }
+    }
 }
 
 /// The solid to offset: a mesh, dexelized by the chain where it suits it, or a grid.
@@ -344,11 +459,8 @@ pub fn offset(
             options.resolution
         )));
     }
-    if !(options.oversample >= 1.0 && options.oversample.is_finite()) {
-        return Err(Error::InvalidParameter(format!(
-            "oversample {} must be at least 1",
-            options.oversample
-        )));
+    if let Some(o) = options.oversample.filter(|o| !(*o >= 1.0 && o.is_finite())) {
+        return Err(Error::InvalidParameter(format!("oversample {o} must be at least 1")));
     }
     for op in ops {
         check_radius(op.radius())?;
@@ -371,28 +483,36 @@ pub fn offset(
     // The output frame covers the input grown by every dilation of the sequence.
     let total: Vec<Vec3> =
         steps.iter().filter(|s| s.0).flat_map(|s| s.1.generators().to_vec()).collect();
-    let fine = options.resolution / options.oversample;
     let out_box = grow(&start_box, reach(&total, options.resolution));
     let coarse =
         Frame::covering(&out_box, options.direction, options.resolution, options.resolution)?;
-    let k = refinement(options.oversample);
-    let output = if k == 1 {
-        coarse
+    let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
+    let may_mesh = options.method != Method::Dexel && mesh.is_some() && leading > 0;
+    let mut warnings = Vec::new();
+    let grid_size = grid.as_ref().map(|g| (g.fragments(), g.rays()));
+    // The refinement of the output lattice: fixed, none when the mesh path may take the whole
+    // sequence (chosen again if it declines), or chosen for the steps on dexels.
+    let refine = |warnings: &mut Vec<String>| -> Result<usize> {
+        Ok(match options.oversample {
+            Some(o) => refinement(o),
+            None => {
+                let (k, limited) = auto_refinement(&coarse, &steps, options, mesh, grid_size)?;
+                if let Some(w) = limited {
+                    warnings.push(w);
+                }
+                k
+            }
+        })
+    };
+    let mut k = if may_mesh && leading == steps.len() && options.oversample.is_none() {
+        1
     } else {
-        Frame::new(
-            coarse.direction(),
-            coarse.u(),
-            coarse.w(),
-            coarse.origin(),
-            coarse.delta() / k as f64,
-            coarse.nu() * k,
-            coarse.nw() * k,
-        )?
+        refine(&mut warnings)?
     };
     let mut chain = Chain {
         options,
         progress,
-        output,
+        output: refined(&coarse, k)?,
         chain: Vec::new(),
         resamplings: 0,
         unbalanced: 0,
@@ -402,18 +522,34 @@ pub fn offset(
     };
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
-    // The mesh path, for the leading run of one kind.
-    let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
+    // The mesh path, for the leading run of one kind: with the zonotopes asked for when it is
+    // the whole sequence, else with the hull of what the dexel steps after it run.
     let mut surface: Option<Mesh> = None;
-    let (mut runs, mut memory, mut mesh_declined) = (Vec::new(), None, None);
+    let (mut runs, mut memory, mut mesh_declined, mut mesh_tool) = (Vec::new(), None, None, None);
+    let mut tool_error = 0.0;
     match (options.method, mesh) {
         (Method::Dexel, _) => {}
         (Method::Mesh, None) => {
             return Err(Error::InvalidParameter("the mesh path needs a mesh, not a grid".into()))
         }
         (_, Some(m)) if leading > 0 => {
-            match mesh_run(m, &steps[..leading], &mut chain, leading == steps.len()) {
-                Ok((s, estimate)) => {
+            let whole = leading == steps.len();
+            let tools = if whole {
+                Ok(steps[..leading].to_vec())
+            } else {
+                shared_tools(&chain.output, &steps[..leading], options.lattice_shortcut)
+            };
+            let tried = match tools {
+                Ok(run) => mesh_run(m, &run, &mut chain, whole).map(|r| (r, run)),
+                Err(e) if options.method == Method::Auto => Err(e),
+                Err(e) => {
+                    warnings.push(format!("{e}; the mesh path ran the exact zonotope instead"));
+                    let run = steps[..leading].to_vec();
+                    mesh_run(m, &run, &mut chain, whole).map(|r| (r, run))
+                }
+            };
+            match tried {
+                Ok(((s, estimate), run)) => {
                     runs.push(Run {
                         method: Method::Mesh,
                         segments: chain.chain.len(),
@@ -421,19 +557,31 @@ pub fn offset(
                     });
                     memory = Some(estimate);
                     surface = Some(s);
-                    for (dilate, z) in &steps[..leading] {
-                        for g in z.generators().iter().filter(|_| *dilate) {
+                    mesh_tool = Some(if whole { MeshTool::Exact } else { MeshTool::DexelHull });
+                    for ((dilate, z), (_, ran)) in steps[..leading].iter().zip(&run) {
+                        tool_error += hausdorff_between(ran.generators(), z.generators());
+                        for g in ran.generators().iter().filter(|_| *dilate) {
                             bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
                         }
                     }
                 }
                 Err(Error::Cancelled) => return Err(Error::Cancelled),
-                Err(e) if options.method == Method::Auto => mesh_declined = Some(e.to_string()),
+                Err(e) if options.method == Method::Auto => {
+                    mesh_declined = Some(e.to_string());
+                    // The dexel path takes the whole sequence: refine for it.
+                    let again = refine(&mut warnings)?;
+                    if again != k {
+                        k = again;
+                        chain.output = refined(&coarse, k)?;
+                        chain.probe = None;
+                    }
+                }
                 Err(e) => return Err(e),
             }
         }
         _ => {}
     }
+    let fine = options.resolution / options.oversample.unwrap_or(k as f64);
     let first = if surface.is_some() { leading } else { 0 };
     let mesh = surface.as_ref().or(mesh);
     for (s, (dilate, z)) in steps.iter().enumerate().skip(first) {
@@ -448,6 +596,8 @@ pub fn offset(
             .map(|&g| (g, LatticeStep::of(&chain.output, g).filter(|_| options.lattice_shortcut)))
             .collect();
         order.sort_by_key(|(_, l)| l.is_some());
+        // The generators of the hull of what this step's segments do, for its tool error.
+        let mut ran: Vec<Vec3> = Vec::new();
         for (g, lattice) in order {
             let length = norm(g);
             let v = g.map(|c| c / length);
@@ -457,6 +607,7 @@ pub fn offset(
                 chain.grid_in(&mut current, mesh, &output)?
             } else {
                 let frame = Frame::covering(&grow(&bbox, pad), v, fine, fine)?;
+                ran.extend(resampling_cells(&frame, &chain.output));
                 chain.grid_in(&mut current, mesh, &frame)?
             };
             let mut rounding = 0.0;
@@ -464,6 +615,7 @@ pub fn offset(
                 Some(step) if !along_output => {
                     let r = chain.timed(2, || segment_lattice(&grid, &step, *dilate))?;
                     rounding = step.rounding();
+                    ran.extend(step.hull_generators(grid.frame()));
                     (SegmentMethod::Lattice, r)
                 }
                 _ => {
@@ -480,6 +632,7 @@ pub fn offset(
                     } else {
                         SegmentMethod::Resampled
                     };
+                    ran.push(g);
                     (m, r)
                 }
             };
@@ -489,6 +642,7 @@ pub fn offset(
             }
             current = Some(next);
         }
+        tool_error += hausdorff_between(&ran, z.generators());
         chain.progress.check()?;
     }
     let dexel_segments = chain.chain.len() - runs.first().map_or(0, |r: &Run| r.segments);
@@ -517,7 +671,166 @@ pub fn offset(
         runs,
         memory_estimate: memory,
         mesh_declined,
+        mesh_tool,
+        oversample: k,
+        tool_error,
+        warnings,
     })
+}
+
+/// The output lattice refined `k` times (odd `k`): each coarse ray centre is a fine one.
+fn refined(coarse: &Frame, k: usize) -> Result<Frame> {
+    if k == 1 {
+        return Ok(*coarse);
+    }
+    Frame::new(
+        coarse.direction(),
+        coarse.u(),
+        coarse.w(),
+        coarse.origin(),
+        coarse.delta() / k as f64,
+        coarse.nu() * k,
+        coarse.nw() * k,
+    )
+}
+
+/// The generators of the cells a resampling into `frame` and back to `output` can move a
+/// sample across: half a cell of each frame along its two lateral axes (Lemma 1).
+fn resampling_cells(frame: &Frame, output: &Frame) -> Vec<Vec3> {
+    let half = |f: &Frame, a: Vec3| a.map(|c| 0.5 * f.delta() * c);
+    vec![
+        half(frame, frame.u()),
+        half(frame, frame.w()),
+        half(output, output.u()),
+        half(output, output.w()),
+    ]
+}
+
+/// The generators the dexel path would run for `g` in the output lattice `frame`, as the hull
+/// of their displacements ([`LatticeStep::hull_generators`]; `g` itself along the rays), or
+/// `None` when `g` needs resampling.
+fn dexel_tool(frame: &Frame, g: Vec3, lattice_shortcut: bool) -> Option<Vec<Vec3>> {
+    if norm(cross(g, frame.direction())) <= 1e-12 * norm(g) {
+        return Some(vec![g]);
+    }
+    LatticeStep::of(frame, g).filter(|_| lattice_shortcut).map(|s| s.hull_generators(frame))
+}
+
+/// The leading run's zonotopes replaced by the hulls of what the dexel steps run for them in
+/// the output lattice `frame`, so that the mesh half of an opening or a closing runs the
+/// dexel half's tool. An error when a generator needs resampling (no lattice direction): the
+/// dexel half then moves samples by cells of other frames, which no hull of one frame holds.
+fn shared_tools(
+    frame: &Frame,
+    run: &[(bool, Zonotope)],
+    lattice_shortcut: bool,
+) -> Result<Vec<(bool, Zonotope)>> {
+    run.iter()
+        .map(|(dilate, z)| {
+            let mut gens = Vec::new();
+            for &g in z.generators() {
+                gens.extend(dexel_tool(frame, g, lattice_shortcut).ok_or_else(|| {
+                    Error::InvalidParameter(format!(
+                        "the generator {g:?} is on no lattice direction of the output frame, so \
+                         the dexel half of this sequence resamples, and only the dexel path keeps \
+                         open(M) <= M <= close(M)"
+                    ))
+                })?);
+            }
+            Ok((*dilate, Zonotope::from_generators(gens)?))
+        })
+        .collect()
+}
+
+/// The refinement of the output lattice for [`OffsetOptions::oversample`] `None`: the smallest
+/// odd `k` (at most [`MAX_AUTO_REFINEMENT`]) at which every lattice generator's length rounds
+/// by at most a quarter of the ray spacing and every elementary step's dexel tool is within one
+/// ray spacing of its zonotope (Hausdorff distance), and whose grids fit the memory limit. The
+/// second value is a warning when the limit stopped it short.
+fn auto_refinement(
+    coarse: &Frame,
+    steps: &[(bool, Zonotope)],
+    options: &OffsetOptions,
+    mesh: Option<&Mesh>,
+    grid: Option<(usize, usize)>,
+) -> Result<(usize, Option<String>)> {
+    let delta = coarse.delta();
+    let good = |k: usize| -> Result<bool> {
+        let frame = refined(coarse, k)?;
+        let fine = delta / k as f64;
+        for (_, z) in steps {
+            let mut ran = Vec::new();
+            for &g in z.generators() {
+                match dexel_tool(&frame, g, options.lattice_shortcut) {
+                    Some(hull) => {
+                        let rounding = LatticeStep::of(&frame, g).map_or(0.0, |s| s.rounding());
+                        if rounding * fine > 0.25 * delta * (1.0 + 1e-9) {
+                            return Ok(false);
+                        }
+                        ran.extend(hull);
+                    }
+                    None => {
+                        let own = Frame::covering(&coarse_box(coarse), unit_of(g), fine, fine)?;
+                        ran.push(g);
+                        ran.extend(resampling_cells(&own, &frame));
+                    }
+                }
+            }
+            if hausdorff_between(&ran, z.generators()) > delta * (1.0 + 1e-9) {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    };
+    // Bytes of the grids a chain on the refined lattice holds at once (the current one, a
+    // window's inner union and the result), from the input's size.
+    let bytes = |k: usize| -> Result<u64> {
+        let frame = refined(coarse, k)?;
+        Ok(3 * match (mesh, grid) {
+            (Some(m), _) => estimate_dexelization(m, &frame).bytes,
+            (None, Some((fragments, rays))) => {
+                let per_ray = (fragments as u64 * 4) / (rays as u64).max(1) + 4;
+                per_ray * frame.nu() as u64 * frame.nw() as u64
+            }
+            (None, None) => 0,
+        })
+    };
+    let limit = options.memory_limit();
+    let mut k = 1;
+    while !good(k)? {
+        if k + 2 > MAX_AUTO_REFINEMENT {
+            return Ok((k, None));
+        }
+        if let Some(limit) = limit.filter(|&l| bytes(k + 2).map_or(true, |b| b > l)) {
+            return Ok((
+                k,
+                Some(format!(
+                    "the dexel steps ran on the output lattice refined {k} times: {} would \
+                     keep their tool within a ray spacing but needs more than the memory \
+                     limit of {}",
+                    k + 2,
+                    memory_estimate::human_bytes(limit)
+                )),
+            ));
+        }
+        k += 2;
+    }
+    Ok((k, None))
+}
+
+/// The largest refinement [`auto_refinement`] chooses.
+const MAX_AUTO_REFINEMENT: usize = 7;
+
+fn unit_of(g: Vec3) -> Vec3 {
+    let l = norm(g);
+    g.map(|c| c / l)
+}
+
+/// A box one cell wide at the frame's origin, to build a frame of another direction whose
+/// basis is all that is needed.
+fn coarse_box(frame: &Frame) -> Aabb {
+    let o = frame.origin();
+    Aabb { min: o, max: o.map(|c| c + frame.delta()) }
 }
 
 /// The mesh path for `run`, elementary operations all of one kind: checks its requirements
@@ -799,7 +1112,7 @@ mod tests {
         let (w, rounding) = width(&options);
         assert_eq!(w, 18.0 * 0.125);
         assert!((rounding - 0.44).abs() < 1e-9, "{rounding}");
-        options.oversample = 2.5;
+        options.oversample = Some(2.5);
         let (w, rounding) = width(&options);
         assert_eq!(w, 19.0 * 0.125);
         assert!((rounding - 0.32).abs() < 1e-9, "{rounding}");
@@ -821,6 +1134,11 @@ mod tests {
         }
     }
 
+    /// The refined output frame an offset's dexel steps ran in.
+    fn refined_output(o: &Offset) -> Frame {
+        refined(o.grid.frame(), o.oversample).unwrap()
+    }
+
     /// Same interval counts on every ray and endpoints within `tol`.
     fn close_to(a: &DexelGrid, b: &DexelGrid, tol: f32) -> bool {
         a.frame() == b.frame()
@@ -830,13 +1148,21 @@ mod tests {
             })
     }
 
-    /// Every operation on dexels: the tests of the chain itself.
+    /// Every operation on dexels: the tests of the chain itself, on the output lattice.
     fn dexel_options(resolution: f64) -> OffsetOptions {
-        OffsetOptions { method: Method::Dexel, ..OffsetOptions::new(resolution) }
+        OffsetOptions {
+            method: Method::Dexel,
+            oversample: Some(1.0),
+            ..OffsetOptions::new(resolution)
+        }
     }
 
     fn mesh_options(resolution: f64) -> OffsetOptions {
-        OffsetOptions { method: Method::Mesh, ..OffsetOptions::new(resolution) }
+        OffsetOptions {
+            method: Method::Mesh,
+            oversample: Some(1.0),
+            ..OffsetOptions::new(resolution)
+        }
     }
 
     #[test]
@@ -985,14 +1311,28 @@ mod tests {
         let closed = run(&[Operation::Close(0.2)], &auto);
         let kinds: Vec<Method> = closed.runs.iter().map(|r| r.method).collect();
         assert_eq!(kinds, [Method::Mesh, Method::Dexel]);
-        assert_eq!((closed.runs[0].segments, closed.runs[1].segments), (6, 6));
         assert_eq!(closed.mesh_declined, None);
-        // Z(0.1) (+) Z(0.1) = Z(0.2): two dilations on the mesh are the one, exactly.
-        let twice =
-            run(&[Operation::Dilate(0.1), Operation::Dilate(0.1), Operation::Erode(0.2)], &auto);
-        assert_eq!(twice.runs[0].segments, 12);
-        let same_frame = resample(&twice.grid, closed.grid.frame(), &p).unwrap().grid;
-        assert!(close_to(&same_frame, &closed.grid, 1e-5));
+        // The mesh half runs the hull of the dexel half's tool, whose 6 steps follow.
+        assert_eq!(closed.mesh_tool, Some(MeshTool::DexelHull));
+        let tools = shared_tools(&refined_output(&closed), &[(true, shape(0.2).unwrap())], true);
+        let hull = tools.unwrap()[0].1.generators().len();
+        assert_eq!((closed.runs[0].segments, closed.runs[1].segments), (hull, 6));
+        // So the closing contains the solid on every ray, and so does the opening lie in it,
+        // up to the f32 rounding of the moved depths.
+        let solid = grid_of(&mesh, closed.grid.frame());
+        assert!(longest(&solid, &closed.grid) <= 1e-5);
+        // (The shells overlap, so the opening's erosion declines the mesh: all on dexels.)
+        let opened = run(&[Operation::Open(0.2)], &auto);
+        assert!(opened.mesh_declined.unwrap().contains("overlapping shells"));
+        assert!(longest(&opened.grid, &solid) <= 1e-5);
+        // Z(0.1) (+) Z(0.1) = Z(0.2): two dilations on the mesh are the one, exactly, when
+        // they are the whole sequence.
+        let twice = run(&[Operation::Dilate(0.1), Operation::Dilate(0.1)], &auto);
+        let once = run(&[Operation::Dilate(0.2)], &auto);
+        assert_eq!((twice.mesh_tool, twice.runs[0].segments), (Some(MeshTool::Exact), 12));
+        assert!(twice.tool_error < 1e-12 && twice.oversample == 1);
+        let same_frame = resample(&twice.grid, once.grid.frame(), &p).unwrap().grid;
+        assert!(close_to(&same_frame, &once.grid, 1e-5));
         // Against the pure dexel path: the same frame, and within its lattice rounding (6
         // generators, half a face-diagonal step each at most) in depth on this smooth solid.
         let d = run(&[Operation::Close(0.2)], &dexel);
@@ -1060,7 +1400,8 @@ mod tests {
         let p = Progress::new();
         let ops = [Operation::Dilate(0.1)];
         let run = |o: &OffsetOptions| offset(Solid::Mesh(&mesh), &ops, &shape, o, &p);
-        let (auto, dexel) = (OffsetOptions::new(0.05), dexel_options(0.05));
+        let auto = OffsetOptions::new(0.05);
+        let dexel = OffsetOptions { method: Method::Dexel, ..auto.clone() };
         let (a, d) = (run(&auto).unwrap_err(), run(&dexel).unwrap_err());
         assert!(matches!(a, Error::Unbalanced { rays } if rays > 0), "{a}");
         assert_eq!(a.to_string(), d.to_string());

@@ -665,6 +665,65 @@ fn icosahedral_axes(fold: u32) -> Vec<Vec3> {
     out
 }
 
+/// The Hausdorff distance between the zonotopes with generators `a` and `b` (both centred at
+/// the origin), exactly up to rounding.
+///
+/// For convex bodies it is the largest `|h_A(n) - h_B(n)|` over unit directions `n`. That
+/// difference is linear on each cell of the arrangement of the great circles normal to the
+/// generators, with gradient `c = sum_A sign(g . n) g - sum_B sign(g . n) g`, so its largest
+/// absolute value lies at a vertex of the arrangement (`+-(x cross y)` for two generators), at
+/// `+-c / |c|` inside a cell, or at the normalized projection of `c` onto a great circle along
+/// one of its arcs (where the gradients of the two cells beside the arc project alike). Every
+/// cell borders an arc, so evaluating the difference at those candidates, for the cells on
+/// both sides of each arc's midpoint, finds the maximum.
+pub fn hausdorff_between(a: &[Vec3], b: &[Vec3]) -> f64 {
+    let gens: Vec<(Vec3, f64)> = a
+        .iter()
+        .map(|&g| (g, 1.0))
+        .chain(b.iter().map(|&g| (g, -1.0)))
+        .filter(|(g, _)| norm(*g) > 0.0)
+        .collect();
+    let difference = |n: Vec3| gens.iter().map(|&(g, s)| s * dot(g, n).abs()).sum::<f64>();
+    let gradient =
+        |n: Vec3| gens.iter().fold([0.0; 3], |c, &(g, s)| add(c, scale(g, s * dot(g, n).signum())));
+    let mut best = 0.0f64;
+    let mut consider = |n: Vec3| {
+        let l = norm(n);
+        if l > 0.0 {
+            best = best.max(difference(scale(n, 1.0 / l)).abs());
+        }
+    };
+    for &(x, _) in &gens {
+        let ux = unit(x);
+        let p = unit(cross(ux, if ux[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] }));
+        let q = cross(ux, p);
+        let mut angles: Vec<f64> = Vec::new();
+        for &(y, _) in &gens {
+            let w = cross(ux, unit(y));
+            if norm(w) > PARALLEL_TOL {
+                consider(w);
+                let t = dot(w, q).atan2(dot(w, p));
+                angles.extend([t, t + PI]);
+            }
+        }
+        angles.sort_by(f64::total_cmp);
+        if angles.is_empty() {
+            angles.push(0.0);
+        }
+        for (i, &t) in angles.iter().enumerate() {
+            let next = angles.get(i + 1).copied().unwrap_or(angles[0] + 2.0 * PI);
+            let m = 0.5 * (t + next);
+            let mid = add(scale(p, m.cos()), scale(q, m.sin()));
+            for side in [1e-7, -1e-7] {
+                let c = gradient(add(mid, scale(ux, side)));
+                consider(c);
+                consider(add(c, scale(ux, -dot(c, ux))));
+            }
+        }
+    }
+    best
+}
+
 /// `k` well-spread unit directions, one per antipodal pair: a golden-angle spiral on the upper
 /// hemisphere at the equal-area heights `(i + 1/2) / k`, then 30 steps of Coulomb repulsion
 /// among the `2 k` points `{u_i, -u_i}` (each step moves the points along the tangential force,
@@ -1249,5 +1308,43 @@ mod tests {
         assert!(too_small.contains("too small") && too_small.contains("at best"), "{too_small}");
         assert!(!too_small.contains('\n'));
         println!("{too_small}");
+    }
+
+    #[test]
+    fn hausdorff_between_zonotopes_matches_closed_forms_and_dense_directions() {
+        let cube = |e: Vec3| vec![[e[0], 0.0, 0.0], [0.0, e[1], 0.0], [0.0, 0.0, e[2]]];
+        assert_eq!(hausdorff_between(&cube([1.0; 3]), &cube([1.0; 3])), 0.0);
+        // Boxes: the largest |sum_k (a_k - b_k) |n_k||, which is the norm of the positive
+        // (or of the negative) differences.
+        assert!((hausdorff_between(&cube([1.0, 1.0, 2.0]), &cube([1.0; 3])) - 1.0).abs() < 1e-12);
+        assert!(
+            (hausdorff_between(&cube([2.0, 1.0, 1.0]), &cube([1.0, 2.0, 1.0])) - 1.0).abs() < 1e-12
+        );
+        let d = hausdorff_between(&cube([2.0, 2.0, 1.0]), &cube([1.0; 3]));
+        assert!((d - 2f64.sqrt()).abs() < 1e-12, "{d}");
+        // A segment against a point: its half-length; Z against s Z: (s - 1) times the
+        // circumradius.
+        assert!((hausdorff_between(&[[3.0, 4.0, 0.0]], &[]) - 5.0).abs() < 1e-12);
+        let z = Zonotope::truncated_cuboctahedron(1.0, Fit::Best).unwrap();
+        let scaled: Vec<Vec3> = z.generators().iter().map(|&g| scale(g, 1.3)).collect();
+        let d = hausdorff_between(&scaled, z.generators());
+        assert!((d - 0.3 * z.max_vertex_norm()).abs() < 1e-9, "{d}");
+        // Random pairs: never below the maximum over many directions, and not above it by
+        // more than the gap a dense sampling leaves.
+        let mut rng = Rng(7);
+        for _ in 0..20 {
+            let a: Vec<Vec3> = (0..4).map(|_| scale(rng.direction(), rng.next())).collect();
+            let b: Vec<Vec3> = (0..5).map(|_| scale(rng.direction(), rng.next())).collect();
+            let exact = hausdorff_between(&a, &b);
+            let h = |g: &[Vec3], n: Vec3| g.iter().map(|&x| dot(x, n).abs()).sum::<f64>();
+            let sampled = (0..20000)
+                .map(|_| rng.direction())
+                .map(|n| (h(&a, n) - h(&b, n)).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                exact >= sampled - 1e-12 && exact <= sampled * 1.02 + 1e-9,
+                "{exact} {sampled}"
+            );
+        }
     }
 }
