@@ -10,6 +10,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::frame::Frame;
+use crate::memory_estimate::{try_reserve, try_reserve_exact};
 
 /// A frame and its per-ray intervals; see the module documentation for the invariants.
 #[derive(Debug, Clone, PartialEq)]
@@ -163,8 +164,15 @@ pub(crate) fn enclosing_domain(lo: f64, hi: f64) -> [f32; 2] {
     [a, b]
 }
 
+/// Endpoints a ray of [`build_rays`] is given room for, fallibly, before it runs: a ray
+/// with more may still grow its chunk's buffer infallibly, for a few bytes.
+pub(crate) const RAY_ROOM: usize = 64;
+
 /// Builds a grid ray by ray in parallel: `per_ray(r, out)` appends ray `r`'s endpoints to
 /// `out`. Rays are processed in chunks whose results are concatenated in order.
+///
+/// The buffers, which grow with the result, are reserved fallibly: running out of memory is
+/// [`Error::OutOfMemory`].
 pub(crate) fn build_rays<F>(frame: Frame, domain: [f32; 2], per_ray: F) -> Result<DexelGrid>
 where
     F: Fn(usize, &mut Vec<f32>) + Sync,
@@ -175,20 +183,23 @@ where
         .into_par_iter()
         .map(|c| {
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(rays));
-            let mut counts = Vec::with_capacity(hi - lo);
+            let mut counts = Vec::new();
+            try_reserve_exact(&mut counts, hi - lo, "a chunk of rays' counts")?;
             let mut out = Vec::new();
             for r in lo..hi {
+                try_reserve(&mut out, RAY_ROOM, "the endpoints of a chunk of rays")?;
                 let before = out.len();
                 per_ray(r, &mut out);
                 counts.push((out.len() - before) as u32);
             }
-            (counts, out)
+            Ok((counts, out))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     assemble(frame, domain, chunks)
 }
 
-/// Concatenates ordered chunks of `(per-ray counts, depths)` into one grid.
+/// Concatenates ordered chunks of `(per-ray counts, depths)` into one grid, its arrays
+/// reserved fallibly ([`Error::OutOfMemory`]).
 pub(crate) fn assemble(
     frame: Frame,
     domain: [f32; 2],
@@ -200,7 +211,8 @@ pub(crate) fn assemble(
             "{total} fragments exceed the 2^32 a grid can index"
         )));
     }
-    let mut offsets = Vec::with_capacity(frame.rays() + 1);
+    let mut offsets = Vec::new();
+    try_reserve_exact(&mut offsets, frame.rays() + 1, "the grid's offsets")?;
     offsets.push(0u32);
     let mut at = 0u32;
     for (counts, _) in &chunks {
@@ -209,16 +221,25 @@ pub(crate) fn assemble(
             offsets.push(at);
         }
     }
-    // The copy runs in parallel: the fresh pages of the result are touched by every thread.
-    let mut depths = vec![0f32; total];
+    // The copy runs in parallel into the reserved, not yet written room: the fresh pages of
+    // the result are touched by every thread.
+    let mut depths = Vec::new();
+    try_reserve_exact(&mut depths, total, "the grid's endpoints")?;
     let mut slices = Vec::with_capacity(chunks.len());
-    let mut rest = depths.as_mut_slice();
+    let mut rest = &mut depths.spare_capacity_mut()[..total];
     for (_, d) in &chunks {
         let (head, tail) = rest.split_at_mut(d.len());
         slices.push((head, d));
         rest = tail;
     }
-    slices.into_par_iter().for_each(|(dst, src)| dst.copy_from_slice(src));
+    slices.into_par_iter().for_each(|(dst, src)| {
+        for (x, &d) in dst.iter_mut().zip(src) {
+            x.write(d);
+        }
+    });
+    // SAFETY: the chunks' lengths sum to `total`, so the slices above cover the first `total`
+    // elements of the reserved room, and each was written from its chunk.
+    unsafe { depths.set_len(total) };
     Ok(DexelGrid::from_valid_parts(frame, domain, offsets, depths))
 }
 

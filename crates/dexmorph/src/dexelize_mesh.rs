@@ -28,6 +28,7 @@ use crate::error::{Error, Result};
 use crate::frame::Frame;
 #[cfg(test)]
 use crate::geometry::Aabb;
+use crate::memory_estimate::{try_reserve, try_reserve_exact};
 use crate::mesh::Mesh;
 use crate::progress::Progress;
 use crate::segment_morphology::{dilate_ray, erode_ray};
@@ -321,7 +322,8 @@ struct Band {
 
 /// Rasterizes the band's triangles on `rows` and resolves each ray of the band into intervals.
 ///
-/// Fails with [`Error::ResourceLimit`] when the band has more fragments than its 2^32 slots.
+/// Fails with [`Error::ResourceLimit`] when the band has more fragments than its 2^32 slots,
+/// and with [`Error::OutOfMemory`] when its buffers cannot grow.
 fn rasterize_band(
     mesh: &Mesh,
     projected: &[Projected],
@@ -335,10 +337,10 @@ fn rasterize_band(
     scratch.spans.clear();
     for &t in triangles {
         let tri = mesh.triangles()[t as usize].map(|v| projected[v as usize]);
-        rasterize_triangle(tri, &rows, nu, &mut scratch.spans);
+        rasterize_triangle(tri, &rows, nu, &mut scratch.spans)?;
     }
     group_by_ray(scratch, rays)?;
-    Ok(resolve_rays(scratch, rays, along))
+    resolve_rays(scratch, rays, along)
 }
 
 /// Writes the spans' fragments into [`Scratch::keys`], grouped by ray (a counting sort), each
@@ -348,6 +350,7 @@ fn group_by_ray(scratch: &mut Scratch, rays: usize) -> Result<()> {
     let Scratch { spans, counts, entries, up, down, keys, .. } = scratch;
     for c in [&mut *counts, &mut *entries] {
         c.clear();
+        try_reserve_exact(c, rays + 1, "a band's counts per ray")?;
         c.resize(rays + 1, 0);
     }
     let mut total = 0u64;
@@ -375,6 +378,8 @@ fn group_by_ray(scratch: &mut Scratch, rays: usize) -> Result<()> {
     }
     up.clear();
     down.clear();
+    try_reserve_exact(up, rays, "a band's slots per ray")?;
+    try_reserve_exact(down, rays, "a band's slots per ray")?;
     let mut end = 0u32;
     for &c in &counts[..rays] {
         up.push(end);
@@ -382,6 +387,7 @@ fn group_by_ray(scratch: &mut Scratch, rays: usize) -> Result<()> {
         down.push(end);
     }
     keys.clear();
+    try_reserve_exact(keys, total as usize, "a band's fragments")?;
     keys.resize(total as usize, 0);
     for s in spans.iter() {
         let (a, n) = (s.ray as usize, s.len());
@@ -407,27 +413,29 @@ fn group_by_ray(scratch: &mut Scratch, rays: usize) -> Result<()> {
     Ok(())
 }
 
-/// Appends the triangle's spans on the band's `rows` to `out`.
+/// Appends the triangle's spans on the band's `rows` to `out` (room for them reserved
+/// fallibly: [`Error::OutOfMemory`]).
 fn rasterize_triangle(
     tri: [Projected; 3],
     rows: &std::ops::Range<usize>,
     nu: usize,
     out: &mut Vec<Span>,
-) {
+) -> Result<()> {
     let c = |p: &Projected| Coord { x: p[0], y: p[1] };
     let o = orient2d(c(&tri[0]), c(&tri[1]), c(&tri[2]));
     if o == 0.0 {
-        return;
+        return Ok(());
     }
     // Positive projected orientation: the normal points along the ray, a back face.
     let (entry, [a, b, cc]) = if o > 0.0 { (false, tri) } else { (true, [tri[0], tri[2], tri[1]]) };
     let xmin = ceil(a[0].min(b[0]).min(cc[0])).max(0.0);
     let xmax = floor(a[0].max(b[0]).max(cc[0])).min(nu as f64 - 1.0);
-    let Some((ja, jb)) = row_span([&a, &b, &cc], rows.end) else { return };
+    let Some((ja, jb)) = row_span([&a, &b, &cc], rows.end) else { return Ok(()) };
     let (ja, jb) = (ja.max(rows.start), jb);
     if xmin > xmax || ja > jb {
-        return;
+        return Ok(());
     }
+    try_reserve(out, jb - ja + 1, "a band's spans")?;
     let edges = [(a, b), (b, cc), (cc, a)];
     let inside = |x: f64, y: f64| {
         let pt = Coord { x, y };
@@ -505,6 +513,7 @@ fn rasterize_triangle(
             z_last: if r > l { plane.depth(r as f64, y) } else { zl },
         });
     }
+    Ok(())
 }
 
 /// The depth of the plane of a counter-clockwise projected triangle at the ray centres inside
@@ -563,10 +572,12 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
 }
 
 /// Orders each ray's entries and exits by depth, keeps the stretches of positive winding
-/// (entries first at equal depth), and applies `along` to them.
-fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Band {
+/// (entries first at equal depth), and applies `along` to them. The band's result is reserved
+/// fallibly ([`Error::OutOfMemory`]).
+fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Result<Band> {
     let Scratch { counts: per_ray, entries, keys, moved, .. } = scratch;
-    let mut counts = Vec::with_capacity(rays);
+    let mut counts = Vec::new();
+    try_reserve_exact(&mut counts, rays, "a band's endpoint counts")?;
     let mut depths = Vec::new();
     let (mut unbalanced, mut negative, mut overlapping) = (0, 0, 0);
     let mut end = 0usize;
@@ -580,6 +591,9 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Band {
             counts.push(0);
             continue;
         }
+        // A ray resolves into at most its fragments, and the steps along it only merge or
+        // shrink its intervals.
+        try_reserve(&mut depths, n, "a band's endpoints")?;
         let before = depths.len();
         let (e, x) = ray.split_at_mut(ne);
         e.sort_unstable();
@@ -621,7 +635,7 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Band {
         }
         counts.push((depths.len() - before) as u32);
     }
-    Band { counts, depths, unbalanced, negative, overlapping }
+    Ok(Band { counts, depths, unbalanced, negative, overlapping })
 }
 
 #[cfg(test)]

@@ -29,6 +29,10 @@ pub enum Error {
     /// The work would exceed a hard limit (memory, index width).
     #[error("resource limit: {0}")]
     ResourceLimit(String),
+    /// The work needs more memory than it may take: its estimate exceeds the memory limit, or
+    /// a large buffer could not be allocated.
+    #[error("out of memory: {0}")]
+    OutOfMemory(String),
     /// The operation was cancelled through its [`crate::Progress`].
     #[error("cancelled")]
     Cancelled,

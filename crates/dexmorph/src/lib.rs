@@ -25,6 +25,7 @@ pub mod lattice_segment;
 pub mod layer_contours;
 pub mod line_window;
 pub mod memory_estimate;
+pub mod memory_limits;
 pub mod mesh;
 mod mesh_closure;
 pub mod mesh_from_dexels;

@@ -21,6 +21,7 @@ use rayon::prelude::*;
 
 use crate::dexel_grid::{build_rays, DexelGrid};
 use crate::error::Result;
+use crate::memory_estimate::{try_reserve, try_reserve_exact};
 use crate::ray_set_ops::{combine_rays, SetOp};
 
 /// The lattice lines of one direction over a `nu x nw` frame.
@@ -193,7 +194,7 @@ pub fn window_along_lines(
             let column = |t: usize| grid.ray(lines.column(start, t));
             line_window(column, len, w, dv, op, sc)
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let [lo, hi] = grid.domain();
     let reach = (n as f64 * dv.abs()) as f32;
     let domain = if op == SetOp::Union { [lo - reach, hi + reach] } else { [lo, hi] };
@@ -204,7 +205,8 @@ pub fn window_along_lines(
     })
 }
 
-/// One line of `len` columns (`column(t)`), windows of `w = 2n + 1` columns.
+/// One line of `len` columns (`column(t)`), windows of `w = 2n + 1` columns; its output is
+/// reserved fallibly ([`crate::Error::OutOfMemory`]).
 fn line_window<'a>(
     column: impl Fn(usize) -> &'a [f32],
     len: usize,
@@ -212,7 +214,7 @@ fn line_window<'a>(
     dv: f64,
     op: SetOp,
     sc: &mut Scratch,
-) -> LineOut {
+) -> Result<LineOut> {
     let n = w / 2;
     let base = |s: usize| s - s % w;
     let dz = |steps: i64| (steps as f64 * dv) as f32;
@@ -264,7 +266,8 @@ fn line_window<'a>(
         }
         made = made.max(hi + 1);
     };
-    let mut out = LineOut { offsets: Vec::with_capacity(len + 1), depths: Vec::new() };
+    let mut out = LineOut { offsets: Vec::new(), depths: Vec::new() };
+    try_reserve_exact(&mut out.offsets, len + 1, "the offsets of a line of columns")?;
     out.offsets.push(0);
     for t in 0..len {
         let (lo, hi) = (t as i64 - n as i64, t + n);
@@ -275,21 +278,26 @@ fn line_window<'a>(
         let (lo, hi) = (lo.max(0) as usize, hi.min(len - 1));
         let (b1, b2) = (base(lo), base(hi));
         let here = |b: usize| dz(t as i64 - b as i64);
+        // Room for the window's endpoints, at most those of the lists it combines.
+        let what = "the endpoints of a line of columns";
         if b1 == b2 && lo != b1 {
             // The window is clipped at the end of the line to a suffix.
+            try_reserve(&mut out.depths, suffix(lo).len(), what)?;
             push_shifted(suffix(lo), here(b1), &mut out.depths);
         } else {
             prefix_to(hi, pre);
             if b1 == b2 {
                 // The window is one block, or clipped at the start of the line to a prefix.
+                try_reserve(&mut out.depths, pre.len(), what)?;
                 push_shifted(pre, here(b1), &mut out.depths);
             } else {
+                try_reserve(&mut out.depths, suffix(lo).len() + pre.len(), what)?;
                 push_combined(op, (suffix(lo), here(b1)), (pre, here(b2)), &mut out.depths);
             }
         }
         out.offsets.push(out.depths.len() as u32);
     }
-    out
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -14,12 +14,19 @@
 //! most one per fragment), and the assembled grid, a copy of them, with its offsets. The
 //! estimate adds these up from the bounds, with each triangle's bounds counted in every band
 //! its rows reach.
+//!
+//! The limit an estimate is checked against is, by default, a part of what the process may
+//! still take: the machine's available memory, its address-space limit and its control
+//! group's limit ([`crate::memory_limits`]). The large buffers that grow with the output are
+//! reserved fallibly ([`try_reserve_exact`] and its kin), so that what the estimate misses
+//! still ends in [`Error::OutOfMemory`], not an abort.
 
 use rayon::prelude::*;
 
 use crate::dexelize_mesh::band_rows;
 use crate::error::{Error, Result};
 use crate::frame::Frame;
+use crate::memory_limits;
 use crate::mesh::Mesh;
 
 /// An upper bound of what dexelizing a mesh in a frame takes.
@@ -99,25 +106,80 @@ pub fn available_memory() -> Option<u64> {
     kib.checked_mul(1024)
 }
 
-/// The default memory limit: four fifths of [`available_memory`] (`None`, no limit, where it
-/// is unknown).
-pub fn default_limit() -> Option<u64> {
-    available_memory().map(|m| m / 5 * 4)
+/// The memory the process may still take: the smallest of [`available_memory`], its
+/// address-space headroom under `RLIMIT_AS` and its control groups' headroom
+/// ([`crate::memory_limits`]); `None` where none of them is known.
+pub fn process_headroom() -> Option<u64> {
+    [available_memory(), memory_limits::address_space_headroom(), memory_limits::cgroup_headroom()]
+        .into_iter()
+        .flatten()
+        .min()
 }
 
-/// Fails with [`Error::ResourceLimit`], naming the estimate and the limit, when `estimate`
+/// The default memory limit: four fifths of [`process_headroom`] (`None`, no limit, where it
+/// is unknown), leaving room for the small allocations no estimate counts and, under
+/// `RLIMIT_AS`, for the address space that threads and allocator arenas reserve.
+pub fn default_limit() -> Option<u64> {
+    process_headroom().map(|m| m / 5 * 4)
+}
+
+/// Fails with [`Error::OutOfMemory`], naming the estimate and the limit, when `estimate`
 /// exceeds `limit` bytes.
 pub fn check(estimate: &MemoryEstimate, limit: Option<u64>, what: &str) -> Result<()> {
     match limit {
-        Some(limit) if estimate.bytes > limit => Err(Error::ResourceLimit(format!(
-            "{what} would need up to {} ({} fragments), more than the memory limit of {} \
-             (--max-memory)",
+        Some(limit) if estimate.bytes > limit => Err(Error::OutOfMemory(format!(
+            "{what} would need up to {} ({} fragments), more than the memory limit of {}; use \
+             a coarser resolution or raise --max-memory",
             human_bytes(estimate.bytes),
             estimate.fragments,
             human_bytes(limit)
         ))),
         _ => Ok(()),
     }
+}
+
+/// Bounds the memory of [`crate::dexelize`] of `mesh` in `frame` and [`check`]s it against
+/// `limit` (`None` for [`default_limit`]) before anything large is allocated.
+pub fn check_dexelization(mesh: &Mesh, frame: &Frame, limit: Option<u64>) -> Result<()> {
+    match limit.or_else(default_limit) {
+        Some(limit) => check(&estimate_dexelization(mesh, frame), Some(limit), "dexelizing"),
+        None => Ok(()),
+    }
+}
+
+/// The error of a failed allocation of `bytes` for `what`, with what the process may still
+/// take where that is known.
+pub(crate) fn allocation_failed(what: &str, bytes: usize) -> Error {
+    let left = process_headroom()
+        .map(|m| format!(" (the process may take {} more)", human_bytes(m)))
+        .unwrap_or_default();
+    Error::OutOfMemory(format!(
+        "{what} needs {} and the allocation failed{left}; use a coarser resolution",
+        human_bytes(bytes as u64)
+    ))
+}
+
+/// Reserves room for exactly `additional` more elements in `v`, failing with
+/// [`Error::OutOfMemory`] (naming `what`) instead of aborting: for the buffers that grow with
+/// the output.
+pub(crate) fn try_reserve_exact<T>(v: &mut Vec<T>, additional: usize, what: &str) -> Result<()> {
+    v.try_reserve_exact(additional)
+        .map_err(|_| allocation_failed(what, additional.saturating_mul(size_of::<T>())))
+}
+
+/// Reserves room for at least `additional` more elements in `v` (growing it geometrically), as
+/// [`try_reserve_exact`]: ahead of pushes, so that the growth of a buffer fails as an error.
+pub(crate) fn try_reserve<T>(v: &mut Vec<T>, additional: usize, what: &str) -> Result<()> {
+    v.try_reserve(additional)
+        .map_err(|_| allocation_failed(what, additional.saturating_mul(size_of::<T>())))
+}
+
+/// A vector of `n` copies of `value`, reserved as [`try_reserve_exact`].
+pub(crate) fn try_filled<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    try_reserve_exact(&mut v, n, what)?;
+    v.resize(n, value);
+    Ok(v)
 }
 
 /// Parses a byte count: a number, optionally with a suffix K, M, G or T (powers of 1024;
@@ -213,11 +275,44 @@ mod tests {
         assert!(check(&e, None, "x").is_ok());
         assert!(check(&e, Some(e.bytes), "x").is_ok());
         let err = check(&e, Some(1 << 20), "dexelizing the surface").unwrap_err();
+        assert!(matches!(err, Error::OutOfMemory(_)), "{err}");
         let msg = err.to_string();
-        assert!(msg.contains("1.0 MiB") && msg.contains("--max-memory"), "{msg}");
+        assert!(msg.starts_with("out of memory: dexelizing the surface would need"), "{msg}");
+        assert!(msg.contains("1.0 MiB") && msg.contains("coarser resolution"), "{msg}");
+        assert!(msg.contains("raise --max-memory") && !msg.contains('\n'), "{msg}");
+        assert!(check_dexelization(&mesh, &frame, Some(1 << 20)).is_err());
+        assert!(check_dexelization(&mesh, &frame, Some(e.bytes)).is_ok());
         assert!(available_memory().is_none_or(|m| m > 0));
         assert_eq!(human_bytes(512), "512 B");
         assert_eq!(human_bytes(3 << 29), "1.5 GiB");
+    }
+
+    #[test]
+    fn the_default_limit_is_within_every_headroom() {
+        let headroom = process_headroom();
+        assert_eq!(default_limit(), headroom.map(|m| m / 5 * 4));
+        for known in [
+            available_memory(),
+            memory_limits::address_space_headroom(),
+            memory_limits::cgroup_headroom(),
+        ] {
+            assert!(known.is_none_or(|k| headroom.is_some_and(|h| h <= k)), "{known:?}");
+        }
+    }
+
+    #[test]
+    fn failed_reservations_are_errors_naming_the_buffer() {
+        // More than any address space: the allocator refuses it.
+        let mut v: Vec<u8> = Vec::new();
+        let err = try_reserve_exact(&mut v, isize::MAX as usize / 2, "the test's buffer");
+        let msg = err.unwrap_err().to_string();
+        assert!(msg.starts_with("out of memory: the test's buffer needs "), "{msg}");
+        assert!(msg.contains("the allocation failed") && msg.contains("coarser"), "{msg}");
+        // Past the largest size a vector can have.
+        let mut w: Vec<u64> = Vec::new();
+        assert!(matches!(try_reserve(&mut w, usize::MAX / 4, "w"), Err(Error::OutOfMemory(_))));
+        assert!(matches!(try_filled(usize::MAX / 4, 0u64, "w"), Err(Error::OutOfMemory(_))));
+        assert_eq!(try_filled(3, 7u64, "w"), Ok(vec![7; 3]));
     }
 
     #[test]

@@ -53,10 +53,11 @@
 use rayon::prelude::*;
 
 use crate::cube_polygons::{connect_bit, cube_case, is_ambiguous, EDGE_CORNERS};
-use crate::dexel_grid::DexelGrid;
+use crate::dexel_grid::{DexelGrid, RAY_ROOM};
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 use crate::geometry::Vec3;
+use crate::memory_estimate::{try_reserve, try_reserve_exact};
 use crate::mesh::MeshBuffer;
 use crate::progress::Progress;
 
@@ -116,8 +117,9 @@ const CENTROID: u32 = 1 << 31;
 /// The meshing of `grid`; see the module documentation.
 ///
 /// Fails with [`Error::ResourceLimit`] when the mesh would need `2^31` vertices or more, or
-/// the depths span more than `2^30` lattice steps; with [`Error::Cancelled`] when `progress`
-/// is cancelled.
+/// the depths span more than `2^30` lattice steps; with [`Error::OutOfMemory`] when its
+/// buffers, reserved fallibly, cannot grow; with [`Error::Cancelled`] when `progress` is
+/// cancelled.
 pub fn mesh_from_dexels(grid: &DexelGrid, progress: &Progress) -> Result<DexelMesh> {
     let frame = *grid.frame();
     let delta = frame.delta();
@@ -134,7 +136,8 @@ pub fn mesh_from_dexels(grid: &DexelGrid, progress: &Progress) -> Result<DexelMe
     let lattice = Lattice { frame, nu, nw, delta, runs: &runs };
 
     let vertical = 2 * runs.runs.len();
-    let mut vertices: Vec<Vec3> = Vec::with_capacity(2 * vertical);
+    let mut vertices: Vec<Vec3> = Vec::new();
+    try_reserve_exact(&mut vertices, 2 * vertical, "the mesh's vertices on the rays")?;
     for j in 0..nw {
         for i in 0..nu {
             for run in lattice.ray(i as isize, j as isize) {
@@ -147,7 +150,7 @@ pub fn mesh_from_dexels(grid: &DexelGrid, progress: &Progress) -> Result<DexelMe
 
     const ROWS: usize = 4;
     type Band = (Vec<[u32; 3]>, Vec<Vec3>, u64);
-    let bands: Vec<Result<Band>> = (0..(nw + 1).div_ceil(ROWS))
+    let bands: Vec<Band> = (0..(nw + 1).div_ceil(ROWS))
         .into_par_iter()
         .map(|band| {
             progress.check()?;
@@ -157,6 +160,8 @@ pub fn mesh_from_dexels(grid: &DexelGrid, progress: &Progress) -> Result<DexelMe
             let rows = band * ROWS..((band + 1) * ROWS).min(nw + 1);
             for row in rows.clone() {
                 for col in 0..=nu {
+                    try_reserve(&mut triangles, RAY_ROOM, "a band's triangles")?;
+                    try_reserve(&mut centroids, RAY_ROOM, "a band's vertices")?;
                     let column = lattice.cube_column(col as isize - 1, row as isize - 1);
                     cubes += column.emit(
                         &lattice,
@@ -171,11 +176,13 @@ pub fn mesh_from_dexels(grid: &DexelGrid, progress: &Progress) -> Result<DexelMe
             progress.advance(PHASE, rows.len() as u64)?;
             Ok((triangles, centroids, cubes))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut triangles = Vec::new();
+    let (count, centres) = bands.iter().fold((0, 0), |(t, c), b| (t + b.0.len(), c + b.1.len()));
+    try_reserve_exact(&mut triangles, count, "the mesh's triangles")?;
+    try_reserve_exact(&mut vertices, centres, "the mesh's vertices")?;
     let mut surface_cubes = 0;
-    for band in bands {
-        let (mut tris, centroids, cubes) = band?;
+    for (mut tris, centroids, cubes) in bands {
         surface_cubes += cubes;
         let base = vertices.len() as u32;
         if u32::try_from(vertices.len() + centroids.len()).is_err() {
@@ -207,14 +214,16 @@ fn level_runs(grid: &DexelGrid, progress: &Progress) -> Result<Runs> {
     let delta = grid.frame().delta();
     let rays = grid.rays();
     type Chunk = (Vec<u32>, Vec<Run>, u64, f64, u64, f64);
-    let chunks: Vec<Result<Chunk>> = (0..rays.div_ceil(CHUNK))
+    let chunks: Vec<Chunk> = (0..rays.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
             progress.check()?;
-            let mut counts = Vec::with_capacity(CHUNK);
+            let mut counts = Vec::new();
+            try_reserve_exact(&mut counts, CHUNK, "a chunk of rays' counts")?;
             let mut out: Vec<Run> = Vec::new();
             let (mut lost, mut lost_length, mut filled, mut filled_length) = (0, 0.0, 0, 0.0);
             for r in c * CHUNK..((c + 1) * CHUNK).min(rays) {
+                try_reserve(&mut out, grid.ray(r).len() / 2, "the level runs of a chunk of rays")?;
                 let start = out.len();
                 for p in grid.ray(r).chunks_exact(2) {
                     let (a, b) = (p[0], p[1]);
@@ -240,18 +249,20 @@ fn level_runs(grid: &DexelGrid, progress: &Progress) -> Result<Runs> {
             }
             Ok((counts, out, lost, lost_length, filled, filled_length))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut all = Runs {
-        offsets: Vec::with_capacity(rays + 1),
+        offsets: Vec::new(),
         runs: Vec::new(),
         lost: 0,
         lost_length: 0.0,
         filled: 0,
         filled_length: 0.0,
     };
+    try_reserve_exact(&mut all.offsets, rays + 1, "the level runs' offsets")?;
+    let total = chunks.iter().map(|c| c.1.len()).sum();
+    try_reserve_exact(&mut all.runs, total, "the level runs")?;
     all.offsets.push(0);
-    for chunk in chunks {
-        let (counts, runs, lost, lost_length, filled, filled_length) = chunk?;
+    for (counts, runs, lost, lost_length, filled, filled_length) in chunks {
         let mut at = all.runs.len() as u32;
         for n in counts {
             at += n;
@@ -329,11 +340,12 @@ impl Lattice<'_> {
         // (i in 0..nu).
         let rows: Vec<(bool, isize)> =
             (0..nw).map(|j| (true, j)).chain((-1..nw).map(|j| (false, j))).collect();
-        let done: Vec<Result<(Vec<u32>, Vec<Vec3>)>> = rows
+        let done: Vec<(Vec<u32>, Vec<Vec3>)> = rows
             .par_iter()
             .map(|&(along_u, j)| {
                 progress.check()?;
                 let mut counts = Vec::new();
+                try_reserve_exact(&mut counts, self.nu + 1, "a row's vertex counts")?;
                 let mut out = Vec::new();
                 if along_u {
                     for i in -1..nu {
@@ -350,13 +362,15 @@ impl Lattice<'_> {
                 }
                 Ok((counts, out))
             })
-            .collect();
+            .collect::<Result<_>>()?;
         progress.advance(PHASE, self.nw as u64 + 1)?;
-        let mut x_base = Vec::with_capacity((self.nu + 1) * self.nw + 1);
-        let mut y_base = Vec::with_capacity(self.nu * (self.nw + 1) + 1);
+        let (mut x_base, mut y_base) = (Vec::new(), Vec::new());
+        try_reserve_exact(&mut x_base, (self.nu + 1) * self.nw + 1, "the mesh's vertex index")?;
+        try_reserve_exact(&mut y_base, self.nu * (self.nw + 1) + 1, "the mesh's vertex index")?;
+        let pairs = done.iter().map(|d| d.1.len()).sum();
+        try_reserve_exact(vertices, pairs, "the mesh's vertices between rays")?;
         let mut at = vertices.len();
-        for (k, row) in done.into_iter().enumerate() {
-            let (counts, out) = row?;
+        for (k, (counts, out)) in done.into_iter().enumerate() {
             let base = if k < self.nw { &mut x_base } else { &mut y_base };
             for n in counts {
                 base.push(at as u32);

@@ -24,10 +24,11 @@
 
 use rayon::prelude::*;
 
-use crate::dexel_grid::{assemble, DexelGrid};
+use crate::dexel_grid::{assemble, DexelGrid, RAY_ROOM};
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 use crate::geometry::{dot, sub};
+use crate::memory_estimate::{try_filled, try_reserve, try_reserve_exact};
 use crate::progress::Progress;
 use crate::stats::GridStats;
 
@@ -243,9 +244,11 @@ where
         .map_init(&init, |scratch, c| {
             progress.check()?;
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(rays));
-            let mut counts = Vec::with_capacity(hi - lo);
+            let mut counts = Vec::new();
+            try_reserve_exact(&mut counts, hi - lo, "a chunk of rays' counts")?;
             let mut out = Vec::new();
             for r in lo..hi {
+                try_reserve(&mut out, RAY_ROOM, "the endpoints of a chunk of rays")?;
                 let before = out.len();
                 per_ray(scratch, r, &mut out);
                 counts.push((out.len() - before) as u32);
@@ -525,7 +528,7 @@ fn transpose(
                     continue;
                 }
                 let column = |p: usize| grid.ray(l * line_stride + p * pos_stride);
-                done.push(line_events(n_pos, n_k, column, &toggles, sc));
+                done.push(line_events(n_pos, n_k, column, &toggles, sc)?);
             }
             progress.advance(PHASE, range.len() as u64)?;
             Ok(done)
@@ -568,14 +571,15 @@ fn transpose(
 
 /// The membership changes of one source line: neighbouring columns `p - 1` and `p`
 /// (empty beyond the ends) differ exactly on the symmetric difference of their level
-/// ranges, found by merging their sorted toggles; each level there emits boundary `p`.
+/// ranges, found by merging their sorted toggles; each level there emits boundary `p`. The
+/// events, which grow with the result, are reserved fallibly ([`Error::OutOfMemory`]).
 fn line_events<'g>(
     n_pos: usize,
     n_k: usize,
     column: impl Fn(usize) -> &'g [f32],
     toggles: &impl Fn(&[f32], &mut Vec<u32>),
     sc: &mut LineScratch,
-) -> LineEvents {
+) -> Result<LineEvents> {
     let LineScratch { previous, current, xor, events } = sc;
     previous.clear();
     events.clear();
@@ -606,28 +610,30 @@ fn line_events<'g>(
         xor.extend_from_slice(&previous[i..]);
         xor.extend_from_slice(&current[j..]);
         for q in xor.chunks_exact(2) {
+            try_reserve(events, (q[1] - q[0]) as usize, "the boundaries of a line")?;
             events.extend((q[0]..q[1]).map(|k| (k, p as u32)));
         }
         std::mem::swap(previous, current);
     }
     if events.is_empty() {
-        return LineEvents::default();
+        return Ok(LineEvents::default());
     }
     // Counting sort by level, stable: boundaries stay in increasing p.
-    let mut offsets = vec![0u32; n_k + 1];
+    let mut offsets = try_filled(n_k + 1, 0u32, "the boundary offsets of a line")?;
     for &(k, _) in events.iter() {
         offsets[k as usize + 1] += 1;
     }
     for k in 0..n_k {
         offsets[k + 1] += offsets[k];
     }
-    let mut fill = offsets.clone();
-    let mut boundaries = vec![0u32; events.len()];
+    let mut fill = try_filled(n_k + 1, 0u32, "the boundary offsets of a line")?;
+    fill.copy_from_slice(&offsets);
+    let mut boundaries = try_filled(events.len(), 0u32, "the boundaries of a line")?;
     for &(k, p) in events.iter() {
         boundaries[fill[k as usize] as usize] = p;
         fill[k as usize] += 1;
     }
-    LineEvents { offsets, boundaries }
+    Ok(LineEvents { offsets, boundaries })
 }
 
 /// Helpers shared by the resampling tests.

@@ -42,6 +42,7 @@ use crate::dexel_grid::DexelGrid;
 use crate::error::Result;
 use crate::frame::Frame;
 use crate::geometry::{dot, sub};
+use crate::memory_estimate::{try_reserve, try_reserve_exact};
 use crate::progress::Progress;
 use crate::resample::{
     count_clipped, push_interval, run_rays, target_domain, to_depth, ResampleMethod, Resampled,
@@ -491,11 +492,14 @@ impl<'a> Hierarchy<'a> {
             progress.check()?;
             let (px, py) = (nx.div_ceil(2), ny.div_ceil(2));
             let l = levels.len();
+            let what = "a level of the resampling hierarchy";
             let rows: Vec<_> = (0..py)
                 .into_par_iter()
                 .map(|y| {
-                    let (mut full_counts, mut full) = (Vec::with_capacity(px), Vec::new());
-                    let (mut any_counts, mut any) = (Vec::with_capacity(px), Vec::new());
+                    let (mut full_counts, mut full) = (Vec::new(), Vec::new());
+                    let (mut any_counts, mut any) = (Vec::new(), Vec::new());
+                    try_reserve_exact(&mut full_counts, px, what)?;
+                    try_reserve_exact(&mut any_counts, px, what)?;
                     let (mut f, mut g, mut tmp) = (Vec::new(), Vec::new(), Vec::new());
                     for x in 0..px {
                         let mut first = true;
@@ -523,20 +527,27 @@ impl<'a> Hierarchy<'a> {
                         cap(&mut f, false);
                         cap(&mut g, true);
                         full_counts.push(f.len() as u32);
+                        try_reserve(&mut full, f.len(), what)?;
                         full.extend_from_slice(&f);
                         any_counts.push(g.len() as u32);
+                        try_reserve(&mut any, g.len(), what)?;
                         any.extend_from_slice(&g);
                     }
-                    (full_counts, full, any_counts, any)
+                    Ok((full_counts, full, any_counts, any))
                 })
-                .collect();
+                .collect::<Result<_>>()?;
             let mut level = Level {
                 nx: px,
-                full_offsets: Vec::with_capacity(px * py + 1),
+                full_offsets: Vec::new(),
                 full: Vec::new(),
-                any_offsets: Vec::with_capacity(px * py + 1),
+                any_offsets: Vec::new(),
                 any: Vec::new(),
             };
+            let (full, any) = rows.iter().fold((0, 0), |(f, a), r| (f + r.1.len(), a + r.3.len()));
+            try_reserve_exact(&mut level.full_offsets, px * py + 1, what)?;
+            try_reserve_exact(&mut level.any_offsets, px * py + 1, what)?;
+            try_reserve_exact(&mut level.full, full, what)?;
+            try_reserve_exact(&mut level.any, any, what)?;
             level.full_offsets.push(0);
             level.any_offsets.push(0);
             for (full_counts, full, any_counts, any) in rows {

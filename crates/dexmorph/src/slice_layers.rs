@@ -30,6 +30,7 @@ use crate::dexel_grid::DexelGrid;
 use crate::error::{Error, Result};
 use crate::frame::{Axis, Frame};
 use crate::geometry::Aabb;
+use crate::memory_estimate::{try_filled, try_reserve_exact};
 use crate::progress::Progress;
 
 /// The pixel side used for a mesh when none is asked for: a common resin printer's 0.05 mm.
@@ -305,15 +306,18 @@ impl LayerStack {
             .into_par_iter()
             .map(|row| {
                 if progress.is_cancelled() {
-                    return Vec::new();
+                    return Ok(Vec::new());
                 }
                 self.pixel_row(grid, height - 1 - row, first, count)
             })
-            .collect();
+            .collect::<Result<_>>()?;
         progress.advance(PHASE, count as u64)?;
         let mut layers: Vec<Layer> = (first..first + count)
-            .map(|index| Layer { index, z: self.slab(index), pixels: vec![0; width * height] })
-            .collect();
+            .map(|index| {
+                let pixels = try_filled(width * height, 0, "a layer image")?;
+                Ok(Layer { index, z: self.slab(index), pixels })
+            })
+            .collect::<Result<_>>()?;
         for (row, values) in rows.iter().enumerate() {
             for (k, layer) in layers.iter_mut().enumerate() {
                 layer.pixels[row * width..(row + 1) * width]
@@ -331,8 +335,15 @@ impl LayerStack {
     }
 
     /// The values of pixel row `pb` (counted from the least `y`) in layers `first ..
-    /// first + count`: `count` runs of `width` bytes.
-    fn pixel_row(&self, grid: &DexelGrid, pb: usize, first: usize, count: usize) -> Vec<u8> {
+    /// first + count`: `count` runs of `width` bytes ([`Error::OutOfMemory`] when they cannot
+    /// be allocated).
+    fn pixel_row(
+        &self,
+        grid: &DexelGrid,
+        pb: usize,
+        first: usize,
+        count: usize,
+    ) -> Result<Vec<u8>> {
         let n = self.options.rays_per_pixel() as usize;
         let (width, nu) = (self.width, self.frame.nu());
         let h = self.options.layer_height;
@@ -340,7 +351,7 @@ impl LayerStack {
         let base = self.z0 - self.frame.origin()[2];
         let bottom = |k: usize| base + k as f64 * h;
         let (lo, hi) = (bottom(first), bottom(first + count));
-        let mut inside = vec![0f64; count * width];
+        let mut inside = try_filled(count * width, 0f64, "a pixel row of a batch of layers")?;
         for j in pb * n..(pb + 1) * n {
             for i in 0..nu {
                 let ray = grid.ray(j * nu + i);
@@ -364,21 +375,21 @@ impl LayerStack {
         }
         let binary = self.options.antialias.is_none();
         let full = h * (n * n) as f64;
-        inside
-            .iter()
-            .map(|&t| {
-                if binary {
-                    if 2.0 * t >= h {
-                        255
-                    } else {
-                        0
-                    }
+        let mut values = Vec::new();
+        try_reserve_exact(&mut values, inside.len(), "a pixel row of a batch of layers")?;
+        values.extend(inside.iter().map(|&t| {
+            if binary {
+                if 2.0 * t >= h {
+                    255
                 } else {
-                    // Rounded half up; the cast saturates at 255.
-                    (255.0 * t / full + 0.5) as u8
+                    0
                 }
-            })
-            .collect()
+            } else {
+                // Rounded half up; the cast saturates at 255.
+                (255.0 * t / full + 0.5) as u8
+            }
+        }));
+        Ok(values)
     }
 }
 
