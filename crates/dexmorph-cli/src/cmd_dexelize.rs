@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::ArgMatches;
+use dexmorph::memory_estimate::check_dexelization;
 use dexmorph::resample::resample;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
 use dexmorph::{dexelize, DexelGrid, Dexelization, DexelizeOptions, Error, Frame, GridStats};
@@ -54,6 +55,15 @@ pub struct Common {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Memory a dexelization may take, in bytes or with a suffix (512M, 8G) [default: 4/5 of
+    /// what the process may still take: available memory, `ulimit -v`, cgroup limit].
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    pub max_memory: Option<u64>,
+}
+
+/// `--max-memory`: [`dexmorph::memory_estimate::parse_bytes`], its error as clap wants it.
+fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
+    dexmorph::memory_estimate::parse_bytes(s).map_err(|e| e.to_string())
 }
 
 /// Writes the depth map of `grid` to `path` (atomically).
@@ -152,16 +162,20 @@ pub fn check_length(name: &str, value: f64, positive: bool) -> Result<()> {
 }
 
 /// Dexelizes `mesh` along `direction`, turning an unbalanced result into an error naming the
-/// file and the way out unless `allow_unbalanced`.
+/// file and the way out unless `allow_unbalanced`. Its memory bound is checked first against
+/// `max_memory` (`None`: the default limit).
 pub fn dexelize_model(
     path: &Path,
     mesh: &dexmorph::Mesh,
     frame: &Frame,
     allow_unbalanced: bool,
+    max_memory: Option<u64>,
     progress: &dexmorph::Progress,
 ) -> Result<Dexelization> {
     let options = DexelizeOptions { allow_unbalanced };
-    dexelize(mesh, frame, &options, progress).map_err(|e| explain(path, e))
+    check_dexelization(mesh, frame, max_memory)
+        .and_then(|()| dexelize(mesh, frame, &options, progress))
+        .map_err(|e| explain(path, e))
 }
 
 /// A core error about the model at `path` as a one-line message naming it.
@@ -245,13 +259,21 @@ fn sample(
     direction: [f64; 3],
     resolution: f64,
     margin: f64,
-    allow_unbalanced: bool,
+    common: &Common,
     ui: &Ui,
 ) -> Result<Sampled> {
+    let allow_unbalanced = common.allow_unbalanced;
     match solid {
         Solid::Mesh(model) => {
             let frame = Frame::covering(&model.mesh.bbox(), direction, resolution, margin)?;
-            let d = dexelize_model(path, &model.mesh, &frame, allow_unbalanced, ui.progress());
+            let d = dexelize_model(
+                path,
+                &model.mesh,
+                &frame,
+                allow_unbalanced,
+                common.max_memory,
+                ui.progress(),
+            );
             ui.clear();
             let d = d?;
             warn_about(path, &d);
@@ -299,9 +321,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let mut timer = Timer::start();
     let solid = model::load_solid(&args.model)?;
     timer.lap("load");
-    let allow_unbalanced = args.common.allow_unbalanced;
     let Sampled { mut grid, counts, resample_method } =
-        sample(&args.model, &solid, direction, args.resolution, margin, allow_unbalanced, ui)?;
+        sample(&args.model, &solid, direction, args.resolution, margin, &args.common, ui)?;
     timer.lap(if counts.is_some() { "dexelize" } else { "resample" });
     let frame = *grid.frame();
     for op in &ops {

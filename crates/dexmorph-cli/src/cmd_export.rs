@@ -70,7 +70,14 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
     })?;
     timer.lap("load");
     let frame = Frame::covering(&model.mesh.bbox(), [0.0, 0.0, 1.0], resolution, resolution)?;
-    let d = dexelize_model(&args.solid, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
+    let d = dexelize_model(
+        &args.solid,
+        &model.mesh,
+        &frame,
+        args.allow_unbalanced,
+        None,
+        ui.progress(),
+    );
     ui.clear();
     let d = d?;
     timer.lap("dexelize");

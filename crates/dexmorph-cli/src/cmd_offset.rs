@@ -46,10 +46,6 @@ pub struct Args {
     /// dexel: every operation on dexels; auto: mesh where it applies, dexel otherwise.
     #[arg(long, default_value = "auto", value_parser = ["mesh", "dexel", "auto"])]
     pub method: String,
-    /// Memory a dexelization may take, in bytes or with a suffix (512M, 8G)
-    /// [default: 4/5 of the available memory].
-    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
-    pub max_memory: Option<u64>,
     /// Dilate by the zonotope of radius R (repeatable; operations run in the order given).
     #[arg(long, value_name = "R")]
     pub dilate: Vec<f64>,
@@ -194,11 +190,6 @@ fn method_name(m: SegmentMethod) -> &'static str {
     }
 }
 
-/// `--max-memory`: [`dexmorph::memory_estimate::parse_bytes`], its error as clap wants it.
-fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
-    dexmorph::memory_estimate::parse_bytes(s).map_err(|e| e.to_string())
-}
-
 fn parse_method(s: &str) -> Method {
     match s {
         "mesh" => Method::Mesh,
@@ -224,7 +215,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     options.lattice_shortcut = !args.no_lattice_shortcut;
     options.dexelize.allow_unbalanced = args.common.allow_unbalanced;
     options.method = parse_method(&args.method);
-    options.max_memory = args.max_memory;
+    options.max_memory = args.common.max_memory;
 
     let output = args.common.output.as_deref().map(SolidOutput::new).transpose()?;
 

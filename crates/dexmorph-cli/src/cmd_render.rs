@@ -148,7 +148,7 @@ fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)
         return Ok((Loaded::Mesh(model.mesh), Vec::new()));
     };
     let frame = Frame::axis_covering(&model.mesh.bbox(), Axis::Z, delta, delta)?;
-    let d = dexelize_model(path, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
+    let d = dexelize_model(path, &model.mesh, &frame, args.allow_unbalanced, None, ui.progress());
     ui.clear();
     let d = d?;
     warn_about(path, &d);

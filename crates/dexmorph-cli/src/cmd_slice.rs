@@ -72,7 +72,14 @@ fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOp
     let solid = match file {
         model::Solid::Mesh(model) => {
             let frame: Frame = slice_frame(&model.mesh.bbox(), &options)?;
-            let d = dexelize_model(path, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
+            let d = dexelize_model(
+                path,
+                &model.mesh,
+                &frame,
+                args.allow_unbalanced,
+                None,
+                ui.progress(),
+            );
             ui.clear();
             let d = d?;
             timer.lap("dexelize");

@@ -6,7 +6,8 @@
 //! only converts arguments, releases the GIL around the core's work and maps its errors.
 //!
 //! Every failure of the core becomes a `dexmorph.DexmorphError` (a `ValueError`) whose message
-//! is exactly the core's one-line `Display`.
+//! is exactly the core's one-line `Display`; running out of memory is Python's `MemoryError`,
+//! with the same message.
 
 #![warn(missing_docs)]
 
@@ -30,9 +31,15 @@ pyo3::create_exception!(
     "A failure of the dexmorph core or of a mesh reader; the message is the core's one line."
 );
 
-/// Maps a core error to a `DexmorphError` carrying its one-line message.
+/// Maps a core error to a `DexmorphError` carrying its one-line message (`MemoryError` for
+/// [`dexmorph::Error::OutOfMemory`]).
 pub(crate) fn core_error(error: dexmorph::Error) -> PyErr {
-    DexmorphError::new_err(error.to_string())
+    match error {
+        dexmorph::Error::OutOfMemory(_) => {
+            pyo3::exceptions::PyMemoryError::new_err(error.to_string())
+        }
+        _ => DexmorphError::new_err(error.to_string()),
+    }
 }
 
 /// The `dexmorph._dexmorph` extension module.

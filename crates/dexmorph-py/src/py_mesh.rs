@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use dexmorph::memory_estimate::check_dexelization;
 use dexmorph::{dexelize, DexelizeOptions, Error, Frame, Mesh, MeshBuffer, MeshInfo};
 use numpy::ndarray::ArrayView2;
 use numpy::PyArray2;
@@ -121,7 +122,9 @@ impl PyMesh {
     /// three numbers), on the frame covering its bounding box grown by `margin` (default: one
     /// resolution). Rays that end unbalanced (the mesh is not closed and consistently oriented
     /// along them) raise DexmorphError unless `allow_unbalanced`, which drops their intervals
-    /// and counts them in the grid's `unbalanced_rays`.
+    /// and counts them in the grid's `unbalanced_rays`. Raises MemoryError when its memory
+    /// bound exceeds four fifths of what the process may still take (available memory, address
+    /// space limit, cgroup limit) or a large buffer cannot be allocated.
     ///
     /// Runs without the GIL; Ctrl-C cancels it.
     #[pyo3(
@@ -179,7 +182,10 @@ impl PyMesh {
         allow_unbalanced: bool,
     ) -> PyResult<PyDexelGrid> {
         let options = DexelizeOptions { allow_unbalanced };
-        let result = cancellable(py, |progress| dexelize(&self.mesh, frame, &options, progress))?;
+        let result = cancellable(py, |progress| {
+            check_dexelization(&self.mesh, frame, None)?;
+            dexelize(&self.mesh, frame, &options, progress)
+        })?;
         Ok(PyDexelGrid::from_dexelization(result))
     }
 }

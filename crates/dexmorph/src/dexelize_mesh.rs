@@ -135,7 +135,7 @@ pub(crate) fn dexelize_along(
     }
 
     progress.start("dexelize", nw as u64);
-    let results: Vec<Result<Band>> = (0..bands)
+    let results: Vec<Band> = (0..bands)
         .into_par_iter()
         .map_init(Scratch::default, |scratch, b| {
             progress.check()?;
@@ -145,12 +145,11 @@ pub(crate) fn dexelize_along(
             progress.advance("dexelize", rows.len() as u64)?;
             Ok(band)
         })
-        .collect();
+        .collect::<Result<_>>()?;
 
     let (mut unbalanced_rays, mut negative_winding_rays, mut overlapping_rays) = (0, 0, 0);
     let mut chunks = Vec::with_capacity(bands);
-    for r in results {
-        let band = r?;
+    for band in results {
         unbalanced_rays += band.unbalanced;
         negative_winding_rays += band.negative;
         overlapping_rays += band.overlapping;

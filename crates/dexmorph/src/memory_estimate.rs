@@ -147,14 +147,14 @@ pub fn check_dexelization(mesh: &Mesh, frame: &Frame, limit: Option<u64>) -> Res
     }
 }
 
-/// The error of a failed allocation of `bytes` for `what`, with what the process may still
-/// take where that is known.
+/// The error of a failed allocation of a buffer of `bytes` for `what`, with what the process
+/// may still take where that is known.
 pub(crate) fn allocation_failed(what: &str, bytes: usize) -> Error {
     let left = process_headroom()
         .map(|m| format!(" (the process may take {} more)", human_bytes(m)))
         .unwrap_or_default();
     Error::OutOfMemory(format!(
-        "{what} needs {} and the allocation failed{left}; use a coarser resolution",
+        "allocating {} for {what} failed{left}; use a coarser resolution",
         human_bytes(bytes as u64)
     ))
 }
@@ -163,15 +163,17 @@ pub(crate) fn allocation_failed(what: &str, bytes: usize) -> Error {
 /// [`Error::OutOfMemory`] (naming `what`) instead of aborting: for the buffers that grow with
 /// the output.
 pub(crate) fn try_reserve_exact<T>(v: &mut Vec<T>, additional: usize, what: &str) -> Result<()> {
-    v.try_reserve_exact(additional)
-        .map_err(|_| allocation_failed(what, additional.saturating_mul(size_of::<T>())))
+    v.try_reserve_exact(additional).map_err(|_| {
+        allocation_failed(what, v.len().saturating_add(additional).saturating_mul(size_of::<T>()))
+    })
 }
 
 /// Reserves room for at least `additional` more elements in `v` (growing it geometrically), as
 /// [`try_reserve_exact`]: ahead of pushes, so that the growth of a buffer fails as an error.
 pub(crate) fn try_reserve<T>(v: &mut Vec<T>, additional: usize, what: &str) -> Result<()> {
-    v.try_reserve(additional)
-        .map_err(|_| allocation_failed(what, additional.saturating_mul(size_of::<T>())))
+    v.try_reserve(additional).map_err(|_| {
+        allocation_failed(what, v.len().saturating_add(additional).saturating_mul(size_of::<T>()))
+    })
 }
 
 /// A vector of `n` copies of `value`, reserved as [`try_reserve_exact`].
@@ -306,8 +308,11 @@ mod tests {
         let mut v: Vec<u8> = Vec::new();
         let err = try_reserve_exact(&mut v, isize::MAX as usize / 2, "the test's buffer");
         let msg = err.unwrap_err().to_string();
-        assert!(msg.starts_with("out of memory: the test's buffer needs "), "{msg}");
-        assert!(msg.contains("the allocation failed") && msg.contains("coarser"), "{msg}");
+        assert!(msg.starts_with("out of memory: allocating "), "{msg}");
+        assert!(
+            msg.contains("TiB for the test's buffer failed") && msg.contains("coarser"),
+            "{msg}"
+        );
         // Past the largest size a vector can have.
         let mut w: Vec<u64> = Vec::new();
         assert!(matches!(try_reserve(&mut w, usize::MAX / 4, "w"), Err(Error::OutOfMemory(_))));

@@ -3,6 +3,7 @@
 mod cli;
 mod dex_files;
 mod export;
+mod memory;
 mod mesh_path;
 mod models;
 mod render;

@@ -101,8 +101,10 @@ class Mesh:
 
         The frame covers the bounding box grown by `margin` (default: one resolution).
         Unbalanced rays raise DexmorphError unless `allow_unbalanced`, which drops their
-        intervals and counts them in the grid's `unbalanced_rays`. Runs without the GIL;
-        Ctrl-C cancels it.
+        intervals and counts them in the grid's `unbalanced_rays`. MemoryError when its
+        memory bound exceeds 4/5 of what the process may still take (available memory,
+        address-space and cgroup limits) or a large buffer cannot be allocated. Runs without
+        the GIL; Ctrl-C cancels it.
         """
     def dexelize_in(self, frame: Frame, allow_unbalanced: bool = False) -> DexelGrid:
         """Sample the mesh along the rays of `frame` (for instance another grid's frame).
