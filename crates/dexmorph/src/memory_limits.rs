@@ -147,8 +147,8 @@ Max file locks            unlimited            unlimited            locks
     #[test]
     fn cgroup_paths_of_v2_v1_and_hybrid_systems() {
         assert_eq!(
-            parse_cgroup_paths("0::/user.slice/session-2.scope\n"),
-            (Some("/user.slice/session-2.scope"), None)
+            parse_cgroup_paths("0::/user.slice/app-2.scope\n"),
+            (Some("/user.slice/app-2.scope"), None)
         );
         let v1 = "12:pids:/docker/ab\n4:memory:/docker/ab\n1:name=systemd:/docker/ab\n";
         assert_eq!(parse_cgroup_paths(v1), (None, Some("/docker/ab")));
