@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::ArgMatches;
 use dexmorph::resample::resample;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
@@ -108,37 +108,6 @@ fn segment_ops(args: &Args, matches: &ArgMatches) -> Vec<SegmentOp> {
     ops.extend(ero.into_iter().zip(&args.segment_erode).map(|(i, &r)| (i, SegmentOp::Erode(r))));
     ops.sort_by_key(|(i, _)| *i);
     ops.into_iter().map(|(_, op)| op).collect()
-}
-
-/// Parses `x`, `-y`, `z` or `X,Y,Z` into a non-zero finite vector.
-pub fn parse_direction(s: &str) -> Result<[f64; 3]> {
-    let t = s.trim().to_ascii_lowercase();
-    let (neg, axis) = match t.strip_prefix('-') {
-        Some(rest) => (true, rest),
-        None => (false, t.strip_prefix('+').unwrap_or(&t)),
-    };
-    let unit = match axis {
-        "x" => Some([1.0, 0.0, 0.0]),
-        "y" => Some([0.0, 1.0, 0.0]),
-        "z" => Some([0.0, 0.0, 1.0]),
-        _ => None,
-    };
-    if let Some(u) = unit {
-        return Ok(if neg { u.map(|c: f64| -c) } else { u });
-    }
-    let parts: Vec<&str> = s.split(',').collect();
-    let bad = || format!("direction '{s}' is not x, y, z or X,Y,Z");
-    if parts.len() != 3 {
-        bail!(bad());
-    }
-    let mut v = [0.0; 3];
-    for (k, p) in parts.iter().enumerate() {
-        v[k] = p.trim().parse::<f64>().with_context(bad)?;
-    }
-    if v.iter().any(|c| !c.is_finite()) || v.iter().all(|&c| c == 0.0) {
-        bail!("direction '{s}' must be finite and non-zero");
-    }
-    Ok(v)
 }
 
 /// Checks a length given on the command line.
@@ -286,7 +255,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     check_length("resolution", args.resolution, true)?;
     let margin = args.margin.unwrap_or(args.resolution);
     check_length("margin", margin, false)?;
-    let direction = parse_direction(&args.direction)?;
+    let direction = dexmorph::parse_direction(&args.direction)?;
     let ops = segment_ops(args, matches);
     for op in &ops {
         match *op {

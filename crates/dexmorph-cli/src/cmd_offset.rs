@@ -2,14 +2,14 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::ArgMatches;
 use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
 use dexmorph::zonotope::{Fit, Zonotope};
 use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
 
-use crate::cmd_dexelize::{check_length, parse_direction, stats_json, write_depth_map, Common};
+use crate::cmd_dexelize::{check_length, stats_json, write_depth_map, Common};
 use crate::model;
 use crate::output::{SolidOutput, Timer, Ui};
 
@@ -98,25 +98,6 @@ fn parse_fit(s: &str) -> Fit {
     }
 }
 
-/// Parses `g:X,Y,Z;X,Y,Z;...` into generators.
-fn parse_generators(spec: &str) -> Result<Vec<[f64; 3]>> {
-    let body = spec.strip_prefix("g:").unwrap_or(spec);
-    body.split(';')
-        .filter(|s| !s.trim().is_empty())
-        .map(|g| {
-            let c: Vec<f64> = g
-                .split(',')
-                .map(|x| x.trim().parse::<f64>())
-                .collect::<std::result::Result<_, _>>()
-                .with_context(|| format!("generator '{g}' is not X,Y,Z"))?;
-            if c.len() != 3 {
-                bail!("generator '{g}' is not X,Y,Z");
-            }
-            Ok([c[0], c[1], c[2]])
-        })
-        .collect()
-}
-
 /// The zonotope of radius `r` for the options.
 pub type ShapeFn = Box<dyn Fn(f64) -> dexmorph::Result<Zonotope>>;
 
@@ -142,7 +123,7 @@ fn shape_of(args: &Args) -> Result<(ShapeFn, &'static str)> {
             (Box::new(move |r| Zonotope::ball(r, tolerance.unwrap_or(r / 10.0), fit)), "ball")
         }
         s if s.starts_with("g:") => {
-            let unit = Zonotope::from_generators(parse_generators(s)?)?;
+            let unit = Zonotope::parse_tool(s)?;
             let scaled = move |r: f64| {
                 Zonotope::from_generators(
                     unit.generators().iter().map(|g| g.map(|c| c * r)).collect(),
@@ -219,7 +200,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         .map(|op| (op.radius() > 0.0).then(|| shape(op.radius())).transpose())
         .collect::<dexmorph::Result<_>>()?;
     let mut options = OffsetOptions::new(args.resolution);
-    options.direction = parse_direction(&args.direction)?;
+    options.direction = dexmorph::parse_direction(&args.direction)?;
     options.oversample = args.oversample;
     options.lattice_shortcut = !args.no_lattice_shortcut;
     options.dexelize.allow_unbalanced = args.common.allow_unbalanced;
@@ -246,7 +227,10 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         runs,
         memory_estimate,
         mesh_declined,
-    } = result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
+    } = result.map_err(|e| {
+        let e = dexmorph::memory_estimate::name_limit(e, "--max-memory");
+        crate::cmd_dexelize::explain(&args.model, e)
+    })?;
     let mut phases = serde_json::Map::new();
     for (name, s) in &seconds {
         phases.insert((*name).into(), json!(s));
@@ -266,6 +250,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             "resolution": args.resolution, "direction": grid.frame().direction(),
             "shape": args.shape, "fit": args.fit, "tolerance": args.tolerance,
             "oversample": args.oversample, "lattice_shortcut": !args.no_lattice_shortcut,
+            "method": args.method,
         });
         metadata.parameters = parameters.as_object().cloned().unwrap_or_default();
         written = output.write(&grid, &metadata, ui, &mut timer)?;

@@ -36,6 +36,41 @@ impl Axis {
     }
 }
 
+/// A ray direction as `dexmorph --direction` and the Python API spell it: an axis `x`, `y`
+/// or `z` with an optional sign (`-z`, `+x`; any case, spaces around ignored), or three
+/// numbers `X,Y,Z` (returned as given, not normalized).
+///
+/// Fails when the text is neither, or the numbers are not finite or all zero.
+pub fn parse_direction(s: &str) -> Result<Vec3> {
+    let t = s.trim().to_ascii_lowercase();
+    let (sign, axis) = match t.strip_prefix('-') {
+        Some(rest) => (-1.0, rest),
+        None => (1.0, t.strip_prefix('+').unwrap_or(&t)),
+    };
+    let axis = match axis {
+        "x" => Some(Axis::X),
+        "y" => Some(Axis::Y),
+        "z" => Some(Axis::Z),
+        _ => None,
+    };
+    if let Some(axis) = axis {
+        return Ok(axis.unit().map(|c| sign * c));
+    }
+    let c: Option<Vec<f64>> = s.split(',').map(|x| x.trim().parse::<f64>().ok()).collect();
+    let Some(&[x, y, z]) = c.as_deref() else {
+        return Err(Error::InvalidParameter(format!(
+            "direction '{s}' is not x, y, z (optionally signed, as -z) or X,Y,Z"
+        )));
+    };
+    let v = [x, y, z];
+    if v.iter().any(|c| !c.is_finite()) || v.iter().all(|&c| c == 0.0) {
+        return Err(Error::InvalidParameter(format!(
+            "direction '{s}' must be finite and non-zero"
+        )));
+    }
+    Ok(v)
+}
+
 /// The geometry of a grid of parallel rays; see the module documentation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
@@ -280,6 +315,29 @@ fn check_spacing(delta: f64) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn directions_parse_as_the_command_line_spells_them() {
+        for (text, v) in [
+            ("z", [0.0, 0.0, 1.0]),
+            ("-z", [0.0, 0.0, -1.0]),
+            ("+X", [1.0, 0.0, 0.0]),
+            (" -y ", [0.0, -1.0, 0.0]),
+            ("0, 0.5,-2", [0.0, 0.5, -2.0]),
+        ] {
+            assert_eq!(parse_direction(text).unwrap(), v, "{text}");
+        }
+        for (text, needle) in [
+            ("w", "is not x, y, z"),
+            ("--z", "is not x, y, z"),
+            ("1,2", "is not x, y, z"),
+            ("0,0,0", "finite and non-zero"),
+            ("inf,0,0", "finite and non-zero"),
+        ] {
+            let err = parse_direction(text).unwrap_err();
+            assert!(matches!(&err, Error::InvalidParameter(m) if m.contains(needle)), "{err}");
+        }
+    }
 
     #[test]
     fn bases_are_right_handed_and_orthonormal() {

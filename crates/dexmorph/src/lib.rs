@@ -48,7 +48,7 @@ pub mod zonotope;
 pub use dexel_grid::DexelGrid;
 pub use dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
 pub use error::{Error, Result};
-pub use frame::{Axis, Frame};
+pub use frame::{parse_direction, Axis, Frame};
 pub use geometry::{Aabb, Vec3};
 pub use mesh::{Mesh, MeshBuffer};
 pub use mesh_topology::MeshInfo;

@@ -105,18 +105,32 @@ pub fn default_limit() -> Option<u64> {
     available_memory().map(|m| m / 5 * 4)
 }
 
+/// The words of [`check`]'s error that [`name_limit`] recognizes it by.
+const OVER_LIMIT: &str = "more than the memory limit of";
+
 /// Fails with [`Error::ResourceLimit`], naming the estimate and the limit, when `estimate`
-/// exceeds `limit` bytes.
+/// exceeds `limit` bytes. The message names no way of setting the limit: callers add theirs
+/// with [`name_limit`].
 pub fn check(estimate: &MemoryEstimate, limit: Option<u64>, what: &str) -> Result<()> {
     match limit {
         Some(limit) if estimate.bytes > limit => Err(Error::ResourceLimit(format!(
-            "{what} would need up to {} ({} fragments), more than the memory limit of {} \
-             (--max-memory)",
+            "{what} would need up to {} ({} fragments), {OVER_LIMIT} {}",
             human_bytes(estimate.bytes),
             estimate.fragments,
             human_bytes(limit)
         ))),
         _ => Ok(()),
+    }
+}
+
+/// An error of [`check`] with `setting` (how the caller sets the limit: `--max-memory` on the
+/// command line, `max_memory=` in Python) in parentheses at the end; other errors unchanged.
+pub fn name_limit(error: Error, setting: &str) -> Error {
+    match error {
+        Error::ResourceLimit(m) if m.contains(OVER_LIMIT) => {
+            Error::ResourceLimit(format!("{m} ({setting})"))
+        }
+        e => e,
     }
 }
 
@@ -214,7 +228,11 @@ mod tests {
         assert!(check(&e, Some(e.bytes), "x").is_ok());
         let err = check(&e, Some(1 << 20), "dexelizing the surface").unwrap_err();
         let msg = err.to_string();
-        assert!(msg.contains("1.0 MiB") && msg.contains("--max-memory"), "{msg}");
+        assert!(msg.contains("1.0 MiB") && !msg.contains("--"), "{msg}");
+        let named = name_limit(err, "--max-memory").to_string();
+        assert_eq!(named, format!("{msg} (--max-memory)"));
+        let other = Error::ResourceLimit("too many rays".into());
+        assert_eq!(name_limit(other.clone(), "--max-memory"), other);
         assert!(available_memory().is_none_or(|m| m > 0));
         assert_eq!(human_bytes(512), "512 B");
         assert_eq!(human_bytes(3 << 29), "1.5 GiB");

@@ -1039,7 +1039,7 @@ mod tests {
         let tight = OffsetOptions { max_memory: Some(limit), ..mesh_options(0.05) };
         let err =
             offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &tight, &p).unwrap_err();
-        assert!(matches!(&err, Error::ResourceLimit(m) if m.contains("--max-memory")), "{err}");
+        assert!(matches!(&err, Error::ResourceLimit(m) if m.contains("memory limit")), "{err}");
         let tight_auto = OffsetOptions { method: Method::Auto, ..tight };
         let r =
             offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.2)], &shape, &tight_auto, &p).unwrap();

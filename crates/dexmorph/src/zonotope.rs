@@ -185,6 +185,30 @@ impl Zonotope {
         Ok(Zonotope { generators, zones })
     }
 
+    /// The tool of a text spec `g:X,Y,Z;X,Y,Z;...` (as `dexmorph offset --shape` and the
+    /// Python `shape=` take it): one generator per `;`-separated triple, spaces and empty
+    /// items ignored, then [`Zonotope::from_generators`].
+    ///
+    /// Fails when the spec does not start with `g:`, or an item is not three numbers.
+    pub fn parse_tool(spec: &str) -> Result<Zonotope> {
+        let body = spec.strip_prefix("g:").ok_or_else(|| {
+            Error::InvalidParameter(format!("tool '{spec}' must start with g: (g:X,Y,Z;...)"))
+        })?;
+        let generators = body
+            .split(';')
+            .filter(|g| !g.trim().is_empty())
+            .map(|g| {
+                let c: Option<Vec<f64>> =
+                    g.split(',').map(|x| x.trim().parse::<f64>().ok()).collect();
+                match c.as_deref() {
+                    Some(&[x, y, z]) => Ok([x, y, z]),
+                    _ => Err(Error::InvalidParameter(format!("generator '{g}' is not X,Y,Z"))),
+                }
+            })
+            .collect::<Result<Vec<Vec3>>>()?;
+        Zonotope::from_generators(generators)
+    }
+
     /// The cube: 3 generators along the axes (paper Figure 7a), scaled to `fit` the ball
     /// `B_r` (`r` positive and finite). Circumradius over inradius: `sqrt 3`; with
     /// [`Fit::Inside`], `d_H = (1 - sqrt(1/3)) r`.
@@ -716,6 +740,22 @@ mod tests {
     use crate::mesh::Mesh;
     use crate::mesh_topology::MeshInfo;
     use crate::primitives::icosphere;
+
+    #[test]
+    fn tools_parse_as_the_command_line_spells_them() {
+        let z = Zonotope::parse_tool("g:1,0,0; 0 ,0,2;").unwrap();
+        assert_eq!(z.generators(), &[[1.0, 0.0, 0.0], [0.0, 0.0, 2.0]]);
+        for (text, needle) in [
+            ("1,0,0", "must start with g:"),
+            ("g:1,0", "generator '1,0' is not X,Y,Z"),
+            ("g:1,0,x", "is not X,Y,Z"),
+            ("g:", "at least one generator"),
+            ("g:0,0,0", "generator 0 is zero"),
+        ] {
+            let err = Zonotope::parse_tool(text).unwrap_err();
+            assert!(matches!(&err, Error::InvalidParameter(m) if m.contains(needle)), "{err}");
+        }
+    }
 
     /// A small deterministic generator of uniform numbers in [0, 1) (SplitMix64).
     struct Rng(u64);

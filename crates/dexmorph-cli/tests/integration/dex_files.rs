@@ -91,6 +91,7 @@ fn grids_go_through_dexelize_offset_and_info() {
     );
     assert_eq!(meta["parameters"]["command"], "offset");
     assert_eq!(meta["parameters"]["input"], "a.dex");
+    assert_eq!(meta["parameters"]["method"], "auto");
 
     // Resampled along x on the same lattice: an exact transposition of the grown box; the
     // history keeps the offset and adds the segment.
