@@ -1,7 +1,7 @@
 //! Conversions between Python objects and the core's plain types: 3-vectors, directions,
 //! bounding boxes, numpy arrays in (copied, checked) and read-only numpy views out.
 
-use dexmorph::{Aabb, Axis, Error, Vec3};
+use dexmorph::{Aabb, Error, Vec3};
 use numpy::ndarray::{ArrayView, Dimension};
 use numpy::prelude::*;
 use numpy::{dtype, Element, PyArray, PyArrayDyn, PyUntypedArray};
@@ -22,25 +22,17 @@ pub(crate) fn vec3(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec3> {
     })
 }
 
-/// A ray direction: `"x"`, `"y"`, `"z"` or any three numbers (normalized by the core).
+/// A ray direction: text as the command line's `--direction` takes it (`"z"`, `"-z"`, `"+x"`,
+/// `"1,0,1"`; see [`dexmorph::parse_direction`]) or any three numbers (normalized by the core).
 fn direction(obj: &Bound<'_, PyAny>) -> PyResult<Vec3> {
-    if let Ok(name) = obj.cast::<PyString>() {
-        let axis = match name.to_cow()?.as_ref() {
-            "x" => Axis::X,
-            "y" => Axis::Y,
-            "z" => Axis::Z,
-            other => {
-                return Err(core_error(Error::InvalidParameter(format!(
-                    "direction '{other}' must be 'x', 'y', 'z' or three numbers"
-                ))))
-            }
-        };
-        return Ok(axis.unit());
+    if let Ok(text) = obj.cast::<PyString>() {
+        return dexmorph::parse_direction(&text.to_cow()?).map_err(core_error);
     }
     vec3(obj, "direction")
 }
 
-/// A ray direction argument: `"x"`, `"y"`, `"z"` or three numbers (see [`direction`]).
+/// A ray direction argument: an axis name, optionally signed, or three numbers (see
+/// [`direction`]).
 #[derive(Clone, Copy)]
 pub(crate) struct Direction(pub(crate) Vec3);
 

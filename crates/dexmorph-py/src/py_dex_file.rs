@@ -4,15 +4,16 @@
 use std::path::{Path, PathBuf};
 
 use dexmorph::DexelGrid;
-use dexmorph_io::DexMetadata;
+use dexmorph_io::{DexMetadata, IoError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
+use crate::file_error::io_error;
 use crate::py_grid::PyDexelGrid;
-use crate::DexmorphError;
+use crate::{DexmorphError, InvalidParameterError};
 
 /// The `tool` a file written from Python records when the metadata names none.
-fn this_tool() -> String {
+pub(crate) fn this_tool() -> String {
     format!("dexmorph {}", env!("CARGO_PKG_VERSION"))
 }
 
@@ -21,20 +22,35 @@ fn file_error(path: &Path, message: impl std::fmt::Display) -> PyErr {
     DexmorphError::new_err(format!("{}: {message}", path.display()))
 }
 
+/// Refuses to save to a name without the `.dex` extension (in any case), the one format
+/// `save` writes.
+fn check_extension(path: &Path) -> PyResult<()> {
+    match path.extension() {
+        Some(e) if path.file_name().is_some() && e.eq_ignore_ascii_case("dex") => Ok(()),
+        e => Err(InvalidParameterError::new_err(format!(
+            "{}: save writes .dex files only, not {}; name the file *.dex",
+            path.display(),
+            e.map_or("a name without extension".into(), |e| format!("'.{}'", e.to_string_lossy()))
+        ))),
+    }
+}
+
 /// Reads a dexel grid from a `.dex` file, with its metadata (`DexelGrid.metadata`).
 ///
 /// Every check of the format runs once (signature, version, checksums, frame, metadata, the
 /// grid's invariants); a truncated, corrupted, other-version or inconsistent file raises
-/// DexmorphError with the message the command line prints: the path, a colon, the reason.
-/// Runs without the GIL.
+/// DexmorphError with the message the command line prints: the path, a colon, the reason. A
+/// file that cannot be opened or read raises the OSError of the reason (FileNotFoundError,
+/// PermissionError, ...). Runs without the GIL.
 #[pyfunction]
 pub fn load(py: Python<'_>, path: PathBuf) -> PyResult<PyDexelGrid> {
-    let file = py.detach(|| dexmorph_io::load_dex(&path)).map_err(|e| file_error(&path, e))?;
-    Ok(PyDexelGrid::from_file(file.grid, file.metadata))
+    let file = py.detach(|| dexmorph_io::load_dex(&path)).map_err(|e| io_error(&path, e))?;
+    let name = path.file_name().unwrap_or(path.as_os_str()).to_string_lossy().into_owned();
+    Ok(PyDexelGrid::from_file(file.grid, file.metadata, name))
 }
 
 /// Writes `grid` to `path` as a `.dex` file, atomically (a temporary file next to it, renamed
-/// once complete). `metadata` is a dict with the keys of the format's metadata block; without
+/// once complete); any other extension than `.dex` is refused before anything is written. `metadata` is a dict with the keys of the format's metadata block; without
 /// one, `own` (the metadata of a loaded grid) is kept, and `tool` always defaults to this
 /// library.
 pub(crate) fn save(
@@ -44,6 +60,7 @@ pub(crate) fn save(
     path: &Path,
     metadata: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<()> {
+    check_extension(path)?;
     let mut metadata = match metadata {
         Some(mapping) => from_mapping(mapping)?,
         None => own.cloned().unwrap_or_default(),
@@ -53,23 +70,23 @@ pub(crate) fn save(
     }
     // Checked before any file is created.
     metadata.to_json().map_err(|e| file_error(path, dexmorph_io::IoError::DexMetadata(e)))?;
-    py.detach(|| write_atomically(path, grid, &metadata)).map_err(|e| file_error(path, e))
+    py.detach(|| write_atomically(path, grid, &metadata)).map_err(|e| io_error(path, e))
 }
 
-fn write_atomically(path: &Path, grid: &DexelGrid, metadata: &DexMetadata) -> Result<(), String> {
-    let name = path.file_name().ok_or("not a file path")?.to_string_lossy().into_owned();
+fn write_atomically(path: &Path, grid: &DexelGrid, metadata: &DexMetadata) -> Result<(), IoError> {
+    let name = path.file_name().unwrap_or_default().to_string_lossy().into_owned();
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
-        let file = std::fs::File::create(&tmp).map_err(|e| format!("cannot create: {e}"))?;
+        let file = std::fs::File::create(&tmp).map_err(IoError::DexWrite)?;
         let mut out = std::io::BufWriter::new(file);
-        dexmorph_io::write_dex(&mut out, grid, metadata).map_err(|e| e.to_string())?;
-        let file = out.into_inner().map_err(|e| format!("cannot write .dex: {}", e.error()))?;
-        file.sync_all().map_err(|e| format!("cannot write .dex: {e}"))?;
-        std::fs::rename(&tmp, path).map_err(|e| format!("cannot write .dex: {e}"))
+        dexmorph_io::write_dex(&mut out, grid, metadata)?;
+        let file = out.into_inner().map_err(|e| IoError::DexWrite(e.into_error()))?;
+        file.sync_all().map_err(IoError::DexWrite)?;
+        std::fs::rename(&tmp, path).map_err(IoError::DexWrite)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);

@@ -14,10 +14,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{bbox_value, elements, integer_array, number_array, readonly_view};
-use crate::core_error;
 use crate::py_frame::PyFrame;
 use crate::py_mesh::PyMesh;
 use crate::work::{cancellable, detached};
+use crate::{core_error, FrameMismatchError};
 
 /// A frame and, per ray, the sorted, disjoint closed intervals [a, b] (depths along the ray)
 /// inside the solid.
@@ -33,7 +33,9 @@ pub struct PyDexelGrid {
     clipped_triangles: u64,
     clipped_intervals: u64,
     resample_method: Option<&'static str>,
-    metadata: Option<DexMetadata>,
+    pub(crate) metadata: Option<DexMetadata>,
+    /// The name of the `.dex` file it was read from.
+    pub(crate) file: Option<String>,
 }
 
 impl PyDexelGrid {
@@ -47,17 +49,19 @@ impl PyDexelGrid {
             clipped_intervals: 0,
             resample_method: None,
             metadata: None,
+            file: None,
         }
     }
 
-    /// A grid read from a `.dex` file, with the file's metadata.
-    pub(crate) fn from_file(grid: DexelGrid, metadata: DexMetadata) -> Self {
-        Self { metadata: Some(metadata), ..Self::derived(grid) }
+    /// A grid read from the `.dex` file named `file`, with the file's metadata.
+    pub(crate) fn from_file(grid: DexelGrid, metadata: DexMetadata, file: String) -> Self {
+        Self { metadata: Some(metadata), file: Some(file), ..Self::derived(grid) }
     }
 
-    /// The grid of an offset: its first dexelization dropped `unbalanced_rays` rays.
-    pub(crate) fn from_offset(grid: DexelGrid, unbalanced_rays: u64) -> Self {
-        Self { unbalanced_rays, ..Self::derived(grid) }
+    /// The grid of an offset, with its history: its first dexelization dropped
+    /// `unbalanced_rays` rays.
+    pub(crate) fn from_offset(grid: DexelGrid, unbalanced_rays: u64, history: DexMetadata) -> Self {
+        Self { unbalanced_rays, metadata: Some(history), ..Self::derived(grid) }
     }
 
     /// A grid computed from other grids or arrays: nothing was left out of it.
@@ -70,10 +74,19 @@ impl PyDexelGrid {
             clipped_intervals: 0,
             resample_method: None,
             metadata: None,
+            file: None,
         }
     }
 
+    /// `op(self, other)` ray by ray; grids of different frames are refused with the way to
+    /// bring one into the other's frame.
     fn set_op(&self, py: Python<'_>, op: SetOp, other: &Self) -> PyResult<Self> {
+        if self.grid.frame() != other.grid.frame() {
+            return Err(FrameMismatchError::new_err(
+                "the grids are in different frames; resample one into the other's frame first: \
+                 b.resample(a.frame)",
+            ));
+        }
         detached(py, || combine(op, &self.grid, &other.grid)).map(Self::derived)
     }
 }
@@ -195,9 +208,10 @@ impl PyDexelGrid {
         })
     }
 
-    /// For a grid read by `dexmorph.load`: the file's metadata as a fresh dict with the keys
-    /// tool, source, units, operations (dicts with op, radius, generators) and parameters;
-    /// None for grids made otherwise.
+    /// For a grid read by `dexmorph.load`, the file's metadata, and for a result of
+    /// `dexmorph.offset`, its history (as the command line writes it to a `.dex` file): a fresh
+    /// dict with the keys tool, source, units, operations (dicts with op, radius, generators)
+    /// and parameters; None for grids made otherwise.
     #[getter]
     fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
         self.metadata.as_ref().map(|m| crate::py_dex_file::to_dict(py, m)).transpose()
@@ -205,9 +219,11 @@ impl PyDexelGrid {
 
     /// Writes the grid to `path` as a `.dex` file, every array and the frame bit for bit,
     /// atomically (a partial file never appears). `metadata` is a mapping with any of the keys
-    /// tool, source, units, operations and parameters, of JSON values; without it a loaded
-    /// grid keeps its own metadata. `tool` defaults to this library and version. Unknown keys
-    /// and values of the wrong type raise DexmorphError before anything is written.
+    /// tool, source, units, operations and parameters, of JSON values; without it the grid's
+    /// own `metadata` is written (a loaded grid's, an offset's history). `tool` defaults to
+    /// this library and version. A name without the `.dex` extension, unknown keys and values
+    /// of the wrong type raise DexmorphError before anything is written; a file that cannot be
+    /// created raises the OSError of the reason (FileNotFoundError, PermissionError, ...).
     ///
     /// Runs without the GIL.
     #[pyo3(signature = (path, metadata = None))]
@@ -292,17 +308,20 @@ impl PyDexelGrid {
         detached(py, || erode_along(&self.grid, d)).map(Self::derived)
     }
 
-    /// Regularized union with a grid of the same frame; the domain is the hull of both.
+    /// Regularized union with a grid of the same frame (FrameMismatchError otherwise: resample
+    /// one into the other's frame first); the domain is the hull of both.
     fn union(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
         self.set_op(py, SetOp::Union, other)
     }
 
-    /// Regularized intersection with a grid of the same frame; the domain is the hull of both.
+    /// Regularized intersection with a grid of the same frame (FrameMismatchError otherwise: resample
+    /// one into the other's frame first); the domain is the hull of both.
     fn intersection(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
         self.set_op(py, SetOp::Intersection, other)
     }
 
-    /// Regularized difference with a grid of the same frame; the domain is the hull of both.
+    /// Regularized difference with a grid of the same frame (FrameMismatchError otherwise: resample
+    /// one into the other's frame first); the domain is the hull of both.
     fn difference(&self, py: Python<'_>, other: &Self) -> PyResult<Self> {
         self.set_op(py, SetOp::Difference, other)
     }

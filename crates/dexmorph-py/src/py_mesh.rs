@@ -9,10 +9,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{bbox_value, integer_array, number_array, readonly_view, rows3, Direction};
+use crate::file_error::io_error;
+use crate::kind_error;
 use crate::py_frame::PyFrame;
 use crate::py_grid::PyDexelGrid;
 use crate::work::{cancellable, detached};
-use crate::DexmorphError;
 
 /// A validated triangle mesh.
 ///
@@ -23,12 +24,16 @@ use crate::DexmorphError;
 #[pyclass(name = "Mesh", module = "dexmorph._dexmorph", frozen)]
 pub struct PyMesh {
     pub(crate) mesh: Mesh,
+    /// The name of the file it was read from (the history of a grid made from it).
+    pub(crate) source: Option<String>,
+    /// The unit of its lengths when the file names one (3MF: millimetres).
+    pub(crate) units: Option<String>,
 }
 
 impl PyMesh {
     /// Wraps a validated core mesh.
     pub(crate) fn from_mesh(mesh: Mesh) -> Self {
-        Self { mesh }
+        Self { mesh, source: None, units: None }
     }
 }
 
@@ -60,7 +65,7 @@ impl PyMesh {
             })
             .collect::<PyResult<Vec<_>>>()?;
         let mesh = detached(py, || Mesh::new(MeshBuffer { vertices, triangles }))?;
-        Ok(Self { mesh })
+        Ok(Self::from_mesh(mesh))
     }
 
     /// Welded vertex positions, (n, 3) float64, a read-only view on the mesh's memory.
@@ -185,15 +190,18 @@ impl PyMesh {
 }
 
 /// Reads a mesh file (STL, OBJ, PLY or 3MF, chosen by the extension) and validates it as a
-/// Mesh. Reader and validation errors raise DexmorphError with the message the command line
-/// prints after its `dexmorph: error: ` prefix: the path, a colon, and the reader's or the
-/// core's one line. Runs without the GIL.
+/// Mesh. Reader and validation errors raise DexmorphError (InvalidMeshError for validation)
+/// with the message the command line prints after its `dexmorph: error: ` prefix: the path, a
+/// colon, and the reader's or the core's one line; a file that cannot be opened or read raises
+/// the OSError of the reason (FileNotFoundError, PermissionError, ...). Runs without the GIL.
 #[pyfunction]
 pub fn load_mesh(py: Python<'_>, path: PathBuf) -> PyResult<PyMesh> {
-    let mesh = py.detach(|| {
-        let loaded = dexmorph_io::load_mesh(&path).map_err(|e| e.to_string())?;
-        Mesh::new(loaded.buffer).map_err(|e| e.to_string())
-    });
-    mesh.map(|mesh| PyMesh { mesh })
-        .map_err(|message| DexmorphError::new_err(format!("{}: {message}", path.display())))
+    let loaded = py.detach(|| dexmorph_io::load_mesh(&path)).map_err(|e| io_error(&path, e))?;
+    let mesh = py
+        .detach(|| Mesh::new(loaded.buffer))
+        .map_err(|e| kind_error(&e, format!("{}: {e}", path.display())))?;
+    let source = path.file_name().unwrap_or(path.as_os_str()).to_string_lossy().into_owned();
+    // 3MF coordinates are converted to millimetres; other formats name no unit.
+    let units = loaded.unit.map(|_| "millimeter".to_owned());
+    Ok(PyMesh { mesh, source: Some(source), units })
 }

@@ -8,12 +8,15 @@ use dexmorph::offset::{
 };
 use dexmorph::zonotope::Zonotope;
 use dexmorph::{Error, Fit};
+use dexmorph_io::{DexMetadata, DexOperation};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
+use serde_json::json;
 
 use crate::convert::{number_array, rows3, Direction};
 use crate::core_error;
+use crate::py_dex_file::this_tool;
 use crate::py_grid::PyDexelGrid;
 use crate::py_mesh::PyMesh;
 use crate::py_zonotope::{points_array, FitArg, PyZonotope};
@@ -75,8 +78,9 @@ impl Shape {
     }
 }
 
-/// Parses the `shape` argument: a name, a Zonotope (at radius 1), a callable `r -> Zonotope`
-/// (called here, with the GIL, once per radius) or an array-like (k, 3) of generators.
+/// Parses the `shape` argument: a name, a tool `g:X,Y,Z;...` or a Zonotope (at radius 1), a
+/// callable `r -> Zonotope` (called here, with the GIL, once per radius) or an array-like
+/// (k, 3) of generators.
 fn parse_shape(
     shape: &Bound<'_, PyAny>,
     fit: Fit,
@@ -85,12 +89,15 @@ fn parse_shape(
 ) -> PyResult<Shape> {
     if let Ok(name) = shape.cast::<PyString>() {
         let name = name.to_cow()?;
+        if name.starts_with("g:") {
+            return Ok(Shape::Unit(Zonotope::parse_tool(&name).map_err(core_error)?));
+        }
         return match SHAPE_NAMES.iter().find(|n| **n == name.as_ref()) {
             Some(n) => Ok(Shape::Named(n, fit, tolerance)),
             None => Err(core_error(Error::InvalidParameter(format!(
                 "unknown shape '{name}' (expected cube, rhombic-dodecahedron, \
-                 truncated-octahedron, truncated-cuboctahedron, ball, a Zonotope, a callable \
-                 returning one, or generators of shape (k, 3))"
+                 truncated-octahedron, truncated-cuboctahedron, ball, g:X,Y,Z;..., a Zonotope, \
+                 a callable returning one, or generators of shape (k, 3))"
             )))),
         };
     }
@@ -118,25 +125,52 @@ fn parse_shape(
     Ok(Shape::Unit(Zonotope::from_generators(generators).map_err(core_error)?))
 }
 
-/// Parses `ops`: a sequence of (name, radius) pairs.
+/// Parses `ops`: a sequence of (name, radius) pairs, each a tuple, a list or any other
+/// sequence of two; one pair alone (its first item a name) is one operation.
 fn parse_ops(ops: &Bound<'_, PyAny>) -> PyResult<Vec<Operation>> {
-    let mut out = Vec::new();
-    for item in ops.try_iter()? {
-        let (name, r): (String, f64) = item?.extract()?;
-        let make = match name.as_str() {
-            "dilate" => Operation::Dilate,
-            "erode" => Operation::Erode,
-            "open" => Operation::Open,
-            "close" => Operation::Close,
-            other => {
-                return Err(core_error(Error::InvalidParameter(format!(
-                    "operation '{other}' must be 'dilate', 'erode', 'open' or 'close'"
-                ))))
-            }
-        };
-        out.push(make(r));
+    let items = sequence(ops)?.ok_or_else(|| not_pairs(ops))?;
+    if items.first().is_some_and(|first| first.is_instance_of::<PyString>()) {
+        return Ok(vec![operation(ops)?]);
     }
-    Ok(out)
+    items.iter().map(operation).collect()
+}
+
+/// The items of a sequence that is no string, or None for a string or a non-iterable.
+fn sequence<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Option<Vec<Bound<'py, PyAny>>>> {
+    if obj.is_instance_of::<PyString>() {
+        return Ok(None);
+    }
+    match obj.try_iter() {
+        Ok(items) => items.collect::<PyResult<Vec<_>>>().map(Some),
+        Err(_) => Ok(None),
+    }
+}
+
+/// The TypeError of an `ops` argument, or one of its items, that is not made of pairs.
+fn not_pairs(obj: &Bound<'_, PyAny>) -> PyErr {
+    let shown = obj.repr().map(|r| r.to_string()).unwrap_or_default();
+    PyTypeError::new_err(format!(
+        "ops must be (name, radius) pairs such as [('close', 0.5)], got {shown}"
+    ))
+}
+
+/// One (name, radius) pair.
+fn operation(pair: &Bound<'_, PyAny>) -> PyResult<Operation> {
+    let items = sequence(pair)?.ok_or_else(|| not_pairs(pair))?;
+    let [name, radius] = items.as_slice() else { return Err(not_pairs(pair)) };
+    let (name, r): (String, f64) = (name.extract()?, radius.extract()?);
+    let make = match name.as_str() {
+        "dilate" => Operation::Dilate,
+        "erode" => Operation::Erode,
+        "open" => Operation::Open,
+        "close" => Operation::Close,
+        other => {
+            return Err(core_error(Error::InvalidParameter(format!(
+                "operation '{other}' must be 'dilate', 'erode', 'open' or 'close'"
+            ))))
+        }
+    };
+    Ok(make(r))
 }
 
 fn op_name(op: Operation) -> &'static str {
@@ -197,12 +231,15 @@ fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u6
     Ok(Some(bytes))
 }
 
-/// Applies `ops` in order to `solid` (a Mesh or a DexelGrid) by the zonotope `shape` scaled to
-/// each radius; the result is a DexelGrid whose rays along `direction` are `resolution` apart,
-/// covering the input grown by every dilation. With `report`, also returns the chain report.
+/// Applies `ops` (name, radius) pairs (tuples or lists; one pair alone is one operation) in
+/// order to `solid` (a Mesh or a DexelGrid) by the zonotope `shape` (a name, a tool
+/// `g:X,Y,Z;...`, a Zonotope, a callable or generators) scaled to each radius; the result is a
+/// DexelGrid whose rays along `direction` ('z', '-z', ..., 'X,Y,Z' or three numbers) are
+/// `resolution` apart, covering the input grown by every dilation. With `report`, also returns the chain report.
 /// `method` picks the dexel path, the exact mesh path for the leading run of one kind, or (the
 /// default, `auto`) the mesh path where it applies; `max_memory` bounds a dexelization (bytes
-/// or '8G').
+/// or '8G'). The result's `metadata` is its history, as `dexmorph offset -o out.dex` writes
+/// it: the input's source, units and operations, these operations and the parameters.
 ///
 /// Runs without the GIL; Ctrl-C cancels it.
 #[pyfunction]
@@ -244,15 +281,38 @@ pub fn offset<'py>(
             ))));
         }
     }
+    let shape_text = match shape {
+        Some(s) => s.extract::<String>().ok(),
+        None => Some("ball".to_owned()),
+    };
     let shape = match shape {
         Some(s) => parse_shape(s, fit.0, tolerance, &ops)?,
         None => Shape::Named("ball", fit.0, tolerance),
     };
     let mesh = solid.cast::<PyMesh>().ok();
     let grid = solid.cast::<PyDexelGrid>().ok();
-    let solid = match (&mesh, &grid) {
-        (Some(m), _) => Solid::Mesh(&m.get().mesh),
-        (None, Some(g)) => Solid::Grid(&g.get().grid),
+    // The history starts with the input's, as the command line's does (see `history`).
+    let (solid, mut history, input) = match (&mesh, &grid) {
+        (Some(m), _) => {
+            let m = m.get();
+            let start = DexMetadata {
+                source: m.source.clone(),
+                units: m.units.clone(),
+                ..DexMetadata::default()
+            };
+            (Solid::Mesh(&m.mesh), start, m.source.clone())
+        }
+        (None, Some(g)) => {
+            let g = g.get();
+            let own = g.metadata.clone().unwrap_or_default();
+            let start = DexMetadata {
+                source: own.source.or_else(|| g.file.clone()),
+                units: own.units,
+                operations: own.operations,
+                ..DexMetadata::default()
+            };
+            (Solid::Grid(&g.grid), start, g.file.clone())
+        }
         (None, None) => {
             return Err(PyTypeError::new_err(format!(
                 "solid must be a Mesh or a DexelGrid, got {}",
@@ -280,11 +340,26 @@ pub fn offset<'py>(
                 .and_then(|(_, z)| z.clone())
                 .map_or_else(|| shape.make(r), Ok)
         };
-        let result = core_offset(solid, &ops, &lookup, &options, progress)?;
+        let result = core_offset(solid, &ops, &lookup, &options, progress)
+            .map_err(|e| dexmorph::memory_estimate::name_limit(e, "max_memory="))?;
         Ok((zonotopes, result))
     })?;
     let total = start.elapsed().as_secs_f64();
-    let grid = PyDexelGrid::from_offset(result.grid, result.unbalanced_rays);
+    history.tool = this_tool();
+    history.operations.extend(ops.iter().zip(&zonotopes).map(|(op, z)| DexOperation {
+        op: op_name(*op).into(),
+        radius: op.radius(),
+        generators: z.as_ref().map(|z| z.generators().to_vec()).unwrap_or_default(),
+    }));
+    let parameters = json!({
+        "command": "offset", "input": input,
+        "resolution": resolution, "direction": result.grid.frame().direction(),
+        "shape": shape_text.unwrap_or_else(|| shape.name().to_owned()), "fit": fit_name(fit.0),
+        "tolerance": tolerance, "oversample": oversample, "lattice_shortcut": lattice_shortcut,
+        "method": method.name(),
+    });
+    history.parameters = parameters.as_object().cloned().unwrap_or_default();
+    let grid = PyDexelGrid::from_offset(result.grid, result.unbalanced_rays, history);
     if !report {
         return Ok(Bound::new(py, grid)?.into_any());
     }

@@ -10,7 +10,7 @@ use dexmorph::slice_layers::{
 use dexmorph::{Error, GridStats};
 use numpy::ndarray::Array2;
 use numpy::{PyArray2, PyReadonlyArray2};
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyIndexError, PyOverflowError, PyTypeError};
 use pyo3::prelude::*;
 
 use crate::core_error;
@@ -20,40 +20,67 @@ use crate::py_mesh::PyMesh;
 use crate::work::cancellable;
 
 /// The layers of a solid, bottom-up: iterating yields (z, image) per layer, z the bottom of
-/// the layer's slab and image a (height, width) uint8 array, row 0 at the greatest y.
+/// the layer's slab and image a (height, width) uint8 array, row 0 at the greatest y;
+/// `layers[k]` is layer k (negative k from the top), `len()` the number of layers.
 ///
-/// Layers are computed a batch at a time without the GIL (Ctrl-C cancels a batch), so memory
-/// does not grow with the number of layers. `len()` is the number of layers.
-#[pyclass(name = "SliceLayers", module = "dexmorph._dexmorph")]
+/// Every iteration starts again from layer 0. Layers are computed a batch at a time without
+/// the GIL (Ctrl-C cancels a batch), so memory does not grow with the number of layers.
+#[pyclass(name = "SliceLayers", module = "dexmorph._dexmorph", frozen)]
 pub struct PySliceLayers {
     grid: Py<PyDexelGrid>,
     stack: LayerStack,
-    next: usize,
-    batch: VecDeque<Layer>,
+}
+
+/// One layer for Python: the bottom of its slab and its image.
+type LayerTuple<'py> = (f64, Bound<'py, PyArray2<u8>>);
+
+impl PySliceLayers {
+    /// Layers `first .. first + count`, without the GIL (Ctrl-C cancels them).
+    fn render(&self, py: Python<'_>, first: usize, count: usize) -> PyResult<Vec<Layer>> {
+        let (stack, grid) = (&self.stack, &self.grid.get().grid);
+        cancellable(py, |progress| stack.render(grid, first, count, progress))
+    }
+
+    /// Layer `k` as a Python sequence indexes it (negative from the end); IndexError outside.
+    fn layer_index(&self, k: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let n = self.stack.layers();
+        let out = || PyIndexError::new_err(format!("layer {k} outside the {n} layers"));
+        let k: i64 = match k.extract() {
+            Ok(k) => k,
+            Err(e) if e.is_instance_of::<PyOverflowError>(k.py()) => return Err(out()),
+            Err(e) => return Err(e),
+        };
+        let from_end =
+            |k: i64| usize::try_from(k.unsigned_abs()).ok().and_then(|m| n.checked_sub(m));
+        let index = if k < 0 { from_end(k) } else { usize::try_from(k).ok() };
+        index.filter(|&i| i < n).ok_or_else(out)
+    }
+
+    /// A layer as Python sees it.
+    fn to_python<'py>(&self, py: Python<'py>, layer: Layer) -> PyResult<LayerTuple<'py>> {
+        let shape = (self.stack.height(), self.stack.width());
+        let image = Array2::from_shape_vec(shape, layer.pixels)
+            .map_err(|e| core_error(Error::InvalidParameter(e.to_string())))?;
+        Ok((layer.z[0], PyArray2::from_owned_array(py, image)))
+    }
 }
 
 #[pymethods]
 impl PySliceLayers {
-    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
-        slf
+    fn __iter__(slf: Bound<'_, Self>) -> PySliceLayerIterator {
+        PySliceLayerIterator { layers: slf.unbind(), next: 0, batch: VecDeque::new() }
     }
 
-    fn __next__<'py>(
-        &mut self,
+    fn __getitem__<'py>(
+        &self,
         py: Python<'py>,
-    ) -> PyResult<Option<(f64, Bound<'py, PyArray2<u8>>)>> {
-        if self.batch.is_empty() && self.next < self.stack.layers() {
-            let count = self.stack.batch_len().min(self.stack.layers() - self.next);
-            let (stack, grid, first) = (&self.stack, &self.grid.get().grid, self.next);
-            let layers = cancellable(py, |progress| stack.render(grid, first, count, progress))?;
-            self.batch.extend(layers);
-            self.next += count;
-        }
-        let Some(layer) = self.batch.pop_front() else { return Ok(None) };
-        let shape = (self.stack.height(), self.stack.width());
-        let image = Array2::from_shape_vec(shape, layer.pixels)
-            .map_err(|e| core_error(Error::InvalidParameter(e.to_string())))?;
-        Ok(Some((layer.z[0], PyArray2::from_owned_array(py, image))))
+        k: &Bound<'py, PyAny>,
+    ) -> PyResult<LayerTuple<'py>> {
+        let k = self.layer_index(k)?;
+        let layer = self.render(py, k, 1)?.into_iter().next();
+        let layer =
+            layer.ok_or_else(|| PyIndexError::new_err(format!("layer {k} not rendered")))?;
+        self.to_python(py, layer)
     }
 
     fn __len__(&self) -> usize {
@@ -117,10 +144,10 @@ impl PySliceLayers {
         self.grid.clone_ref(py)
     }
 
-    /// The slab (bottom, top) of layer k.
-    fn slab(&self, k: usize) -> (f64, f64) {
-        let [lo, hi] = self.stack.slab(k);
-        (lo, hi)
+    /// The slab (bottom, top) of layer k (negative k from the top); IndexError outside.
+    fn slab(&self, k: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let [lo, hi] = self.stack.slab(self.layer_index(k)?);
+        Ok((lo, hi))
     }
 
     fn __repr__(&self) -> String {
@@ -133,6 +160,32 @@ impl PySliceLayers {
             self.stack.options().layer_height,
             self.stack.options().antialias
         )
+    }
+}
+
+/// One pass over the layers of a [`PySliceLayers`], bottom-up, a batch at a time.
+#[pyclass(name = "SliceLayerIterator", module = "dexmorph._dexmorph")]
+pub struct PySliceLayerIterator {
+    layers: Py<PySliceLayers>,
+    next: usize,
+    batch: VecDeque<Layer>,
+}
+
+#[pymethods]
+impl PySliceLayerIterator {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__<'py>(&mut self, py: Python<'py>) -> PyResult<Option<LayerTuple<'py>>> {
+        let layers = self.layers.get();
+        let n = layers.stack.layers();
+        if self.batch.is_empty() && self.next < n {
+            let count = layers.stack.batch_len().min(n - self.next);
+            self.batch.extend(layers.render(py, self.next, count)?);
+            self.next += count;
+        }
+        self.batch.pop_front().map(|layer| layers.to_python(py, layer)).transpose()
     }
 }
 
@@ -185,7 +238,7 @@ pub fn slice_solid(
         let g = &grid.get().grid;
         py.detach(|| LayerStack::new(g, &options)).map_err(core_error)?
     };
-    Ok(PySliceLayers { grid, stack, next: 0, batch: VecDeque::new() })
+    Ok(PySliceLayers { grid, stack })
 }
 
 /// One contour for Python: its points, whether it is a hole, its parent.

@@ -192,7 +192,7 @@ def test_operations_need_one_frame() -> None:
     a = grid_of([np.zeros(0)] * FRAME.rays)
     other = Frame.covering([[0, 0, 0], [3, 2, 1]], "z", 0.5)
     b = DexelGrid.from_arrays(other, DOMAIN, np.zeros(other.rays + 1, dtype=np.int64), [])
-    with pytest.raises(DexmorphError, match=r"^frames differ: Union needs grids of one frame"):
+    with pytest.raises(DexmorphError, match=r"^the grids are in different frames; resample"):
         a | b
     with pytest.raises(TypeError):
         a | 1  # type: ignore[operator]

@@ -210,9 +210,9 @@ def test_load_mesh_accepts_str_and_path(models: Path) -> None:
 
 
 def test_load_mesh_errors_name_the_file(tmp_path: Path) -> None:
-    """Reader errors carry the path and the reader's message."""
+    """Reader errors carry the path and the reader's message; a missing file is an OSError."""
     missing = tmp_path / "missing.stl"
-    with pytest.raises(DexmorphError, match=rf"^{re.escape(str(missing))}: cannot read "):
+    with pytest.raises(FileNotFoundError, match=re.escape(str(missing))):
         dexmorph.load_mesh(missing)
     unknown = tmp_path / "model.xyz"
     unknown.write_text("solid")

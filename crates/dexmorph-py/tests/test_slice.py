@@ -403,6 +403,5 @@ def test_bad_input_is_a_clear_error(models: Path) -> None:
     layers = dexmorph.slice(mesh, 10.0, pixel=0.5)
     assert len(layers) == 2
     assert layers.slab(1) == pytest.approx((layers.z0 + 10, layers.z0 + 20))
-    assert len(list(layers)) == 2
-    assert list(layers) == []
+    assert len(list(layers)) == len(list(layers)) == 2
     assert "SliceLayers(layers=2" in repr(layers)

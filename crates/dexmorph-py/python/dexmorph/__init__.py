@@ -21,9 +21,18 @@ over; ``method="dexel"`` runs every step on dexels.
 coverage with ``antialias``); :func:`layer_contours` and :func:`layer_svg` turn a layer image
 into nested polygons and the SVG document ``dexmorph slice --format svg`` writes.
 
+Operations are (name, radius) pairs, tuples or lists; shapes and directions also take the
+command line's spellings (``shape="g:1,0,0;0,0,2"``, ``direction="-z"``). The grid
+:func:`offset` returns carries its history in :attr:`DexelGrid.metadata`, which
+:meth:`DexelGrid.save` writes. :class:`SliceLayers` can be iterated again and indexed.
+
 Every failure of the core raises :class:`DexmorphError`, a :class:`ValueError` whose message
-is the core's one line. Long operations release the GIL; dexelization, resampling and offsets
-stop on Ctrl-C.
+is the core's one line, as the subclass of its kind: :class:`InvalidMeshError`,
+:class:`InvalidParameterError`, :class:`InvalidGridError`, :class:`FrameMismatchError`,
+:class:`UnbalancedRaysError` (its ``rays`` is the count) or :class:`ResourceLimitError`. A
+file that cannot be opened raises the :class:`OSError` of the reason
+(:class:`FileNotFoundError`, :class:`PermissionError`, ...). Long operations release the GIL;
+dexelization, resampling and offsets stop on Ctrl-C.
 
 Example::
 
@@ -42,8 +51,14 @@ from dexmorph._dexmorph import (
     DexelGrid,
     DexmorphError,
     Frame,
+    FrameMismatchError,
+    InvalidGridError,
+    InvalidMeshError,
+    InvalidParameterError,
     Mesh,
+    ResourceLimitError,
     SliceLayers,
+    UnbalancedRaysError,
     Zonotope,
     __version__,
     layer_contours,
@@ -63,6 +78,7 @@ from dexmorph._types import (
     OffsetReport,
     OffsetSeconds,
     OperationName,
+    OperationPair,
     OperationRecord,
     OperationReport,
     ResampleMethod,
@@ -78,20 +94,27 @@ __all__ = [
     "Direction",
     "Fit",
     "Frame",
+    "FrameMismatchError",
     "GridMetadata",
+    "InvalidGridError",
+    "InvalidMeshError",
+    "InvalidParameterError",
     "MemoryEstimate",
     "Mesh",
     "MethodName",
     "OffsetReport",
     "OffsetSeconds",
     "OperationName",
+    "OperationPair",
     "OperationRecord",
     "OperationReport",
     "ResampleMethod",
+    "ResourceLimitError",
     "RunReport",
     "SegmentMethod",
     "ShapeName",
     "SliceLayers",
+    "UnbalancedRaysError",
     "Zonotope",
     "__version__",
     "layer_contours",

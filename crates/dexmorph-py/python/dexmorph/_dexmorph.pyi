@@ -1,7 +1,7 @@
 """Type stub of the extension module behind :mod:`dexmorph` (checked by ``mypy.stubtest``)."""
 
 import os
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Literal, final, overload
 
 import numpy as np
@@ -13,22 +13,30 @@ from dexmorph._types import (
     GridMetadata,
     MethodName,
     OffsetReport,
-    OperationName,
+    OperationPair,
     ResampleMethod,
     ShapeName,
 )
 
 _Vec3: TypeAlias = tuple[float, float, float]
-_Direction: TypeAlias = Literal["x", "y", "z"] | Iterable[float]
+_Direction: TypeAlias = str | Iterable[float]
 _BBox: TypeAlias = list[list[float]]
-_Shape: TypeAlias = ShapeName | Zonotope | Callable[[float], Zonotope] | npt.ArrayLike
+_Shape: TypeAlias = ShapeName | str | Zonotope | Callable[[float], Zonotope] | npt.ArrayLike
+_Ops: TypeAlias = Sequence[OperationPair] | OperationPair
+_Layer: TypeAlias = tuple[float, npt.NDArray[np.uint8]]
 
 __all__ = [
     "DexelGrid",
     "DexmorphError",
     "Frame",
+    "FrameMismatchError",
+    "InvalidGridError",
+    "InvalidMeshError",
+    "InvalidParameterError",
     "Mesh",
+    "ResourceLimitError",
     "SliceLayers",
+    "UnbalancedRaysError",
     "Zonotope",
     "__version__",
     "layer_contours",
@@ -41,20 +49,45 @@ __all__ = [
 __version__: str
 
 class DexmorphError(ValueError):
-    """A failure of the dexmorph core or of a mesh reader; the message is the core's one line."""
+    """A failure of the dexmorph core or of a file reader; the message is the core's one line."""
+
+class InvalidMeshError(DexmorphError):
+    """Triangles that cannot describe a solid (none, bad indices, non-finite coordinates)."""
+
+class InvalidParameterError(DexmorphError):
+    """A parameter out of its domain (zero direction, non-positive spacing, unknown name, ...)."""
+
+class InvalidGridError(DexmorphError):
+    """Arrays given as a dexel grid that break its invariants."""
+
+class FrameMismatchError(DexmorphError):
+    """Grids combined ray by ray whose frames differ."""
+
+class UnbalancedRaysError(DexmorphError):
+    """Rays that ended unbalanced: the mesh is not closed and oriented along them.
+
+    `rays` is how many.
+    """
+
+    rays: int
+
+class ResourceLimitError(DexmorphError):
+    """Work that would exceed a limit (memory, index width)."""
 
 def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     """Read a mesh file (STL, OBJ, PLY or 3MF, by extension) and validate it as a Mesh.
 
-    Reader and validation errors raise DexmorphError with the message the command line
-    prints. Runs without the GIL.
+    Reader and validation errors raise DexmorphError (InvalidMeshError for validation) with
+    the message the command line prints; a file that cannot be opened or read raises the
+    OSError of the reason (FileNotFoundError, PermissionError, ...). Runs without the GIL.
     """
 
 def load(path: str | os.PathLike[str]) -> DexelGrid:
     """Read a dexel grid from a .dex file, with its metadata (`DexelGrid.metadata`).
 
     A truncated, corrupted, other-version or inconsistent file raises DexmorphError with the
-    message the command line prints. Runs without the GIL.
+    message the command line prints; a file that cannot be opened or read raises the OSError
+    of the reason (FileNotFoundError, PermissionError, ...). Runs without the GIL.
     """
 
 @final
@@ -220,11 +253,11 @@ class DexelGrid:
     def erode_along(self, d: float) -> DexelGrid:
         """Erode by the segment [-d, d] along the rays."""
     def union(self, other: DexelGrid) -> DexelGrid:
-        """Regularized union with a grid of the same frame."""
+        """Regularized union with a grid of the same frame (else FrameMismatchError)."""
     def intersection(self, other: DexelGrid) -> DexelGrid:
-        """Regularized intersection with a grid of the same frame."""
+        """Regularized intersection with a grid of the same frame (else FrameMismatchError)."""
     def difference(self, other: DexelGrid) -> DexelGrid:
-        """Regularized difference with a grid of the same frame."""
+        """Regularized difference with a grid of the same frame (else FrameMismatchError)."""
     @property
     def clipped_intervals(self) -> int:
         """Source intervals left partly outside the frame by `resample` (0 otherwise)."""
@@ -239,16 +272,17 @@ class DexelGrid:
         """
     @property
     def metadata(self) -> GridMetadata | None:
-        """The metadata of a grid read by `dexmorph.load` (a fresh dict); None otherwise."""
+        """A loaded grid's file metadata or an offset's history (a fresh dict); else None."""
     def save(
         self, path: str | os.PathLike[str], metadata: Mapping[str, object] | None = None
     ) -> None:
         """Write the grid to a .dex file, bit for bit and atomically.
 
         `metadata` takes any of the keys tool, source, units, operations, parameters (JSON
-        values); without it a loaded grid keeps its own. `tool` defaults to this library.
-        Unknown keys or wrong types raise DexmorphError before anything is written. Runs
-        without the GIL.
+        values); without it the grid's own `metadata` is written. `tool` defaults to this
+        library. Another extension than .dex, unknown keys or wrong types raise DexmorphError
+        before anything is written; a file that cannot be created raises the OSError of the
+        reason. Runs without the GIL.
         """
     def with_domain(self, domain: tuple[float, float]) -> DexelGrid:
         """Return the same solid with depth domain (lo, hi), clipped to it."""
@@ -319,7 +353,7 @@ class Zonotope:
 @overload
 def offset(
     solid: Mesh | DexelGrid,
-    ops: Sequence[tuple[OperationName, float]],
+    ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
     fit: Fit = "best",
@@ -335,7 +369,7 @@ def offset(
 @overload
 def offset(
     solid: Mesh | DexelGrid,
-    ops: Sequence[tuple[OperationName, float]],
+    ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
     fit: Fit = "best",
@@ -352,7 +386,7 @@ def offset(
 @overload
 def offset(
     solid: Mesh | DexelGrid,
-    ops: Sequence[tuple[OperationName, float]],
+    ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
     fit: Fit = "best",
@@ -371,11 +405,14 @@ class SliceLayers:
     """The layers of a solid, bottom-up: iterating yields (z, image) per layer.
 
     z is the bottom of the layer's slab, image a (height, width) uint8 array with row 0 at the
-    greatest y. Layers are computed a batch at a time without the GIL.
+    greatest y. Every iteration starts again from layer 0; `layers[k]` is one layer. Layers
+    are computed a batch at a time without the GIL.
     """
 
-    def __iter__(self) -> SliceLayers: ...
-    def __next__(self) -> tuple[float, npt.NDArray[np.uint8]]: ...
+    def __iter__(self) -> Iterator[_Layer]:
+        """Iterate over the layers from layer 0, bottom-up, a batch at a time."""
+    def __getitem__(self, k: int, /) -> _Layer:
+        """Return layer k (negative k from the top); IndexError outside."""
     def __len__(self) -> int: ...
     @property
     def layers(self) -> int:
@@ -405,7 +442,7 @@ class SliceLayers:
     def grid(self) -> DexelGrid:
         """The grid the layers are cut from (z-up, spacing pixel / antialias)."""
     def slab(self, k: int) -> tuple[float, float]:
-        """Return the slab (bottom, top) of layer k."""
+        """Return the slab (bottom, top) of layer k (negative k from the top), or IndexError."""
 
 def slice(
     solid: Mesh | DexelGrid,

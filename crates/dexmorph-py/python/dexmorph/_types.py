@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Literal, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
 
-#: A ray direction as the API takes it: an axis name, or three numbers (normalized by the core).
-Direction = Union[Literal["x", "y", "z"], Iterable[float]]
+#: A ray direction as the API takes it: an axis name, optionally signed (``"-z"``, ``"+x"``, any
+#: case), ``"X,Y,Z"`` text as ``dexmorph --direction`` takes it, or three numbers (normalized by
+#: the core).
+Direction = Union[str, Iterable[float]]
 
 #: How a zonotope approximating a ball is scaled: inside the ball, around it, or the smallest
 #: Hausdorff distance.
@@ -22,6 +24,9 @@ ShapeName = Literal[
 
 #: A morphological operation of :func:`dexmorph.offset`.
 OperationName = Literal["dilate", "erode", "open", "close"]
+
+#: One operation of :func:`dexmorph.offset`: a (name, radius) pair, as a tuple or a list.
+OperationPair = Union[tuple[OperationName, float], Sequence[Union[OperationName, float]]]
 
 #: How one segment operation of an offset ran.
 SegmentMethod = Literal["along-rays", "lattice", "resampled", "mesh"]
@@ -87,7 +92,8 @@ class MemoryEstimate(TypedDict):
 class OffsetReport(TypedDict):
     """What :func:`dexmorph.offset` did, as ``dexmorph offset --json`` reports it."""
 
-    #: A shape name, 'generators' (an array or a Zonotope at radius 1) or 'factory'.
+    #: A shape name, 'generators' (a tool 'g:...', an array or a Zonotope at radius 1) or
+    #: 'factory'.
     shape: str
     fit: Fit
     operations: list[OperationReport]
@@ -124,11 +130,13 @@ class GridMetadata(TypedDict):
 
     #: The program and version that wrote the file.
     tool: str
-    #: The name of the mesh file the solid was first sampled from.
+    #: The name of the file the solid was first sampled from (a mesh), when known.
     source: str | None
     #: The unit of every length ('millimeter' for 3MF input), None for the source's own.
     units: str | None
     #: The operations since the solid was sampled, in order.
     operations: list[OperationRecord]
-    #: Creation parameters (resolution, direction, shape, ...) and anything else kept.
+    #: Creation parameters and anything else kept; an offset's are command ('offset'), input
+    #: (the file it read, or None), resolution, direction, shape (as given, or 'generators',
+    #: 'factory'), fit, tolerance, oversample, lattice_shortcut and method.
     parameters: dict[str, object]
