@@ -396,7 +396,7 @@ def test_method_and_memory_keywords() -> None:
     _, default = dexmorph.offset(mesh, [("dilate", 0.25)], 0.125, shape="cube", report=True)
     assert (default["method"], default["runs"][0]["method"]) == ("auto", "mesh")
     assert dexel["memory_estimate"] is None
-    with pytest.raises(dexmorph.DexmorphError, match="--max-memory"):
+    with pytest.raises(dexmorph.DexmorphError, match=r"\(max_memory=\)$"):
         dexmorph.offset(mesh, [("dilate", 0.25)], 0.01, method="mesh", max_memory="1K")
     with pytest.raises(dexmorph.DexmorphError, match="method 'fast'"):
         dexmorph.offset(mesh, [("dilate", 0.25)], 0.1, method="fast")  # type: ignore[arg-type]
