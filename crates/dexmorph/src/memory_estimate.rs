@@ -123,13 +123,17 @@ pub fn default_limit() -> Option<u64> {
     process_headroom().map(|m| m / 5 * 4)
 }
 
+/// The words of [`check`]'s error that [`name_limit`] recognizes it by.
+const OVER_LIMIT: &str = "more than the memory limit of";
+
 /// Fails with [`Error::OutOfMemory`], naming the estimate and the limit, when `estimate`
-/// exceeds `limit` bytes.
+/// exceeds `limit` bytes. The message names no way of setting the limit: callers add theirs
+/// with [`name_limit`].
 pub fn check(estimate: &MemoryEstimate, limit: Option<u64>, what: &str) -> Result<()> {
     match limit {
         Some(limit) if estimate.bytes > limit => Err(Error::OutOfMemory(format!(
-            "{what} would need up to {} ({} fragments), more than the memory limit of {}; use \
-             a coarser resolution or raise --max-memory",
+            "{what} would need up to {} ({} fragments), {OVER_LIMIT} {}; use a coarser \
+             resolution",
             human_bytes(estimate.bytes),
             estimate.fragments,
             human_bytes(limit)
@@ -182,6 +186,17 @@ pub(crate) fn try_filled<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec
     try_reserve_exact(&mut v, n, what)?;
     v.resize(n, value);
     Ok(v)
+}
+
+/// An error of [`check`] with `setting` (how the caller sets the limit: `--max-memory` on the
+/// command line, `max_memory` in Python) named as the other way out; other errors unchanged.
+pub fn name_limit(error: Error, setting: &str) -> Error {
+    match error {
+        Error::OutOfMemory(m) if m.contains(OVER_LIMIT) => {
+            Error::OutOfMemory(format!("{m} or raise {setting}"))
+        }
+        e => e,
+    }
 }
 
 /// Parses a byte count: a number, optionally with a suffix K, M, G or T (powers of 1024;
@@ -281,7 +296,11 @@ mod tests {
         let msg = err.to_string();
         assert!(msg.starts_with("out of memory: dexelizing the surface would need"), "{msg}");
         assert!(msg.contains("1.0 MiB") && msg.contains("coarser resolution"), "{msg}");
-        assert!(msg.contains("raise --max-memory") && !msg.contains('\n'), "{msg}");
+        assert!(!msg.contains("--") && !msg.contains('\n'), "{msg}");
+        let named = name_limit(err, "--max-memory").to_string();
+        assert_eq!(named, format!("{msg} or raise --max-memory"));
+        let other = Error::ResourceLimit("too many rays".into());
+        assert_eq!(name_limit(other.clone(), "--max-memory"), other);
         assert!(check_dexelization(&mesh, &frame, Some(1 << 20)).is_err());
         assert!(check_dexelization(&mesh, &frame, Some(e.bytes)).is_ok());
         assert!(available_memory().is_none_or(|m| m > 0));
