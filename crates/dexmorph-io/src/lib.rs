@@ -45,7 +45,7 @@ pub use write_3mf::write_3mf;
 pub use write_mesh::{output_format, write_mesh};
 pub use write_obj::write_obj;
 pub use write_ply::write_ply;
-pub use write_png::{write_png_gray8, write_png_rgba8};
+pub use write_png::{write_png_gray8, write_png_gray8_sized, write_png_rgba8};
 pub use write_slice_stack::{
     layer_file_name, LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManifest, MANIFEST,
 };

@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use png::{BitDepth, ColorType, EncodingError};
+use png::{BitDepth, ColorType, EncodingError, PixelDimensions, Unit};
 
 use crate::IoError;
 
@@ -14,7 +14,26 @@ pub fn write_png_gray8(
     height: u32,
     pixels: &[u8],
 ) -> Result<(), IoError> {
-    write(w, width, height, pixels, ColorType::Grayscale, "gray")
+    write(w, width, height, pixels, ColorType::Grayscale, "gray", None)
+}
+
+/// Writes a `width` x `height` 8-bit grayscale PNG like [`write_png_gray8`], whose pixels
+/// are squares of side `pixel_mm` millimetres: the image says so in its `pHYs` chunk, in
+/// pixels per metre (rounded; `pixel_mm` must be positive and finite).
+pub fn write_png_gray8_sized(
+    w: impl Write,
+    width: u32,
+    height: u32,
+    pixels: &[u8],
+    pixel_mm: f64,
+) -> Result<(), IoError> {
+    if !(pixel_mm > 0.0 && pixel_mm.is_finite()) {
+        return Err(IoError::Png(format!("pixel size {pixel_mm} mm must be positive and finite")));
+    }
+    // The cast saturates: pixels under a micrometre get the largest count a PNG holds.
+    let per_metre = (1000.0 / pixel_mm).round().max(1.0) as u32;
+    let dims = PixelDimensions { xppu: per_metre, yppu: per_metre, unit: Unit::Meter };
+    write(w, width, height, pixels, ColorType::Grayscale, "gray", Some(dims))
 }
 
 /// Writes a `width` x `height` 8-bit RGBA PNG; `pixels` holds four bytes per pixel (red,
@@ -25,7 +44,7 @@ pub fn write_png_rgba8(
     height: u32,
     pixels: &[u8],
 ) -> Result<(), IoError> {
-    write(w, width, height, pixels, ColorType::Rgba, "RGBA")
+    write(w, width, height, pixels, ColorType::Rgba, "RGBA", None)
 }
 
 fn write(
@@ -35,6 +54,7 @@ fn write(
     pixels: &[u8],
     color: ColorType,
     name: &str,
+    dims: Option<PixelDimensions>,
 ) -> Result<(), IoError> {
     if width == 0 || height == 0 {
         return Err(IoError::Png(format!(
@@ -52,6 +72,7 @@ fn write(
     let mut encoder = png::Encoder::new(w, width, height);
     encoder.set_color(color);
     encoder.set_depth(BitDepth::Eight);
+    encoder.set_pixel_dims(dims);
     let mut writer = encoder.write_header().map_err(encoding)?;
     writer.write_image_data(pixels).map_err(encoding)?;
     writer.finish().map_err(encoding)
@@ -88,6 +109,23 @@ mod tests {
         assert_eq!(info.color_type, ColorType::Grayscale);
         assert_eq!(info.bit_depth, BitDepth::Eight);
         assert_eq!(out, pixels);
+    }
+
+    #[test]
+    fn sized_gray_images_carry_their_pixels_per_metre() {
+        let mut bytes = Vec::new();
+        write_png_gray8_sized(&mut bytes, 2, 1, &[0, 255], 0.05).unwrap();
+        let reader = png::Decoder::new(std::io::Cursor::new(&bytes)).read_info().unwrap();
+        let dims = reader.info().pixel_dims.unwrap();
+        assert_eq!((dims.xppu, dims.yppu, dims.unit), (20_000, 20_000, Unit::Meter));
+        let (_, out) = decode(&bytes);
+        assert_eq!(out, [0, 255]);
+        let mut plain = Vec::new();
+        write_png_gray8(&mut plain, 2, 1, &[0, 255]).unwrap();
+        let reader = png::Decoder::new(std::io::Cursor::new(&plain)).read_info().unwrap();
+        assert!(reader.info().pixel_dims.is_none());
+        let err = write_png_gray8_sized(Vec::new(), 1, 1, &[0], 0.0).unwrap_err();
+        assert_eq!(err.to_string(), "PNG: pixel size 0 mm must be positive and finite");
     }
 
     #[test]

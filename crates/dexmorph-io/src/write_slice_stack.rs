@@ -8,10 +8,11 @@
 
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde_json::{json, Value};
 use zip::write::SimpleFileOptions;
-use zip::{CompressionMethod, ZipWriter};
+use zip::{CompressionMethod, DateTime, ZipWriter};
 
 use crate::IoError;
 
@@ -119,12 +120,23 @@ pub trait LayerSink {
 pub struct SliceArchive<W: Write + Seek> {
     zip: ZipWriter<W>,
     format: LayerFormat,
+    modified: DateTime,
 }
 
 impl<W: Write + Seek> SliceArchive<W> {
-    /// Starts the archive with its manifest.
+    /// Starts the archive with its manifest; its entries are dated now.
     pub fn new(w: W, manifest: &SliceManifest) -> Result<Self, IoError> {
-        let mut archive = SliceArchive { zip: ZipWriter::new(w), format: manifest.format };
+        Self::dated(w, manifest, SystemTime::now())
+    }
+
+    /// Starts the archive with its manifest, its entries dated `time` (in UTC, to the two
+    /// seconds of a zip entry; times outside 1980 to 2107 are dated 1980-01-01).
+    pub fn dated(w: W, manifest: &SliceManifest, time: SystemTime) -> Result<Self, IoError> {
+        let mut archive = SliceArchive {
+            zip: ZipWriter::new(w),
+            format: manifest.format,
+            modified: zip_date(time),
+        };
         archive.add(MANIFEST, &manifest.bytes(), CompressionMethod::Deflated)?;
         Ok(archive)
     }
@@ -135,8 +147,10 @@ impl<W: Write + Seek> SliceArchive<W> {
     }
 
     fn add(&mut self, name: &str, bytes: &[u8], method: CompressionMethod) -> Result<(), IoError> {
-        let options =
-            SimpleFileOptions::default().compression_method(method).unix_permissions(0o644);
+        let options = SimpleFileOptions::default()
+            .compression_method(method)
+            .unix_permissions(0o644)
+            .last_modified_time(self.modified);
         self.zip.start_file(name, options).map_err(zip_error)?;
         self.zip.write_all(bytes).map_err(IoError::WriteSlices)
     }
@@ -175,6 +189,36 @@ impl LayerSink for SliceFolder {
     fn add_layer(&mut self, index: usize, bytes: &[u8]) -> Result<(), IoError> {
         self.write(&layer_file_name(index, self.format), bytes)
     }
+}
+
+/// `time` as the date of a zip entry, in UTC (days to a civil date as in Hinnant's
+/// `civil_from_days`).
+fn zip_date(time: SystemTime) -> DateTime {
+    let secs = time.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rest) = (secs / 86_400, secs % 86_400);
+    let z = days + 719_468;
+    let (era, doe) = (z / 146_097, z % 146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + u64::from(month <= 2);
+    let (hour, minute, second) = (rest / 3600, rest % 3600 / 60, rest % 60);
+    u16::try_from(year)
+        .ok()
+        .and_then(|year| {
+            DateTime::from_date_and_time(
+                year,
+                month as u8,
+                day as u8,
+                hour as u8,
+                minute as u8,
+                second as u8,
+            )
+            .ok()
+        })
+        .unwrap_or_default()
 }
 
 fn zip_error(e: zip::result::ZipError) -> IoError {
@@ -232,6 +276,27 @@ mod tests {
         assert_eq!(file.compression(), CompressionMethod::Stored);
         file.read_to_end(&mut layer).unwrap();
         assert_eq!(layer, b"second");
+    }
+
+    #[test]
+    fn archive_entries_carry_their_date() {
+        let m = manifest(LayerFormat::Png, 1);
+        // 2023-11-14 22:13:20 UTC.
+        let time = UNIX_EPOCH + std::time::Duration::from_secs(1_700_000_000);
+        let mut archive = SliceArchive::dated(Cursor::new(Vec::new()), &m, time).unwrap();
+        archive.add_layer(0, b"layer").unwrap();
+        let bytes = archive.finish().unwrap().into_inner();
+        let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).unwrap();
+        for i in 0..zip.len() {
+            let d = zip.by_index(i).unwrap().last_modified().unwrap();
+            let fields = (d.year(), d.month(), d.day(), d.hour(), d.minute(), d.second());
+            assert_eq!(fields, (2023, 11, 14, 22, 13, 20));
+        }
+        assert_eq!(zip_date(UNIX_EPOCH), DateTime::default());
+        let leap = zip_date(UNIX_EPOCH + std::time::Duration::from_secs(951_782_400));
+        assert_eq!((leap.year(), leap.month(), leap.day()), (2000, 2, 29));
+        let now = SliceArchive::new(Cursor::new(Vec::new()), &m).unwrap();
+        assert!(now.modified.year() >= 2025);
     }
 
     #[test]

@@ -148,11 +148,15 @@ def sliced(request: pytest.FixtureRequest, models: Path) -> tuple[Case, Sliced]:
 def test_layers_start_at_the_lowest_point_and_cover_the_top(
     sliced: tuple[Case, Sliced],
 ) -> None:
-    """z0 is the solid's lowest point; the last layer holds its top."""
+    """z0 is the solid's lowest point; the layers reach its top but for under half a layer."""
     case, s = sliced
     lo, hi = s.tm.bounds[0], s.tm.bounds[1]
     assert abs(s.layers.z0 - lo[2]) < 1e-5
-    assert len(s.images) == len(s.layers) == math.ceil((hi[2] - lo[2]) / case.layer_height - 1e-6)
+    reach = (hi[2] - lo[2]) / case.layer_height
+    count = math.ceil(reach - 1e-6)
+    if count > 1 and reach - (count - 1) < 0.5:
+        count -= 1  # a last slab under half a layer of solid would light no pixel
+    assert len(s.images) == len(s.layers) == count
     for k, (z, image) in enumerate(s.images):
         assert z == pytest.approx(s.layers.z0 + k * case.layer_height, abs=1e-9)
         assert image.shape == (s.layers.height, s.layers.width)

@@ -2,7 +2,9 @@
 //!
 //! A printer prints layers of height `H` whose pixels have side `P`. Layer `k` is the slab
 //! `z0 + k H <= z <= z0 + (k + 1) H`, with `z0` the solid's lowest point, so the part stands
-//! on the plate; the last layer reaches the solid's top. Pixel `(row, col)` of a layer covers
+//! on the plate; the layers reach the solid's top, but for a last slab that could light no
+//! pixel (less than half a layer for binary layers), which is left out: no layer is empty
+//! for lack of solid. Pixel `(row, col)` of a layer covers
 //! a `P x P` square: column 0 starts at the image's least `x`, row 0 at its greatest `y`, so
 //! a layer reads like the part seen from above.
 //!
@@ -204,11 +206,21 @@ impl LayerStack {
             return Err(Error::InvalidParameter("nothing to slice: the solid is empty".into()));
         }
         let base = frame.origin()[2];
-        let (z0, z_top) = (base + f64::from(lo), base + f64::from(hi));
-        // A top within the f32 rounding of the depths (four steps) of a slab boundary ends
-        // there, instead of opening a layer of nothing.
-        let slack = 4.0 * f64::from(f32::EPSILON) * f64::from(lo.abs().max(hi.abs()));
-        let count = ((z_top - z0 - slack) / options.layer_height).ceil().max(1.0);
+        // The depths are f32: their heights are given to that precision, not to f64 noise.
+        let level = |d: f32| {
+            let step = f64::from(f32::EPSILON) * f64::from(d.abs()).max(1.0);
+            shortest_decimal(base + f64::from(d), step / 2.0)
+        };
+        let (z0, z_top) = (level(lo), level(hi));
+        // The last slab holds the top `reach - (count - 1)` of a layer of solid at most: a
+        // binary pixel is lit from half of it, a gray one from 1/510 (255 times it rounds to
+        // 1). A last slab below that would be empty, and is left out.
+        let reach = (z_top - z0) / options.layer_height;
+        let mut count = reach.ceil().max(1.0);
+        let least = if options.antialias.is_none() { 0.5 } else { 1.0 / 510.0 };
+        if count > 1.0 && reach - (count - 1.0) < least {
+            count -= 1.0;
+        }
         if count > MAX_LAYERS as f64 {
             return Err(Error::ResourceLimit(format!(
                 "{count} layers of height {} exceed the limit of {MAX_LAYERS}",
@@ -246,12 +258,14 @@ impl LayerStack {
         self.layers
     }
 
-    /// The bottom of layer 0: the solid's lowest point.
+    /// The bottom of layer 0: the solid's lowest point (to the precision of the depths, as
+    /// [`shortest_decimal`] gives it).
     pub fn z0(&self) -> f64 {
         self.z0
     }
 
-    /// The solid's highest point (inside the last layer).
+    /// The solid's highest point (inside the last layer, or less than a lit pixel's share of
+    /// a layer above it).
     pub fn z_top(&self) -> f64 {
         self.z_top
     }
@@ -262,7 +276,8 @@ impl LayerStack {
         let o = self.frame.origin();
         let d = self.frame.delta();
         let (nu, nw) = (self.frame.nu() as f64, self.frame.nw() as f64);
-        [[o[0], o[1]], [o[0] + nu * d, o[1] + nw * d]]
+        let tidy = |x: f64| shortest_decimal(x, 1e-9 * d);
+        [[tidy(o[0]), tidy(o[1])], [tidy(o[0] + nu * d), tidy(o[1] + nw * d)]]
     }
 
     /// The slab `[bottom, top]` of layer `k`.
@@ -382,6 +397,19 @@ impl LayerStack {
     }
 }
 
+/// The number with the fewest significant digits within `tolerance` of `x`: `0.3` for
+/// `0.30000001192092896` within `1e-8`, so that lengths computed in `f32` or rounded by `f64`
+/// arithmetic read as the decimals they stand for. `x` itself when nothing shorter is near.
+pub fn shortest_decimal(x: f64, tolerance: f64) -> f64 {
+    if !x.is_finite() || x == 0.0 {
+        return x + 0.0;
+    }
+    (0..17)
+        .filter_map(|digits| format!("{x:.digits$e}").parse::<f64>().ok())
+        .find(|r| (r - x).abs() <= tolerance)
+        .map_or(x, |r| r + 0.0)
+}
+
 /// The layers `ka .. kb` that the depths `x .. y` (in layer heights above `z0`) reach:
 /// `floor(x)` and `ceil(y)`, without a call to the maths library (casts truncate, and
 /// saturate negative values to 0).
@@ -490,6 +518,36 @@ mod tests {
     }
 
     #[test]
+    fn no_last_layer_is_empty_and_heights_are_the_decimals() {
+        // 0.9 high at layers of 0.4: the third slab would hold 0.1 of solid, a quarter of a
+        // layer: no binary pixel lights, so there is none; gray pixels light from 1/510.
+        let (lo, hi) = ([0.13, 0.21, 0.3], [1.07, 0.64, 1.2]);
+        let binary = options(0.4, 0.1, None);
+        let grid = grid_of(cuboid(lo, hi), &binary);
+        let stack = LayerStack::new(&grid, &binary).unwrap();
+        assert_eq!(stack.layers(), 2);
+        assert_eq!((stack.z0(), stack.z_top()), (0.3, 1.2));
+        let layers = all_layers(&stack, &grid);
+        assert!(layers.iter().all(|l| l.pixels.contains(&255)));
+        let gray = options(0.4, 0.1, Some(1));
+        let stack = LayerStack::new(&grid_of(cuboid(lo, hi), &gray), &gray).unwrap();
+        assert_eq!(stack.layers(), 3);
+        let [[x0, y0], [x1, y1]] = stack.image_bounds();
+        assert_eq!([x0, y0, x1, y1], [0.0, 0.1, 1.2, 0.8]);
+    }
+
+    #[test]
+    fn shortest_decimals_stay_within_their_tolerance() {
+        assert_eq!(shortest_decimal(f64::from(0.3f32), 2e-8), 0.3);
+        assert_eq!(shortest_decimal(f64::from(0.3f32), 1e-8), 0.30000001);
+        assert_eq!(shortest_decimal(0.1 + 0.2, 1e-12), 0.3);
+        assert_eq!(shortest_decimal(-30.98146438896656, 1e-9), -30.981464389);
+        assert_eq!(shortest_decimal(-0.0, 1.0), 0.0);
+        assert!(shortest_decimal(-0.0, 1.0).is_sign_positive());
+        assert_eq!(shortest_decimal(1.0 / 3.0, 0.0), 1.0 / 3.0);
+    }
+
+    #[test]
     fn gray_layers_hold_area_times_depth_coverage() {
         // A box of 0.25 x 0.5 pixels laterally, from z = 0 to 0.3: with 4 x 4 rays per pixel of
         // side 1 and layers of 0.2, the first layer is fully covered in depth, the second
@@ -580,12 +638,18 @@ mod tests {
             let grid = grid_of(merge(&buffers), &o);
             let stack = LayerStack::new(&grid, &o).unwrap();
             let stats = GridStats::of(&grid);
-            prop_assert!(stack.slab(stack.layers() - 1)[1] >= stack.z_top() - 1e-9);
-            prop_assert!(stack.slab(stack.layers() - 1)[0] < stack.z_top());
+            let last = stack.slab(stack.layers() - 1);
+            let least = if n.is_none() { h / 2.0 } else { h / 510.0 };
+            prop_assert!(last[1] >= stack.z_top() - least - 1e-9);
+            prop_assert!(last[0] < stack.z_top());
             let cell = o.pixel * o.pixel * h;
             let (mut sum, mut partial) = (0.0, 0usize);
             for layer in stack.iter(&grid, &Progress::new()) {
                 let layer = layer.unwrap();
+                // The one layer of a solid thinner than that lights nothing.
+                if layer.index + 1 == stack.layers() && stack.z_top() - stack.z0() >= least {
+                    prop_assert!(layer.pixels.iter().any(|&v| v > 0), "empty last layer");
+                }
                 sum += layer.pixels.iter().map(|&v| f64::from(v)).sum::<f64>() / 255.0 * cell;
                 partial += layer.pixels.iter().filter(|&&v| v > 0 && v < 255).count();
             }
