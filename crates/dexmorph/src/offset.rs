@@ -321,6 +321,15 @@ impl Chain<'_> {
     }
 }
 
+/// A chain step for progress reports, e.g. `dilate along (1,1,0)`: the generator's direction
+/// scaled to a largest component of 1, to three decimals.
+fn step_label(dilate: bool, g: Vec3) -> String {
+    let largest = g.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+    let c = g.map(|c| (c / largest * 1000.0).round() / 1000.0 + 0.0);
+    let kind = if dilate { "dilate" } else { "erode" };
+    format!("{kind} along ({},{},{})", c[0], c[1], c[2])
+}
+
 fn check_radius(r: f64) -> Result<()> {
     if r >= 0.0 && r.is_finite() {
         Ok(())
@@ -412,6 +421,9 @@ pub fn offset(
             return Err(Error::InvalidParameter("the mesh path needs a mesh, not a grid".into()))
         }
         (_, Some(m)) if leading > 0 => {
+            let rest: usize = steps[leading..].iter().map(|s| s.1.generators().len()).sum();
+            let kind = if steps[0].0 { "dilate" } else { "erode" };
+            progress.begin_step(1, 1 + rest, &format!("{kind} on the mesh"));
             match mesh_run(m, &steps[..leading], &mut chain, leading == steps.len()) {
                 Ok((s, estimate)) => {
                     runs.push(Run {
@@ -436,6 +448,8 @@ pub fn offset(
     }
     let first = if surface.is_some() { leading } else { 0 };
     let mesh = surface.as_ref().or(mesh);
+    let mut step = usize::from(surface.is_some());
+    let step_count = step + steps[first..].iter().map(|s| s.1.generators().len()).sum::<usize>();
     for (s, (dilate, z)) in steps.iter().enumerate().skip(first) {
         // What the rest of the sequence can still add: this step's and later dilations.
         let later: Vec<Vec3> =
@@ -449,6 +463,8 @@ pub fn offset(
             .collect();
         order.sort_by_key(|(_, l)| l.is_some());
         for (g, lattice) in order {
+            step += 1;
+            progress.begin_step(step, step_count, &step_label(*dilate, g));
             let length = norm(g);
             let v = g.map(|c| c / length);
             let along_output = norm(crate::geometry::cross(v, chain.output.direction())) < 1e-12;
@@ -548,8 +564,7 @@ fn mesh_run(
     // which is partly sequential. When the probe fails them, the construction stops at its
     // next generator: its surface, then partial, is dropped unused.
     let declined = AtomicBool::new(false);
-    let build = || -> Result<(OffsetSurface, Vec<Vec3>, f64)> {
-        let t = Instant::now();
+    let build = || -> Result<(OffsetSurface, Vec<Vec3>)> {
         let mut surface =
             if dilate { OffsetSurface::new(mesh)? } else { OffsetSurface::complement(mesh)? };
         let order = surface_order(&surface, &output, &generators);
@@ -560,7 +575,7 @@ fn mesh_run(
             }
             surface.dilate(g)?;
         }
-        Ok((surface, order, t.elapsed().as_secs_f64()))
+        Ok((surface, order))
     };
     let probe = || -> Result<(Dexelization, Result<()>, f64)> {
         let t = Instant::now();
@@ -572,14 +587,18 @@ fn mesh_run(
     };
     // The probe first: on one thread the construction runs after it, and then stops before
     // its first generator if the probe failed.
+    let t = Instant::now();
     let (probed, built) = rayon::join(probe, build);
+    let together = t.elapsed().as_secs_f64();
     let (probe, verdict, seconds) = probed?;
     chain.seconds[0] += seconds;
     // Kept for the dexel path until the mesh path is taken.
     chain.probe = Some(probe);
     // The construction's errors come first: they say more about the input.
-    let (surface, generators, seconds) = built.and_then(|b| verdict.map(|()| b))?;
-    chain.seconds[3] += seconds;
+    let (surface, generators) = built.and_then(|b| verdict.map(|()| b))?;
+    // The two ran side by side: the surface's time is what the pair took beyond the probe,
+    // so that the phases add up to the wall-clock time.
+    chain.seconds[3] += (together - seconds).max(0.0);
     let t = Instant::now();
     let result = if dilate { surface.into_mesh()? } else { surface.into_eroded_mesh()? };
     chain.seconds[3] += t.elapsed().as_secs_f64();
@@ -714,6 +733,29 @@ mod tests {
     fn longest(a: &DexelGrid, b: &DexelGrid) -> f32 {
         let d = combine(SetOp::Difference, a, b).unwrap();
         d.depths().chunks_exact(2).map(|p| p[1] - p[0]).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn each_step_of_the_chain_is_reported_with_its_number() {
+        let steps = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let seen = steps.clone();
+        let progress = Progress::new().with_step_observer(std::sync::Arc::new(
+            move |k: usize, n: usize, label: &str| {
+                seen.lock().unwrap().push(format!("[{k}/{n}] {label}"));
+            },
+        ));
+        let mesh = Mesh::new(cuboid([0.0; 3], [1.0; 3])).unwrap();
+        let mut options = OffsetOptions::new(0.1);
+        options.method = Method::Dexel;
+        let ops = [Operation::Dilate(0.2), Operation::Erode(0.1)];
+        offset(Solid::Mesh(&mesh), &ops, &unit_cube_tool, &options, &progress).unwrap();
+        let steps = steps.lock().unwrap();
+        assert_eq!(steps.len(), 6, "{steps:?}");
+        assert!(steps[0].starts_with("[1/6] dilate along ("), "{steps:?}");
+        assert!(steps[5].starts_with("[6/6] erode along ("), "{steps:?}");
+        assert!(steps.iter().any(|s| s.ends_with("along (0,0,1)")), "{steps:?}");
+        assert_eq!(step_label(true, [0.0, -0.2, 0.2]), "dilate along (0,-1,1)");
+        assert_eq!(step_label(false, [0.5, 0.25, 0.0]), "erode along (1,0.5,0)");
     }
 
     #[test]
