@@ -12,7 +12,7 @@ use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
 
 use crate::model::{self, Solid};
-use crate::output::{write_atomically, SolidOutput, Timer, Ui};
+use crate::output::{fixed, unsigned_zero, write_atomically, SolidOutput, Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -51,6 +51,11 @@ pub struct Common {
     /// .ply, .3mf).
     #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// With a mesh output: decimate it within ERROR of the full mesh, both ways (as `export`).
+    #[arg(long, value_name = "ERROR")]
+    pub decimate: Option<f64>,
+    #[command(flatten)]
+    pub scale: model::Scale,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -124,7 +129,8 @@ pub fn parse_direction(s: &str) -> Result<[f64; 3]> {
         _ => None,
     };
     if let Some(u) = unit {
-        return Ok(if neg { u.map(|c: f64| -c) } else { u });
+        // No negative zeros: `-z` is [0, 0, -1].
+        return Ok(if neg { u.map(|c: f64| -c + 0.0) } else { u });
     }
     let parts: Vec<&str> = s.split(',').collect();
     let bad = || format!("direction '{s}' is not x, y, z or X,Y,Z");
@@ -202,27 +208,24 @@ pub fn stats_json(
     m
 }
 
-/// Reports on stderr what the dexelization had to leave out or interpret.
-pub fn warn_about(path: &Path, d: &Dexelization) {
+/// Warns (through `ui`) about what the dexelization had to leave out or interpret.
+pub fn warn_about(ui: &Ui, path: &Path, d: &Dexelization) {
     let p = path.display();
     if d.unbalanced_rays > 0 {
-        eprintln!(
-            "dexmorph: warning: {p}: dropped the intervals of {} unbalanced rays",
-            d.unbalanced_rays
-        );
+        ui.warn(format!("{p}: dropped the intervals of {} unbalanced rays", d.unbalanced_rays));
     }
     if d.negative_winding_rays > 0 {
-        eprintln!(
-            "dexmorph: warning: {p}: {} rays cross inside-out regions (inverted shells or folds of a \
+        ui.warn(format!(
+            "{p}: {} rays cross inside-out regions (inverted shells or folds of a \
              self-intersecting surface), taken as outside",
             d.negative_winding_rays
-        );
+        ));
     }
     if d.clipped_triangles > 0 {
-        eprintln!(
-            "dexmorph: warning: {p}: {} triangles reach outside the grid and were clipped",
+        ui.warn(format!(
+            "{p}: {} triangles reach outside the grid and were clipped",
             d.clipped_triangles
-        );
+        ));
     }
 }
 
@@ -250,11 +253,12 @@ fn sample(
 ) -> Result<Sampled> {
     match solid {
         Solid::Mesh(model) => {
+            model::warn_about_units(ui, path, &model.mesh, Some([resolution; 3]));
             let frame = Frame::covering(&model.mesh.bbox(), direction, resolution, margin)?;
             let d = dexelize_model(path, &model.mesh, &frame, allow_unbalanced, ui.progress());
             ui.clear();
             let d = d?;
-            warn_about(path, &d);
+            warn_about(ui, path, &d);
             let counts = [d.unbalanced_rays, d.clipped_triangles, d.negative_winding_rays];
             Ok(Sampled { grid: d.grid, counts: Some(counts), resample_method: None })
         }
@@ -294,10 +298,11 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             SegmentOp::Erode(r) => check_length("segment-erode", r, false)?,
         }
     }
-    let output = args.common.output.as_deref().map(SolidOutput::new).transpose()?;
+    let output = SolidOutput::of_options(args.common.output.as_deref(), args.common.decimate)?;
+    let scale = args.common.scale;
 
     let mut timer = Timer::start();
-    let solid = model::load_solid(&args.model)?;
+    let solid = model::load_solid(&args.model, scale)?;
     timer.lap("load");
     let allow_unbalanced = args.common.allow_unbalanced;
     let Sampled { mut grid, counts, resample_method } =
@@ -316,7 +321,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     }
     let mut written = serde_json::Map::new();
     if let Some(output) = &output {
-        let mut metadata = model::metadata_of(&args.model, &solid);
+        let mut metadata = model::metadata_of(&args.model, &solid, scale);
         metadata.operations.extend(ops.iter().map(|op| op.to_record(&frame)));
         let parameters = json!({
             "command": "dexelize", "input": model::file_name(&args.model),
@@ -348,7 +353,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     out.extend(written);
     out.insert("seconds".into(), timer.to_json());
     if args.common.json {
-        println!("{}", Value::Object(out));
+        ui.print_json(out);
     } else {
         println!(
             "{}: {} x {} rays at {} along {:?}",
@@ -356,10 +361,10 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             frame.nu(),
             frame.nw(),
             frame.delta(),
-            frame.direction()
+            frame.direction().map(unsigned_zero)
         );
         println!("  intervals   {}  fragments {}", s.intervals, s.fragments);
-        println!("  volume      {:.6}", s.volume);
+        println!("  volume      {}", fixed(s.volume, 6));
         for op in &ops {
             println!("  applied     {}", op.to_json());
         }

@@ -12,7 +12,7 @@ use serde_json::{json, Map, Value};
 
 use crate::cmd_dexelize::{check_length, dexelize_model, stats_json, warn_about};
 use crate::model;
-use crate::output::{write_atomically, Timer, Ui};
+use crate::output::{fixed, write_atomically, Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -35,6 +35,8 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub scale: model::Scale,
 }
 
 /// The solid named on the command line as a grid, and its count of unbalanced rays: a mesh
@@ -44,7 +46,7 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
     if let Some(r) = args.resolution {
         check_length("resolution", r, true)?;
     }
-    let model = match model::load_solid(&args.solid)? {
+    let model = match model::load_solid(&args.solid, args.scale)? {
         model::Solid::Mesh(model) => model,
         model::Solid::Grid(file) => {
             timer.lap("load");
@@ -69,12 +71,13 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
         format!("{}: --resolution is needed to dexelize a mesh", args.solid.display())
     })?;
     timer.lap("load");
+    model::warn_about_units(ui, &args.solid, &model.mesh, Some([resolution; 3]));
     let frame = Frame::covering(&model.mesh.bbox(), [0.0, 0.0, 1.0], resolution, resolution)?;
     let d = dexelize_model(&args.solid, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
     ui.clear();
     let d = d?;
     timer.lap("dexelize");
-    warn_about(&args.solid, &d);
+    warn_about(ui, &args.solid, &d);
     Ok((d.grid, d.unbalanced_rays))
 }
 
@@ -167,19 +170,25 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
     out.extend(report);
     out.insert("seconds".into(), timer.to_json());
     if args.json {
-        println!("{}", Value::Object(out));
+        ui.print_json(out);
         return Ok(());
     }
     let mesh = &out["mesh"];
+    let number = |key: &str| fixed(mesh[key].as_f64().unwrap_or(0.0), 6);
     println!("{} -> {}", args.solid.display(), args.output.display());
     println!(
-        "  mesh        {} triangles, volume {:.6} (dexel volume {:.6})",
-        mesh["triangles"], mesh["volume"], mesh["dexel_volume"]
+        "  mesh        {} triangles, volume {} (dexel volume {})",
+        mesh["triangles"],
+        number("volume"),
+        number("dexel_volume")
     );
     if mesh["lost_intervals"].as_u64() != Some(0) || mesh["filled_gaps"].as_u64() != Some(0) {
         println!(
-            "  thin        {} intervals lost ({:.6}), {} gaps closed ({:.6})",
-            mesh["lost_intervals"], mesh["lost_volume"], mesh["filled_gaps"], mesh["filled_volume"]
+            "  thin        {} intervals lost ({}), {} gaps closed ({})",
+            mesh["lost_intervals"],
+            number("lost_volume"),
+            mesh["filled_gaps"],
+            number("filled_volume")
         );
     }
     if let Some(d) = out["decimation"].as_object() {

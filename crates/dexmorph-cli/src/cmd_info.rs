@@ -8,23 +8,50 @@ use dexmorph_io::DexFile;
 use serde_json::{json, Value};
 
 use crate::cmd_dexelize::stats_json;
-use crate::model::{self, Model, Solid};
-use crate::output::Timer;
+use crate::model::{self, Contents, LoadedMeta, Model, Scale, Solid};
+use crate::output::{fixed, fixed3, unsigned_zero, Timer, Ui};
 
-pub fn run(path: &Path, json: bool) -> Result<()> {
+pub fn run(path: &Path, json: bool, scale: Scale, ui: &Ui) -> Result<()> {
     let mut timer = Timer::start();
-    let solid = model::load_solid(path)?;
+    let contents = model::read(path, scale)?;
     timer.lap("load");
-    match solid {
-        Solid::Mesh(model) => describe_mesh(path, &model, timer, json),
-        Solid::Grid(file) => describe_grid(path, &file, timer, json),
+    match contents {
+        Contents::Solid(Solid::Mesh(model)) => {
+            model::warn_about_units(ui, path, &model.mesh, None);
+            describe_mesh(path, &model, timer, json, ui);
+        }
+        Contents::Solid(Solid::Grid(file)) => describe_grid(path, &file, timer, json, ui),
+        Contents::NoTriangles(loaded) => describe_empty(path, &loaded, timer, json, ui),
     }
     Ok(())
 }
 
+/// A mesh file without triangles: its format, and that it holds none.
+fn describe_empty(path: &Path, loaded: &LoadedMeta, timer: Timer, json: bool, ui: &Ui) {
+    if json {
+        let v = json!({
+            "model": path.display().to_string(),
+            "format": loaded.format,
+            "unit": loaded.unit,
+            "objects": loaded.objects,
+            "triangles": 0,
+            "vertices": 0,
+            "bbox": Value::Null,
+            "closed": Value::Null,
+            "oriented": Value::Null,
+            "volume": Value::Null,
+            "seconds": timer.to_json(),
+        });
+        ui.print_json(v.as_object().cloned().unwrap_or_default());
+    } else {
+        println!("{}: {} mesh", path.display(), loaded.format);
+        println!("  triangles   0 (the file holds no triangles: there is no solid to offset)");
+    }
+}
+
 /// The grid's frame, stats and metadata: the stats keys (none of its rays was dropped here),
 /// `format`, `version` and `metadata` as stored.
-fn describe_grid(path: &Path, file: &DexFile, mut timer: Timer, json: bool) {
+fn describe_grid(path: &Path, file: &DexFile, mut timer: Timer, json: bool, ui: &Ui) {
     let grid = &file.grid;
     let s = GridStats::of(grid);
     timer.lap("analyse");
@@ -36,7 +63,7 @@ fn describe_grid(path: &Path, file: &DexFile, mut timer: Timer, json: bool) {
         out.insert("version".into(), json!(dexmorph_io::DEX_VERSION));
         out.insert("metadata".into(), meta.to_json().unwrap_or(Value::Null));
         out.insert("seconds".into(), timer.to_json());
-        println!("{}", Value::Object(out));
+        ui.print_json(out);
         return;
     }
     let f = grid.frame();
@@ -46,18 +73,20 @@ fn describe_grid(path: &Path, file: &DexFile, mut timer: Timer, json: bool) {
         f.nu(),
         f.nw(),
         f.delta(),
-        f.direction()
+        f.direction().map(unsigned_zero)
     );
-    println!("  origin      {:?}, u {:?}, w {:?}", f.origin(), f.u(), f.w());
+    println!(
+        "  origin      {:?}, u {:?}, w {:?}",
+        f.origin().map(unsigned_zero),
+        f.u().map(unsigned_zero),
+        f.w().map(unsigned_zero)
+    );
     println!("  domain      {:?}", grid.domain());
     println!("  intervals   {}  fragments {}", s.intervals, s.fragments);
-    println!("  volume      {:.6}", s.volume);
+    println!("  volume      {}", fixed(s.volume, 6));
     if !s.bbox.is_empty() {
         let [lo, hi] = s.bbox.to_array();
-        println!(
-            "  bbox        [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
-            lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
-        );
+        println!("  bbox        {} .. {}", fixed3(lo, 6), fixed3(hi, 6));
     }
     let source = meta.source.as_deref().unwrap_or("-");
     match &meta.units {
@@ -73,7 +102,7 @@ fn describe_grid(path: &Path, file: &DexFile, mut timer: Timer, json: bool) {
     println!("  written by  {}", if meta.tool.is_empty() { "-" } else { &meta.tool });
 }
 
-fn describe_mesh(path: &Path, model: &Model, mut timer: Timer, json: bool) {
+fn describe_mesh(path: &Path, model: &Model, mut timer: Timer, json: bool, ui: &Ui) {
     let info = MeshInfo::of(&model.mesh);
     timer.lap("analyse");
     if json {
@@ -95,7 +124,7 @@ fn describe_mesh(path: &Path, model: &Model, mut timer: Timer, json: bool) {
             "volume": info.volume,
             "seconds": timer.to_json(),
         });
-        println!("{v}");
+        ui.print_json(v.as_object().cloned().unwrap_or_default());
     } else {
         let [lo, hi] = info.bbox.to_array();
         println!("{}: {} mesh", path.display(), model.loaded.format);
@@ -107,26 +136,38 @@ fn describe_mesh(path: &Path, model: &Model, mut timer: Timer, json: bool) {
             info.triangles, info.dropped_triangles
         );
         println!("  vertices    {} welded from {}", info.vertices, model.mesh.input_vertices());
-        println!(
-            "  bbox        [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
-            lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
-        );
+        println!("  bbox        {} .. {}", fixed3(lo, 6), fixed3(hi, 6));
         println!(
             "  closed      {} ({} boundary, {} non-manifold edges)",
             yes(info.closed),
             info.boundary_edges,
             info.non_manifold_edges
         );
-        println!(
-            "  oriented    {} ({} misoriented edges)",
-            yes(info.oriented),
-            info.misoriented_edges
-        );
+        println!("  oriented    {}", orientation(&info));
         match info.volume {
-            Some(v) => println!("  volume      {v:.6}"),
+            Some(v) => println!("  volume      {}", fixed(v, 6)),
             None => println!("  volume      - (not a closed, oriented surface)"),
         }
     }
+}
+
+/// Whether the mesh is consistently oriented and, when not, why: the edges two triangles use
+/// in the same direction, or the edges that leave it open (orientation needs a closed surface).
+fn orientation(info: &MeshInfo) -> String {
+    if info.oriented {
+        return "yes".into();
+    }
+    let mut reasons = Vec::new();
+    if info.misoriented_edges > 0 {
+        reasons.push(format!("{} edges used twice in the same direction", info.misoriented_edges));
+    }
+    if info.boundary_edges > 0 {
+        reasons.push(format!("{} edges used by one triangle only", info.boundary_edges));
+    }
+    if info.non_manifold_edges > 0 {
+        reasons.push(format!("{} edges used by more than two triangles", info.non_manifold_edges));
+    }
+    format!("no ({})", reasons.join(", "))
 }
 
 fn yes(b: bool) -> &'static str {

@@ -11,7 +11,7 @@ use serde_json::{json, Value};
 
 use crate::cmd_dexelize::{check_length, parse_direction, stats_json, write_depth_map, Common};
 use crate::model;
-use crate::output::{SolidOutput, Timer, Ui};
+use crate::output::{fixed, SolidOutput, Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -226,13 +226,17 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     options.method = parse_method(&args.method);
     options.max_memory = args.max_memory;
 
-    let output = args.common.output.as_deref().map(SolidOutput::new).transpose()?;
+    let output = SolidOutput::of_options(args.common.output.as_deref(), args.common.decimate)?;
+    let scale = args.common.scale;
 
     let mut timer = Timer::start();
-    let input = model::load_solid(&args.model)?;
+    let input = model::load_solid(&args.model, scale)?;
     timer.lap("load");
     let solid = match &input {
-        model::Solid::Mesh(model) => Solid::Mesh(&model.mesh),
+        model::Solid::Mesh(model) => {
+            model::warn_about_units(ui, &args.model, &model.mesh, Some([args.resolution; 3]));
+            Solid::Mesh(&model.mesh)
+        }
         model::Solid::Grid(file) => Solid::Grid(&file.grid),
     };
     let result = offset(solid, &ops, &*shape, &options, ui.progress());
@@ -247,17 +251,14 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         memory_estimate,
         mesh_declined,
     } = result.map_err(|e| crate::cmd_dexelize::explain(&args.model, e))?;
-    let mut phases = serde_json::Map::new();
-    for (name, s) in &seconds {
-        phases.insert((*name).into(), json!(s));
-    }
+    timer.lap_parts("offset", &seconds);
     if let Some(path) = &args.common.depth_map {
         write_depth_map(path, &grid)?;
         timer.lap("write");
     }
     let mut written = serde_json::Map::new();
     if let Some(output) = &output {
-        let mut metadata = model::metadata_of(&args.model, &input);
+        let mut metadata = model::metadata_of(&args.model, &input, scale);
         metadata
             .operations
             .extend(ops.iter().zip(&zonotopes).map(|(&op, z)| op_record(op, z.as_ref())));
@@ -317,15 +318,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
                 .collect(),
         ),
     );
-    let mut secs = timer.to_json();
-    if let Value::Object(m) = &mut secs {
-        for (k, v) in phases {
-            m.insert(k, v);
-        }
-    }
-    out.insert("seconds".into(), secs);
+    out.insert("seconds".into(), timer.to_json());
     if args.common.json {
-        println!("{}", Value::Object(out));
+        ui.print_json(out);
     } else {
         println!("{}: offset by {shape_name} ({} fit)", args.model.display(), args.fit);
         for (op, z) in ops.iter().zip(&zonotopes) {
@@ -339,8 +334,10 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             );
         }
         println!(
-            "  result      {} intervals, {} fragments, volume {:.6}",
-            s.intervals, s.fragments, s.volume
+            "  result      {} intervals, {} fragments, volume {}",
+            s.intervals,
+            s.fragments,
+            fixed(s.volume, 6)
         );
         println!("  resamplings {resamplings}");
         if let Some(path) = &args.common.output {

@@ -56,6 +56,8 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub scale: model::Scale,
 }
 
 /// The largest picture side accepted on the command line.
@@ -137,13 +139,14 @@ impl Loaded {
 /// the grid of its z-up dexelization at that spacing (one cell of margin); a grid as it is,
 /// with the operations its file records. The one place that turns a file into a solid.
 fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)> {
-    let model = match model::load_solid(path)? {
+    let model = match model::load_solid(path, args.scale)? {
         model::Solid::Grid(file) => {
             let history = file.metadata.operations.iter().map(describe_operation).collect();
             return Ok((Loaded::Grid(file.grid), history));
         }
         model::Solid::Mesh(model) => model,
     };
+    model::warn_about_units(ui, path, &model.mesh, args.resolution.map(|r| [r; 3]));
     let Some(delta) = args.resolution else {
         return Ok((Loaded::Mesh(model.mesh), Vec::new()));
     };
@@ -151,7 +154,7 @@ fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)
     let d = dexelize_model(path, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
     ui.clear();
     let d = d?;
-    warn_about(path, &d);
+    warn_about(ui, path, &d);
     Ok((Loaded::Grid(d.grid), Vec::new()))
 }
 
@@ -276,7 +279,7 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
         "seconds": timer.to_json(),
     });
     if args.json {
-        println!("{out}");
+        ui.print_json(out.as_object().cloned().unwrap_or_default());
     } else {
         println!(
             "{}: {w}x{h} pixels of {:.6} ({} view{}, {} solid{})",

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use dexmorph::layer_contours::layer_contours;
 use dexmorph::slice_layers::{
-    is_slice_frame, slice_frame, Layer, LayerStack, SliceOptions, DEFAULT_PIXEL, MAX_ANTIALIAS,
+    is_slice_frame, shortest_decimal, slice_frame, Layer, LayerStack, SliceOptions, DEFAULT_PIXEL,
+    MAX_ANTIALIAS,
 };
 use dexmorph::{DexelGrid, Frame, GridStats};
 use dexmorph_io::{LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManifest};
@@ -16,7 +17,7 @@ use serde_json::{json, Value};
 
 use crate::cmd_dexelize::{check_length, dexelize_model, stats_json, warn_about};
 use crate::model;
-use crate::output::{write_file_atomically, Timer, Ui};
+use crate::output::{fixed, write_file_atomically, Timer, Ui};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -45,6 +46,8 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub scale: model::Scale,
 }
 
 /// The solid to slice, sampled in the frame of its slice stack.
@@ -60,7 +63,7 @@ struct Solid {
 /// spacing and to [`DEFAULT_PIXEL`] for a mesh. The one place that turns the file into a grid.
 fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOptions)> {
     let path = &args.model;
-    let file = model::load_solid(path)?;
+    let file = model::load_solid(path, args.scale)?;
     timer.lap("load");
     let pixel = args.pixel.unwrap_or(match &file {
         model::Solid::Grid(f) => f.grid.frame().delta(),
@@ -71,12 +74,14 @@ fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOp
         SliceOptions { layer_height: args.layer_height, pixel, antialias: args.antialias };
     let solid = match file {
         model::Solid::Mesh(model) => {
+            let spacing = [pixel, pixel, args.layer_height];
+            model::warn_about_units(ui, path, &model.mesh, Some(spacing));
             let frame: Frame = slice_frame(&model.mesh.bbox(), &options)?;
             let d = dexelize_model(path, &model.mesh, &frame, args.allow_unbalanced, ui.progress());
             ui.clear();
             let d = d?;
             timer.lap("dexelize");
-            warn_about(path, &d);
+            warn_about(ui, path, &d);
             Solid { grid: d.grid, unbalanced_rays: d.unbalanced_rays }
         }
         model::Solid::Grid(f) if is_slice_frame(f.grid.frame(), &options) => {
@@ -238,7 +243,14 @@ fn encode(stack: &LayerStack, layer: &Layer, format: LayerFormat, title: &str) -
     let mut bytes = Vec::new();
     match format {
         LayerFormat::Png => {
-            dexmorph_io::write_png_gray8(&mut bytes, w as u32, h as u32, &layer.pixels)?;
+            let pixel = stack.options().pixel;
+            dexmorph_io::write_png_gray8_sized(
+                &mut bytes,
+                w as u32,
+                h as u32,
+                &layer.pixels,
+                pixel,
+            )?;
         }
         LayerFormat::Svg => {
             let contours = layer_contours(&layer.pixels, w, h)?;
@@ -280,7 +292,7 @@ pub fn write_stack(
         layers: stack.layers(),
         image_size: [stack.width(), stack.height()],
         image_bounds: stack.image_bounds(),
-        bbox: stats.bbox.to_array(),
+        bbox: manifest_bbox(stats, &stack, grid.frame().delta()),
         z0: stack.z0(),
         antialias: options.antialias,
         source: source.to_owned(),
@@ -301,6 +313,14 @@ pub fn write_stack(
     written?;
     timer.lap("write");
     Ok((stack, manifest))
+}
+
+/// The solid's box for the manifest, as decimals: across the rays to a billionth of their
+/// spacing (no `f64` noise), along them the stack's heights (no `f32` noise).
+fn manifest_bbox(stats: &GridStats, stack: &LayerStack, delta: f64) -> [[f64; 3]; 2] {
+    let [lo, hi] = stats.bbox.to_array();
+    let tidy = |x: f64| shortest_decimal(x, 1e-9 * delta);
+    [[tidy(lo[0]), tidy(lo[1]), stack.z0()], [tidy(hi[0]), tidy(hi[1]), stack.z_top()]]
 }
 
 pub fn run(args: &Args, ui: &Ui) -> Result<()> {
@@ -337,14 +357,14 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
     out.insert("antialias".into(), json!(args.antialias));
     out.insert("seconds".into(), timer.to_json());
     if args.json {
-        println!("{}", Value::Object(out));
+        ui.print_json(out);
     } else {
         println!(
-            "{}: {} layers of {} from z {:.6}, {} x {} pixels of {}{}",
+            "{}: {} layers of {} from z {}, {} x {} pixels of {}{}",
             args.model.display(),
             stack.layers(),
             args.layer_height,
-            stack.z0(),
+            fixed(manifest.z0, 6),
             stack.width(),
             stack.height(),
             options.pixel,
@@ -353,7 +373,7 @@ pub fn run(args: &Args, ui: &Ui) -> Result<()> {
                 None => String::new(),
             }
         );
-        println!("  volume      {:.6}", stats.volume);
+        println!("  volume      {}", fixed(stats.volume, 6));
         println!("  written     {} ({})", args.output.display(), format.extension());
     }
     Ok(())

@@ -42,6 +42,8 @@ enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        scale: model::Scale,
     },
     /// Sample a mesh (or resample a dexel grid) along a grid of parallel rays; optionally dilate
     /// or erode along the rays.
@@ -69,7 +71,7 @@ enum Command {
 fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
     let ui = output::Ui::new(cli.quiet);
     match cli.command {
-        Command::Info { model, json } => cmd_info::run(&model, json),
+        Command::Info { model, json, scale } => cmd_info::run(&model, json, scale, &ui),
         Command::Dexelize(args) => {
             let sub = matches.subcommand_matches("dexelize").unwrap_or(matches);
             cmd_dexelize::run(&args, sub, &ui)
@@ -109,8 +111,18 @@ fn main() -> ExitCode {
     }
 }
 
-/// The error and its causes on one line.
+/// The error and its causes on one line, each said once: a cause whose text its error
+/// already shows (an OS error inside "cannot read FILE: ...") is left out, and so is a context
+/// (a file name) that the message after it repeats.
 fn one_line(e: &anyhow::Error) -> String {
     let parts: Vec<String> = e.chain().map(|c| c.to_string().replace('\n', " ")).collect();
-    parts.join(": ")
+    let mut kept: Vec<&str> = Vec::new();
+    for (k, part) in parts.iter().enumerate() {
+        let shown = kept.iter().any(|p| p.contains(part.as_str()));
+        let repeated = parts.get(k + 1).is_some_and(|next| next.contains(part.as_str()));
+        if !shown && !repeated {
+            kept.push(part);
+        }
+    }
+    kept.join(": ")
 }

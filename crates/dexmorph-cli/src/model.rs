@@ -4,7 +4,9 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use dexmorph::Mesh;
-use dexmorph_io::{DexFile, DexMetadata, Format, LoadedMesh};
+use dexmorph_io::{DexFile, DexMetadata, DexOperation, Format, LoadedMesh};
+
+use crate::output::Ui;
 
 /// A mesh read from a file, validated, with what the reader found.
 pub struct Model {
@@ -24,12 +26,57 @@ pub struct LoadedMeta {
     pub objects: usize,
 }
 
-/// Reads and validates the mesh at `path`; errors name the file.
-pub fn load(path: &Path) -> Result<Model> {
-    let LoadedMesh { buffer, format, unit, objects } =
+/// `--scale FACTOR`, taken by every command that reads a model.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct Scale {
+    /// Multiply the mesh's coordinates by FACTOR before anything else, to work in millimetres:
+    /// 1000 for a model in metres, 25.4 for one in inches.
+    #[arg(long, value_name = "FACTOR")]
+    pub scale: Option<f64>,
+}
+
+impl Scale {
+    /// Checks the factor is a positive finite number.
+    pub fn check(&self) -> Result<()> {
+        match self.scale {
+            Some(f) if !(f > 0.0 && f.is_finite()) => {
+                bail!("--scale {f} must be a positive finite factor")
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The operation a `.dex` file's history records for the scaling, if any.
+    pub fn record(&self) -> Option<DexOperation> {
+        self.scale.map(|f| DexOperation { op: "scale".into(), radius: f, generators: Vec::new() })
+    }
+}
+
+/// What a file named on the command line holds: a solid, or a mesh format without a triangle.
+// One per file read: the size of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
+pub enum Contents {
+    /// A mesh with at least one triangle, or a grid.
+    Solid(Solid),
+    /// A mesh file that holds no triangle (what its reader found besides).
+    NoTriangles(LoadedMeta),
+}
+
+/// Reads the mesh at `path`, its coordinates multiplied by `scale`, and validates it; a file
+/// that holds no triangle is told apart. Errors name the file.
+fn read_mesh_file(path: &Path, scale: Scale) -> Result<Contents> {
+    scale.check()?;
+    let LoadedMesh { mut buffer, format, unit, objects } =
         dexmorph_io::load_mesh(path).with_context(|| path.display().to_string())?;
+    let loaded = LoadedMeta { format: format!("{format:?}"), unit, objects };
+    if buffer.triangles.is_empty() {
+        return Ok(Contents::NoTriangles(loaded));
+    }
+    if let Some(f) = scale.scale {
+        buffer.vertices.iter_mut().flatten().for_each(|c| *c *= f);
+    }
     let mesh = Mesh::new(buffer).with_context(|| path.display().to_string())?;
-    Ok(Model { mesh, loaded: LoadedMeta { format: format!("{format:?}"), unit, objects } })
+    Ok(Contents::Solid(Solid::Mesh(Model { mesh, loaded })))
 }
 
 /// Reads and validates a mesh held in memory (the built-in models).
@@ -46,12 +93,39 @@ pub enum Solid {
     Grid(DexFile),
 }
 
-/// Reads the solid at `path`: a `.dex` file by its extension (in any case) or, when the
-/// extension is no mesh format, by its signature; otherwise a mesh (see [`load`]). Errors name
-/// the file.
-pub fn load_solid(path: &Path) -> Result<Solid> {
+/// Reads the file at `path`: a `.dex` grid by its extension (in any case) or, when the
+/// extension is no mesh format, by its signature; otherwise a mesh, its coordinates multiplied
+/// by `scale` (which a grid refuses), or a mesh file without triangles. Errors name the file.
+pub fn read(path: &Path, scale: Scale) -> Result<Contents> {
+    if !is_dex(path)? {
+        return read_mesh_file(path, scale);
+    }
+    if scale.scale.is_some() {
+        bail!(
+            "{}: --scale applies to meshes; a .dex grid keeps the lengths it was sampled in",
+            path.display()
+        );
+    }
+    let file = dexmorph_io::load_dex(path).with_context(|| path.display().to_string())?;
+    Ok(Contents::Solid(Solid::Grid(file)))
+}
+
+/// Reads the solid at `path` (see [`read`]); a mesh file without triangles is an error.
+pub fn load_solid(path: &Path, scale: Scale) -> Result<Solid> {
+    match read(path, scale)? {
+        Contents::Solid(solid) => Ok(solid),
+        Contents::NoTriangles(_) => {
+            Err(anyhow::Error::new(dexmorph::Error::InvalidMesh("no triangles".into()))
+                .context(path.display().to_string()))
+        }
+    }
+}
+
+/// Whether the file at `path` is read as a `.dex` grid: by its extension (in any case) or,
+/// when the extension is no mesh format, by its signature (an error when it has neither).
+fn is_dex(path: &Path) -> Result<bool> {
     let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-    let dex = match extension.as_deref() {
+    Ok(match extension.as_deref() {
         Some("dex") => true,
         _ if Format::from_path(path).is_some() => false,
         _ => {
@@ -64,13 +138,7 @@ pub fn load_solid(path: &Path) -> Result<Solid> {
             }
             true
         }
-    };
-    if dex {
-        let file = dexmorph_io::load_dex(path).with_context(|| path.display().to_string())?;
-        Ok(Solid::Grid(file))
-    } else {
-        load(path).map(Solid::Mesh)
-    }
+    })
 }
 
 fn starts_with_dex_signature(path: &Path) -> Result<bool> {
@@ -87,9 +155,10 @@ pub fn file_name(path: &Path) -> String {
     path.file_name().unwrap_or(path.as_os_str()).to_string_lossy().into_owned()
 }
 
-/// The metadata a grid made from `solid` (read from `path`) starts with: this tool, the
-/// source and units of the input, and for a grid the operations it had already been through.
-pub fn metadata_of(path: &Path, solid: &Solid) -> DexMetadata {
+/// The metadata a grid made from `solid` (read from `path`, scaled by `scale`) starts with:
+/// this tool, the source and units of the input, the scaling, and for a grid the operations
+/// it had already been through.
+pub fn metadata_of(path: &Path, solid: &Solid, scale: Scale) -> DexMetadata {
     let tool = format!("dexmorph {}", env!("CARGO_PKG_VERSION"));
     match solid {
         Solid::Mesh(model) => DexMetadata {
@@ -97,6 +166,7 @@ pub fn metadata_of(path: &Path, solid: &Solid) -> DexMetadata {
             source: Some(file_name(path)),
             // 3MF coordinates are converted to millimetres; other formats name no unit.
             units: model.loaded.unit.as_ref().map(|_| "millimeter".into()),
+            operations: scale.record().into_iter().collect(),
             ..DexMetadata::default()
         },
         Solid::Grid(file) => DexMetadata {
@@ -107,4 +177,47 @@ pub fn metadata_of(path: &Path, solid: &Solid) -> DexMetadata {
             parameters: serde_json::Map::new(),
         },
     }
+}
+
+/// Fewer samples than this across a model suggest its units are not millimetres.
+const FEW_SAMPLES: f64 = 8.0;
+
+/// The largest extent believable of a part in millimetres (5 m).
+const LARGEST_EXTENT: f64 = 5000.0;
+
+/// Warns (through `ui`) when the size of `mesh` suggests that its units are not millimetres:
+/// fewer than 8 samples across it at `spacing` (the sample spacing along x, y and z, when the
+/// command samples it), or more than 5 m across.
+pub fn warn_about_units(ui: &Ui, path: &Path, mesh: &Mesh, spacing: Option<[f64; 3]>) {
+    let bbox = mesh.bbox();
+    let extent = [0, 1, 2].map(|k| bbox.max[k] - bbox.min[k]);
+    let largest = extent.iter().fold(0.0f64, |a, &e| a.max(e));
+    let samples = spacing.map(|s| (0..3).map(|k| extent[k] / s[k]).fold(0.0f64, f64::max));
+    let size = format!(
+        "{}: the model is {} x {} x {} units across",
+        path.display(),
+        short(extent[0]),
+        short(extent[1]),
+        short(extent[2])
+    );
+    if let Some(samples) = samples.filter(|&n| n < FEW_SAMPLES) {
+        ui.warn(format!(
+            "{size}, {} samples at most: if its units are not millimetres, pass --scale 1000 \
+             (metres) or --scale 25.4 (inches)",
+            short(samples)
+        ));
+    } else if largest > LARGEST_EXTENT {
+        ui.warn(format!(
+            "{size}, more than 5 m if they are millimetres: if they are smaller, pass --scale \
+             with their size in millimetres (--scale 0.001 for micrometres)"
+        ));
+    }
+}
+
+/// `x` to four decimals at most, without trailing zeros: `0.1`, `12.5`, `3`.
+fn short(x: f64) -> String {
+    let text = crate::output::fixed(x, 4);
+    let text =
+        if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { &text };
+    text.to_owned()
 }

@@ -166,14 +166,138 @@ fn bad_parameters_are_one_line_errors() {
 }
 
 #[test]
-fn empty_models_are_errors() {
+fn empty_models_are_described_by_info_and_errors_elsewhere() {
     let Some(models) = models_dir() else { return };
     for path in files_in(&models.join("empty")) {
-        assert_bad_input(&dexmorph(&["info", path.to_str().unwrap()]), "no triangles");
-        assert_bad_input(
-            &dexmorph(&["dexelize", path.to_str().unwrap(), "-r", "1"]),
-            "no triangles",
-        );
+        let p = path.to_str().unwrap();
+        let v = json_of(&dexmorph(&["info", p, "--json"]));
+        assert_eq!((v["triangles"].as_u64(), v["format"].as_str()), (Some(0), Some("Stl")));
+        let out = dexmorph(&["info", p]);
+        assert_eq!(out.status.code(), Some(0));
+        assert!(String::from_utf8_lossy(&out.stdout).contains("holds no triangles"));
+        assert_bad_input(&dexmorph(&["dexelize", p, "-r", "1"]), "no triangles");
+    }
+}
+
+#[test]
+fn a_missing_file_is_named_with_its_os_error_once() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["missing.stl", "missing.dex"] {
+        let m = dir.path().join(name);
+        let m = m.to_str().unwrap();
+        let z = dir.path().join("out.zip");
+        let runs: [Vec<&str>; 3] = [
+            vec!["info", m],
+            vec!["dexelize", m, "-r", "0.1"],
+            vec!["slice", m, "--layer-height", "0.1", "-o", z.to_str().unwrap()],
+        ];
+        for args in runs {
+            let out = dexmorph(&args);
+            assert_bad_input(&out, name);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(err.matches("(os error 2)").count(), 1, "{err}");
+            assert_eq!(err.matches(name).count(), 1, "{err}");
+        }
+    }
+}
+
+#[test]
+fn info_says_why_a_mesh_is_not_oriented_and_prints_no_negative_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, triangles: &[[[f32; 3]; 3]]| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, binary_stl(triangles, triangles.len() as u32)).unwrap();
+        path
+    };
+    let text = |path: &Path| {
+        let out = dexmorph(&["info", path.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(0));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let mut flipped = TETRA;
+    flipped[3].swap(1, 2);
+    let info = text(&write("flipped.stl", &flipped));
+    assert!(info.contains("oriented    no (3 edges used twice in the same direction)"), "{info}");
+    let info = text(&write("open.stl", &TETRA[..3]));
+    assert!(info.contains("oriented    no (3 edges used by one triangle only)"), "{info}");
+    // Every zero of the file is -0.0.
+    let negative = TETRA.map(|t| t.map(|v| v.map(|c| if c == 0.0 { -0.0 } else { c })));
+    let path = write("negative.stl", &negative);
+    let info = text(&path);
+    assert!(info.contains("bbox        [0.000000, 0.000000, 0.000000] .."), "{info}");
+    assert!(!info.contains("-0"), "{info}");
+    let out = dexmorph(&["info", path.to_str().unwrap(), "--json"]);
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("-0.0"));
+    let p = path.to_str().unwrap();
+    for args in [vec!["dexelize", p, "-r", "0.1", "-d", "-z"], vec!["dexelize", p, "-r", "0.1"]] {
+        let out = dexmorph(&args);
+        assert_eq!(out.status.code(), Some(0));
+        assert!(!String::from_utf8_lossy(&out.stdout).contains("-0"), "{args:?}");
+        let mut json = args.clone();
+        json.push("--json");
+        let out = dexmorph(&json);
+        assert!(!String::from_utf8_lossy(&out.stdout).contains("-0.0"), "{json:?}");
+    }
+}
+
+#[test]
+fn scale_multiplies_the_model_and_is_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tetra.stl");
+    std::fs::write(&path, binary_stl(&TETRA, 4)).unwrap();
+    let p = path.to_str().unwrap();
+    let v = json_of(&dexmorph(&["info", p, "--json", "--scale", "25.4"]));
+    assert_eq!(v["bbox"], serde_json::json!([[0.0, 0.0, 0.0], [25.4, 25.4, 25.4]]));
+    assert!(v.get("warnings").is_none());
+    // 10 km across: implausible in millimetres.
+    let out = dexmorph(&["info", p, "--json", "--scale", "1e7"]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(err.contains("10000000 x 10000000 x 10000000 units") && err.contains("5 m"), "{err}");
+    assert_eq!(json_of(&out)["warnings"].as_array().map(Vec::len), Some(1));
+    let dex = dir.path().join("tetra.dex");
+    let d = dex.to_str().unwrap();
+    let v = json_of(&dexmorph(&["dexelize", p, "-r", "0.5", "--scale", "10", "-o", d, "--json"]));
+    assert!((v["volume"].as_f64().unwrap() - 1000.0 / 6.0).abs() < 20.0, "{}", v["volume"]);
+    let v = json_of(&dexmorph(&["info", d, "--json"]));
+    assert_eq!(
+        v["metadata"]["operations"][0],
+        serde_json::json!({"op": "scale", "radius": 10.0, "generators": []})
+    );
+    assert_bad_input(&dexmorph(&["info", d, "--scale", "2"]), "--scale applies to meshes");
+    for bad in ["0", "-1", "nan", "inf"] {
+        assert_bad_input(&dexmorph(&["dexelize", p, "-r", "0.1", "--scale", bad]), "--scale");
+    }
+    // Two samples across at 0.5: a warning, in the report too.
+    let out = dexmorph(&["offset", p, "-r", "0.5", "--dilate", "0.5", "--json"]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        err.contains("the model is 1 x 1 x 1 units across") && err.contains("--scale"),
+        "{err}"
+    );
+    assert_eq!(json_of(&out)["warnings"].as_array().map(Vec::len), Some(1));
+}
+
+#[test]
+fn the_seconds_of_the_phases_add_up_to_the_total() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = cube_stl(dir.path(), "cube.stl", 0.0, 4.0);
+    let p = path.to_str().unwrap();
+    let stl = dir.path().join("out.stl");
+    let runs: [Vec<&str>; 3] = [
+        vec!["offset", p, "-r", "0.02", "--shape", "truncated-octahedron", "--close", "0.2"],
+        vec!["offset", p, "-r", "0.04", "--dilate", "0.2", "-o", stl.to_str().unwrap()],
+        vec!["dexelize", p, "-r", "0.01", "--segment-dilate", "0.1", "-o", stl.to_str().unwrap()],
+    ];
+    for mut args in runs {
+        args.push("--json");
+        let v = json_of(&dexmorph(&args));
+        let seconds = v["seconds"].as_object().unwrap();
+        let total = seconds["total"].as_f64().unwrap();
+        let sum: f64 =
+            seconds.iter().filter(|(k, _)| *k != "total").map(|(_, s)| s.as_f64().unwrap()).sum();
+        assert!(sum <= total + 1e-6, "{args:?}: {} > total", v["seconds"]);
+        assert!(total - sum <= f64::max(0.05 * total, 0.05), "{args:?}: {}", v["seconds"]);
+        assert!(total > 0.1, "{args:?}: a run too short to tell: {}", v["seconds"]);
     }
 }
 

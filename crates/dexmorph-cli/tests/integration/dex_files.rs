@@ -245,6 +245,38 @@ fn offset_and_dexelize_write_the_closed_mesh_of_their_result() {
 }
 
 #[test]
+fn offset_and_dexelize_decimate_their_mesh_output_as_export_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let cube = cube_stl(dir.path(), 0.0, 1.0);
+    for (command, name) in [("offset", "o.stl"), ("dexelize", "d.obj")] {
+        let out = dir.path().join(name);
+        let mut args = vec![command, s(&cube), "-r", "0.05", "-o", s(&out), "--json"];
+        args.extend(["--decimate", "0.01"]);
+        if command == "offset" {
+            args.extend(["--shape", "ball", "--dilate", "0.25"]);
+        }
+        let v = json_of(&dexmorph(&args));
+        let (full, kept) = (&v["mesh"], &v["decimation"]);
+        assert_eq!(kept["error"], 0.01, "{command}: {v}");
+        let (before, after) = (full["triangles"].as_u64().unwrap(), kept["triangles"].as_u64());
+        assert!(after.unwrap() * 2 < before, "{command}: {before} -> {after:?}");
+        assert!(kept["max_distance"].as_f64().unwrap() <= 0.01, "{command}");
+        let info = json_of(&dexmorph(&["info", s(&out), "--json"]));
+        assert_eq!((info["closed"].as_bool(), info["triangles"].as_u64()), (Some(true), after));
+    }
+    let dex = dir.path().join("cube.dex");
+    let bad: [(Vec<&str>, &str); 3] = [
+        (vec!["dexelize", s(&cube), "-r", "0.1", "--decimate", "0.01", "-o", s(&dex)], ".dex"),
+        (vec!["offset", s(&cube), "-r", "0.1", "--dilate", "0.1", "--decimate", "0.01"], "-o"),
+        (vec!["dexelize", s(&cube), "-r", "0.1", "--decimate", "-1", "-o", "x.stl"], "decimate"),
+    ];
+    for (args, needle) in bad {
+        assert_bad_input(&dexmorph(&args), needle);
+    }
+    assert!(!dex.exists());
+}
+
+#[test]
 fn real_models_offset_alike_from_the_mesh_and_from_its_grid() {
     let Some(models) = models_dir() else { return };
     let dir = tempfile::tempdir().unwrap();

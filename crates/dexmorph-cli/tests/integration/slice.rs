@@ -242,3 +242,78 @@ fn a_dex_grid_slices_as_its_mesh_does() {
     ]));
     assert_eq!(default["pixel"], 0.1, "a grid slices at its own spacing by default");
 }
+
+#[test]
+fn a_stack_has_no_empty_last_layer_and_says_its_sizes_and_dates() {
+    // 0.9 high at layers of 0.4: a third layer would hold a quarter layer of solid, too
+    // little to light a pixel.
+    let dir = tempfile::tempdir().unwrap();
+    let model = box_obj(dir.path(), [0.13, 0.21, 0.3], [1.07, 0.64, 1.2]);
+    let zip_path = dir.path().join("layers.zip");
+    let v = json_of(&dexmorph(&[
+        "slice",
+        model.to_str().unwrap(),
+        "--layer-height",
+        "0.4",
+        "--pixel",
+        "0.1",
+        "-o",
+        zip_path.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(v["layers"], 2);
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&zip_path).unwrap()).unwrap();
+    let mut text = String::new();
+    zip.by_name("manifest.json").unwrap().read_to_string(&mut text).unwrap();
+    let manifest: Value = serde_json::from_str(&text).unwrap();
+    // The lowest point and the sizes as the decimals they are, without f32 or f64 noise.
+    assert_eq!(manifest["z0"], 0.3, "{text}");
+    assert_eq!(v["z0"], 0.3);
+    assert_eq!(manifest["bbox"], serde_json::json!([[0.1, 0.2, 0.3], [1.1, 0.6, 1.2]]), "{text}");
+    assert_eq!(manifest["image_bounds"], serde_json::json!([[0.0, 0.1], [1.2, 0.8]]), "{text}");
+    for i in 0..zip.len() {
+        let mut file = zip.by_index(i).unwrap();
+        let date = file.last_modified().unwrap();
+        assert!(date.year() >= 2025, "{} dated {date:?}", file.name().unwrap());
+        if file.name().unwrap().ends_with(".png") {
+            let mut bytes = Vec::new();
+            file.read_to_end(&mut bytes).unwrap();
+            let reader = png::Decoder::new(std::io::Cursor::new(&bytes)).read_info().unwrap();
+            let dims = reader.info().pixel_dims.expect("a pHYs chunk");
+            assert_eq!((dims.xppu, dims.yppu, dims.unit), (10_000, 10_000, png::Unit::Meter));
+            let (_, _, pixels) = decode_png(&bytes);
+            assert!(pixels.contains(&255), "{} is empty", file.name().unwrap());
+        }
+    }
+}
+
+#[test]
+fn a_model_too_small_for_millimetres_is_warned_about_and_scales() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = box_obj(dir.path(), [0.0; 3], [0.1; 3]);
+    let m = model.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let zip = dir.path().join("layers.zip");
+        let mut args = vec!["slice", m, "--layer-height", "0.05", "--pixel", "0.05", "--json"];
+        args.extend(["-o", zip.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        dexmorph(&args)
+    };
+    let out = run(&[]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let v = json_of(&out);
+    assert_eq!(v["layers"], 2);
+    let expected = "the model is 0.1 x 0.1 x 0.1 units across";
+    assert!(err.starts_with("dexmorph: warning: ") && err.contains(expected), "{err}");
+    assert!(err.contains("--scale 1000 (metres) or --scale 25.4 (inches)"), "{err}");
+    let warnings = v["warnings"].as_array().expect("a warnings array");
+    assert_eq!(warnings.len(), 1);
+    assert!(warnings[0].as_str().unwrap().contains(expected), "{warnings:?}");
+    // Scaled to 1 mm: 20 layers, no warning.
+    let out = run(&["--scale", "10"]);
+    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = json_of(&out);
+    assert_eq!(v["layers"], 20);
+    assert!(v.get("warnings").is_none());
+    assert!((v["bbox"][1][0].as_f64().unwrap() - 1.0).abs() < 1e-6, "{}", v["bbox"]);
+}
