@@ -54,7 +54,7 @@ pub fn parse_direction(s: &str) -> Result<Vec3> {
         _ => None,
     };
     if let Some(axis) = axis {
-        return Ok(axis.unit().map(|c| sign * c));
+        return Ok(axis.unit().map(|c| sign * c + 0.0));
     }
     let c: Option<Vec<f64>> = s.split(',').map(|x| x.trim().parse::<f64>().ok()).collect();
     let Some(&[x, y, z]) = c.as_deref() else {
@@ -325,7 +325,9 @@ mod tests {
             (" -y ", [0.0, -1.0, 0.0]),
             ("0, 0.5,-2", [0.0, 0.5, -2.0]),
         ] {
-            assert_eq!(parse_direction(text).unwrap(), v, "{text}");
+            let d = parse_direction(text).unwrap();
+            assert_eq!(d, v, "{text}");
+            assert!(d.iter().all(|c| *c != 0.0 || c.is_sign_positive()), "{text}: {d:?}");
         }
         for (text, needle) in [
             ("w", "is not x, y, z"),
