@@ -235,7 +235,12 @@ fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u6
 /// order to `solid` (a Mesh or a DexelGrid) by the zonotope `shape` (a name, a tool
 /// `g:X,Y,Z;...`, a Zonotope, a callable or generators) scaled to each radius; the result is a
 /// DexelGrid whose rays along `direction` ('z', '-z', ..., 'X,Y,Z' or three numbers) are
-/// `resolution` apart, covering the input grown by every dilation. With `report`, also returns the chain report.
+/// `resolution` apart, covering the input grown by every dilation. With `report`, also returns
+/// the chain report, whose `error_bound` says how far the result may be from the exact offset.
+/// `oversample` refines the lattice of the dexel steps by that factor; None (the default)
+/// chooses the smallest odd factor (up to 7, within the memory limit) that keeps every
+/// lattice rounding within a quarter of a ray spacing. A bound above its target (the ball's
+/// tolerance, or one ray spacing) is a `UserWarning`, and in the report's `warnings`.
 /// `method` picks the dexel path, the exact mesh path for the leading run of one kind, or (the
 /// default, `auto`) the mesh path where it applies; `max_memory` bounds a dexelization (bytes
 /// or '8G'). The result's `metadata` is its history, as `dexmorph offset -o out.dex` writes
@@ -363,7 +368,7 @@ pub fn offset<'py>(
         "command": "offset", "input": input,
         "resolution": resolution, "direction": result.grid.frame().direction(),
         "shape": shape_text.unwrap_or_else(|| shape.name().to_owned()), "fit": fit_name(fit.0),
-        "tolerance": tolerance, "oversample": oversample, "lattice_shortcut": lattice_shortcut,
+        "tolerance": tolerance, "oversample": result.oversample, "lattice_shortcut": lattice_shortcut,
         "method": method.name(),
     });
     history.parameters = parameters.as_object().cloned().unwrap_or_default();

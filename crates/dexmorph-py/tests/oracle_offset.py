@@ -82,6 +82,12 @@ class Measured:
     methods: set[str]
     #: Fraction of the rays meeting either solid whose interval counts agree.
     count_match: float
+    #: Volume of the symmetric difference of our grid and the exact one in its frame, and
+    #: the exact volume (mm^3).
+    symmetric_difference: float
+    exact_volume: float
+    #: dexmorph's report of the offset.
+    report: dexmorph.OffsetReport
     seconds_ours: float
     seconds_manifold: float
     exact_clipped: int
@@ -143,11 +149,16 @@ def largest_distance(tri: trimesh.Trimesh, p: Floats, upper: Floats) -> float:
     return best
 
 
-def measure(model: Model, family: dexmorph.ShapeName, op: dexmorph.OperationName) -> Measured:
+def measure(
+    model: Model,
+    family: dexmorph.ShapeName,
+    op: dexmorph.OperationName,
+    method: dexmorph.MethodName = "dexel",
+) -> Measured:
     """Offsets `model` by `family` at RADIUS both ways and measures the difference."""
     start = time.perf_counter()
     ours, report = dexmorph.offset(
-        model.mesh, [(op, RADIUS)], DELTA, shape=family, method="dexel", report=True
+        model.mesh, [(op, RADIUS)], DELTA, shape=family, method=method, report=True
     )
     seconds_ours = time.perf_counter() - start
     zonotope = manifold3d.Manifold.hull_points(
@@ -207,6 +218,9 @@ def measure(model: Model, family: dexmorph.ShapeName, op: dexmorph.OperationName
         resamplings=report["resamplings"],
         methods={s["method"] for s in report["chain"]},
         count_match=count_match,
+        symmetric_difference=((ours - theirs) | (theirs - ours)).volume(),
+        exact_volume=theirs.volume(),
+        report=report,
         seconds_ours=seconds_ours,
         seconds_manifold=seconds_manifold,
         exact_clipped=theirs.clipped_triangles,

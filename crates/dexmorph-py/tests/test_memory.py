@@ -57,7 +57,8 @@ def test_a_dexelization_beyond_the_limit_raises_memory_error(servo: Path) -> Non
     done = run_limited(servo, "mesh.dexelize(0.001)")
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("MemoryError: out of memory: dexelizing would need"), done
-    assert "coarser resolution" in done.stdout and "--" not in done.stdout, done.stdout
+    assert "coarser resolution" in done.stdout, done.stdout
+    assert "--" not in done.stdout, done.stdout
 
 
 def test_buffers_past_the_estimate_raise_memory_error(servo: Path) -> None:

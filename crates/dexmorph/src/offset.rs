@@ -33,8 +33,10 @@
 //! - the memory bound of the surface's dexelization ([`crate::memory_estimate`]) fits the
 //!   limit.
 //!
-//! [`Method::Auto`] takes the mesh path when all of them hold and says why not otherwise;
-//! [`Method::Mesh`] fails instead.
+//! [`Method::Auto`] takes the mesh path when all of them hold and the run is the whole
+//! sequence, and says why not otherwise; [`Method::Mesh`] fails instead, and runs the leading
+//! run of a longer sequence (an opening, a closing) with the hull of what the dexel steps after
+//! it do, so that both halves use one tool ([`MeshTool::DexelHull`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -49,6 +51,7 @@ use crate::memory_estimate::{self, estimate_dexelization, MemoryEstimate};
 use crate::mesh::Mesh;
 use crate::mesh_offset::OffsetSurface;
 use crate::progress::Progress;
+use crate::ray_set_ops::{combine, SetOp};
 use crate::resample::resample;
 use crate::segment_morphology::{dilate_along, erode_along};
 use crate::stats::GridStats;
@@ -61,9 +64,13 @@ pub enum Operation {
     Dilate(f64),
     /// `A (-) Z`
     Erode(f64),
-    /// `(A (-) Z) (+) Z`
+    /// `(A (-) Z) (+) Z`. Where one of its dexel steps resamples, the result is intersected
+    /// with `A` (in the output frame), so that it lies in `A` as the opening does: the sampling
+    /// of a resampling would otherwise let it out. That only removes points outside `A`, which
+    /// are outside the exact opening too.
     Open(f64),
-    /// `(A (+) Z) (-) Z`
+    /// `(A (+) Z) (-) Z`. Where one of its dexel steps resamples, the result is united with
+    /// `A`, as [`Operation::Open`] is intersected.
     Close(f64),
 }
 
@@ -110,7 +117,8 @@ pub enum Method {
     Mesh,
     /// Every operation on dexels.
     Dexel,
-    /// The mesh path when its requirements hold, the dexel path otherwise.
+    /// The mesh path when its requirements hold and the sequence is one run of one kind, the
+    /// dexel path otherwise.
     Auto,
 }
 
@@ -275,6 +283,16 @@ fn short(x: f64) -> String {
     let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
     format!("{x:.digits$}")
 }
+
+/// Why [`Method::Auto`] runs a sequence that continues after its leading run (an opening, a
+/// closing) on dexels alone. Both ways use one tool in both halves; the mesh half would have
+/// to run the hull of what the dexel steps do, two to three times as many segments as the
+/// zonotope, whose surface grows with their square: measured on rocker-arm opened by the
+/// truncated octahedron at 0.05 mm (64 mm), 2.9 s against 0.56 s on dexels, the same volume
+/// to 1e-4; by the truncated cuboctahedron at 24 rays across, 15 s against 0.05 s.
+const CONTINUES_ON_DEXELS: &str = "the sequence continues on dexels after its leading run, so \
+     all of it runs there: one tool for both halves, faster than the mesh path with the hull of \
+     the dexel steps, which the mesh method runs";
 
 /// The zonotopes the mesh path's run was computed with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -474,11 +492,18 @@ pub fn offset(
     for op in ops {
         check_radius(op.radius())?;
     }
-    // Every elementary step with its zonotope.
+    // Every elementary step with its zonotope; an opening's or a closing's first step, with
+    // how its result is held to its operand (`clamps`).
     let mut steps: Vec<(bool, Zonotope)> = Vec::new();
+    let mut clamps: Vec<(usize, SetOp)> = Vec::new();
     for op in ops {
         if op.radius() > 0.0 {
             let z = shape(op.radius())?;
+            match op {
+                Operation::Open(_) => clamps.push((steps.len(), SetOp::Intersection)),
+                Operation::Close(_) => clamps.push((steps.len(), SetOp::Union)),
+                _ => {}
+            }
             steps.extend(op.elementary().into_iter().map(|d| (d, z.clone())));
         }
     }
@@ -532,7 +557,8 @@ pub fn offset(
     let mut current: Option<DexelGrid> = grid;
     let mut bbox = start_box;
     // The mesh path, for the leading run of one kind: with the zonotopes asked for when it is
-    // the whole sequence, else with the hull of what the dexel steps after it run.
+    // the whole sequence, else (`Method::Mesh` only) with the hull of what the dexel steps
+    // after it run.
     let mut surface: Option<Mesh> = None;
     let (mut runs, mut memory, mut mesh_declined, mut mesh_tool) = (Vec::new(), None, None, None);
     let mut tool_error = 0.0;
@@ -540,6 +566,9 @@ pub fn offset(
         (Method::Dexel, _) => {}
         (Method::Mesh, None) => {
             return Err(Error::InvalidParameter("the mesh path needs a mesh, not a grid".into()))
+        }
+        (Method::Auto, Some(_)) if leading > 0 && leading < steps.len() => {
+            mesh_declined = Some(CONTINUES_ON_DEXELS.into());
         }
         (_, Some(m)) if leading > 0 => {
             let whole = leading == steps.len();
@@ -553,7 +582,6 @@ pub fn offset(
             progress.begin_step(1, 1 + rest, &format!("{kind} on the mesh"));
             let tried = match tools {
                 Ok(run) => mesh_run(m, &run, &mut chain, whole).map(|r| (r, run)),
-                Err(e) if options.method == Method::Auto => Err(e),
                 Err(e) => {
                     warnings.push(format!("{e}; the mesh path ran the exact zonotope instead"));
                     let run = steps[..leading].to_vec();
@@ -598,7 +626,27 @@ pub fn offset(
     let mesh = surface.as_ref().or(mesh);
     let mut step = usize::from(surface.is_some());
     let step_count = step + steps[first..].iter().map(|s| s.1.generators().len()).sum::<usize>();
+    // The operand of the opening or closing under way, when one of its steps resamples.
+    let mut operand: Option<(DexelGrid, SetOp)> = None;
     for (s, (dilate, z)) in steps.iter().enumerate().skip(first) {
+        if let Some(&(_, op)) = clamps.iter().find(|c| c.0 == s) {
+            let output = chain.output;
+            let resamples = z.generators().iter().any(|&g| {
+                let along = norm(cross(g, output.direction())) <= 1e-12 * norm(g);
+                !along && LatticeStep::of(&output, g).filter(|_| options.lattice_shortcut).is_none()
+            });
+            if resamples {
+                // (A dexelization of the mesh here is a second one: its unbalanced rays are
+                // counted once, by the chain's own.)
+                let unbalanced = chain.unbalanced;
+                let a = match &current {
+                    Some(g) => chain.grid_in(&mut Some(g.clone()), None, &output)?,
+                    None => chain.grid_in(&mut None, mesh, &output)?,
+                };
+                chain.unbalanced = unbalanced;
+                operand = Some((a, op));
+            }
+        }
         // What the rest of the sequence can still add: this step's and later dilations.
         let later: Vec<Vec3> =
             steps[s..].iter().filter(|t| t.0).flat_map(|t| t.1.generators().to_vec()).collect();
@@ -659,6 +707,13 @@ pub fn offset(
             current = Some(next);
         }
         tool_error += hausdorff_between(&ran, z.generators());
+        if clamps.iter().any(|c| c.0 + 1 == s) {
+            if let Some((a, op)) = operand.take() {
+                let output = chain.output;
+                let result = chain.grid_in(&mut current, mesh, &output)?;
+                current = Some(combine(op, &result, &a)?);
+            }
+        }
         chain.progress.check()?;
     }
     let dexel_segments = chain.chain.len() - runs.first().map_or(0, |r: &Run| r.segments);
@@ -1337,7 +1392,33 @@ mod tests {
     }
 
     #[test]
-    fn mixed_sequences_run_the_leading_run_on_the_mesh() {
+    fn openings_and_closings_that_resample_keep_their_rules() {
+        // The ball's generators off the lattice are resampled: the opening is held inside the
+        // solid and the closing around it, on every ray, and both still change it.
+        let mesh = Mesh::new(merge(&[
+            icosphere([0.0; 3], 1.0, 3),
+            cuboid([0.8, -0.3, -0.3], [1.6, 0.3, 0.3]),
+        ]))
+        .unwrap();
+        let shape = |r| Zonotope::ball(r, r / 10.0, Fit::Best);
+        let p = Progress::new();
+        let options = dexel_options(0.05);
+        for op in [Operation::Open(0.2), Operation::Close(0.2)] {
+            let o = offset(Solid::Mesh(&mesh), &[op], &shape, &options, &p).unwrap();
+            assert!(o.resamplings > 0);
+            assert_eq!(o.unbalanced_rays, 0);
+            let solid = grid_of(&mesh, o.grid.frame());
+            let (broken, changed) = match op {
+                Operation::Open(_) => (longest(&o.grid, &solid), longest(&solid, &o.grid)),
+                _ => (longest(&solid, &o.grid), longest(&o.grid, &solid)),
+            };
+            assert!(broken <= 1e-5, "{op:?}: {broken}");
+            assert!(changed > 0.05, "{op:?}: {changed}");
+        }
+    }
+
+    #[test]
+    fn mixed_sequences_run_on_dexels_by_default_and_on_the_dexel_hull_when_asked() {
         let mesh = Mesh::new(merge(&[
             icosphere([0.0; 3], 1.0, 3),
             cuboid([0.8, -0.3, -0.3], [1.6, 0.3, 0.3]),
@@ -1347,26 +1428,37 @@ mod tests {
         let p = Progress::new();
         let dexel = dexel_options(0.05);
         let auto = OffsetOptions { method: Method::Auto, ..dexel.clone() };
+        let on_mesh = OffsetOptions { method: Method::Mesh, ..dexel.clone() };
         let run = |ops: &[Operation], o: &OffsetOptions| {
             offset(Solid::Mesh(&mesh), ops, &shape, o, &p).unwrap()
         };
+        // By default a closing runs on dexels alone, and says why.
         let closed = run(&[Operation::Close(0.2)], &auto);
         let kinds: Vec<Method> = closed.runs.iter().map(|r| r.method).collect();
+        assert_eq!(kinds, [Method::Dexel]);
+        assert!(closed.mesh_declined.as_deref().unwrap().contains("continues on dexels"));
+        assert_eq!(closed.mesh_tool, None);
+        let d = run(&[Operation::Close(0.2)], &dexel);
+        assert_eq!(closed.grid, d.grid);
+        // The mesh method runs the leading dilation with the hull of the dexel half's tool,
+        // whose 6 steps follow.
+        let meshed = run(&[Operation::Close(0.2)], &on_mesh);
+        let kinds: Vec<Method> = meshed.runs.iter().map(|r| r.method).collect();
         assert_eq!(kinds, [Method::Mesh, Method::Dexel]);
-        assert_eq!(closed.mesh_declined, None);
-        // The mesh half runs the hull of the dexel half's tool, whose 6 steps follow.
-        assert_eq!(closed.mesh_tool, Some(MeshTool::DexelHull));
-        let tools = shared_tools(&refined_output(&closed), &[(true, shape(0.2).unwrap())], true);
+        assert_eq!(meshed.mesh_tool, Some(MeshTool::DexelHull));
+        let tools = shared_tools(&refined_output(&meshed), &[(true, shape(0.2).unwrap())], true);
         let hull = tools.unwrap()[0].1.generators().len();
-        assert_eq!((closed.runs[0].segments, closed.runs[1].segments), (hull, 6));
-        // So the closing contains the solid on every ray, and so does the opening lie in it,
-        // up to the f32 rounding of the moved depths.
-        let solid = grid_of(&mesh, closed.grid.frame());
-        assert!(longest(&solid, &closed.grid) <= 1e-5);
-        // (The shells overlap, so the opening's erosion declines the mesh: all on dexels.)
-        let opened = run(&[Operation::Open(0.2)], &auto);
-        assert!(opened.mesh_declined.unwrap().contains("overlapping shells"));
-        assert!(longest(&opened.grid, &solid) <= 1e-5);
+        assert_eq!((meshed.runs[0].segments, meshed.runs[1].segments), (hull, 6));
+        // So the closing contains the solid on every ray, up to the f32 rounding of the moved
+        // depths, and so does the dexel one.
+        let solid = grid_of(&mesh, meshed.grid.frame());
+        assert!(longest(&solid, &meshed.grid) <= 1e-5);
+        assert!(longest(&grid_of(&mesh, d.grid.frame()), &d.grid) <= 1e-5);
+        // Against the dexel path: the same frame, and the same tool, so within the sampling
+        // of the surface's dexelization (a cell, in depth along a slope) of each other.
+        assert_eq!(meshed.grid.frame(), d.grid.frame());
+        let cell = 0.05 * 2f32.sqrt();
+        assert!(longest(&meshed.grid, &d.grid) <= cell && longest(&d.grid, &meshed.grid) <= cell);
         // Z(0.1) (+) Z(0.1) = Z(0.2): two dilations on the mesh are the one, exactly, when
         // they are the whole sequence.
         let twice = run(&[Operation::Dilate(0.1), Operation::Dilate(0.1)], &auto);
@@ -1375,13 +1467,6 @@ mod tests {
         assert!(twice.tool_error < 1e-12 && twice.oversample == 1);
         let same_frame = resample(&twice.grid, once.grid.frame(), &p).unwrap().grid;
         assert!(close_to(&same_frame, &once.grid, 1e-5));
-        // Against the pure dexel path: the same frame, and within its lattice rounding (6
-        // generators, half a face-diagonal step each at most) in depth on this smooth solid.
-        let d = run(&[Operation::Close(0.2)], &dexel);
-        assert_eq!((d.runs.len(), d.runs[0].method), (1, Method::Dexel));
-        assert_eq!(closed.grid.frame(), d.grid.frame());
-        let bound = 6.0 * 0.5 * 0.05 * 2f32.sqrt();
-        assert!(longest(&closed.grid, &d.grid) <= bound && longest(&d.grid, &closed.grid) <= bound);
     }
 
     #[test]

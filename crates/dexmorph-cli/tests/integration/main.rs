@@ -6,6 +6,7 @@ mod export;
 mod memory;
 mod mesh_path;
 mod models;
+mod open_close;
 mod render;
 mod slice;
 mod support;

@@ -62,9 +62,14 @@ fn several_shells_and_mixed_sequences_take_the_right_paths() {
         let dex = offset_json(&tool);
         let (a, b) = (dil["volume"].as_f64().unwrap(), dex["volume"].as_f64().unwrap());
         assert!((a - b).abs() < 0.02 * b, "{name}: mesh {a} dexel {b}");
-        // A closing: the dilation on the mesh, the erosion on dexels.
+        // A closing: all on dexels by default; with the mesh method, the dilation on the mesh
+        // (with the hull of what the dexel half's lattice steps do), the erosion on dexels.
         let close = offset_json(&[&common[..], &["--close", "0.2"]].concat());
-        assert_eq!(runs(&close), [("mesh".to_owned(), 3), ("dexel".to_owned(), 3)], "{name}");
+        assert_eq!(runs(&close), [("dexel".to_owned(), 6)], "{name}");
+        let meshed = offset_json(&[&common[..5], &["--close", "0.2", "--method", "mesh"]].concat());
+        let kinds: Vec<String> = runs(&meshed).into_iter().map(|(m, _)| m).collect();
+        assert_eq!(kinds, ["mesh", "dexel"], "{name}");
+        assert_eq!(meshed["mesh_tool"], "dexel-hull", "{name}");
         let ero = offset_json(&[&common[..], &["--erode", "0.1"]].concat());
         let first = &runs(&ero)[0].0;
         assert!(
@@ -141,4 +146,58 @@ fn offset_surfaces_of_the_real_models_stay_closed_and_oriented() {
             }
         }
     }
+}
+
+/// Regression: the default opening of servo by the truncated octahedron came out larger than
+/// the part (29762.4 against 29333.3 mm^3 at 0.1 mm) and its closing smaller (28427.2): the
+/// mesh half ran the exact generators, the dexel half their lattice roundings.
+#[test]
+fn the_default_open_and_close_of_servo_keep_their_rules() {
+    let Some(models) = models_dir() else { return };
+    let servo = models.join("cad/servo.stl");
+    let p = servo.to_str().unwrap();
+    let part = offset_json(&[p, "-r", "0.2", "--dilate", "0"])["volume"].as_f64().unwrap();
+    let tool = ["-r", "0.2", "--shape", "truncated-octahedron"];
+    let opened = offset_json(&[&[p, "--open", "1"][..], &tool].concat());
+    let closed = offset_json(&[&[p, "--close", "1"][..], &tool].concat());
+    let (o, c) = (opened["volume"].as_f64().unwrap(), closed["volume"].as_f64().unwrap());
+    assert!(o < part && part < c, "open {o}, part {part}, close {c}");
+    // Neither is a no-op (a closing adds little to this convex part: 22 mm^3 at 0.2 mm).
+    assert!(o < 0.995 * part && c > part + 10.0, "open {o}, part {part}, close {c}");
+    for v in [&opened, &closed] {
+        assert_eq!(runs(v).len(), 1, "all on dexels: {v}");
+        assert!(v["mesh_declined"].as_str().unwrap().contains("continues on dexels"));
+        assert_eq!(v["mesh_tool"], Value::Null);
+        assert!(v["oversample"].as_u64().unwrap() >= 3);
+        let b = &v["error_bound"];
+        assert!(b["total"].as_f64().unwrap() <= b["target"].as_f64().unwrap(), "{b}");
+        assert_eq!(v["warnings"].as_array().map(Vec::len), Some(0));
+    }
+}
+
+/// Regression: a truncated-octahedron dilation on dexels at `--oversample 1` rounded its
+/// generators by up to half a step and nothing said so.
+#[test]
+fn a_lattice_rounding_beyond_the_target_is_a_warning() {
+    let Some(models) = models_dir() else { return };
+    let servo = models.join("cad/servo.stl");
+    let p = servo.to_str().unwrap();
+    let args = [p, "-r", "0.2", "--shape", "truncated-octahedron", "--dilate", "2"];
+    let coarse = [&args[..], &["--method", "dexel", "--oversample", "1", "--json"]].concat();
+    let out = dexmorph(&[&["offset"][..], &coarse].concat());
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("warning: the offset may be"), "{stderr}");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let b = &v["error_bound"];
+    assert!(b["total"].as_f64().unwrap() > b["target"].as_f64().unwrap(), "{b}");
+    assert_eq!(v["warnings"].as_array().map(Vec::len), Some(1));
+    // The default refines the lattice until the bound holds.
+    let auto = offset_json(&[&args[..], &["--method", "dexel"]].concat());
+    assert!(auto["oversample"].as_u64().unwrap() > 1);
+    let b = &auto["error_bound"];
+    assert!(b["total"].as_f64().unwrap() <= b["target"].as_f64().unwrap(), "{b}");
+    let bad = dexmorph(&[&["offset"][..], &args, &["--oversample", "0.5"]].concat());
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("neither 'auto' nor a finite number"));
 }

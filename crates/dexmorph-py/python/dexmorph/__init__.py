@@ -71,6 +71,7 @@ from dexmorph._dexmorph import (
 from dexmorph._types import (
     ChainStep,
     Direction,
+    ErrorBound,
     Fit,
     GridMetadata,
     MemoryEstimate,
@@ -92,6 +93,7 @@ __all__ = [
     "DexelGrid",
     "DexmorphError",
     "Direction",
+    "ErrorBound",
     "Fit",
     "Frame",
     "FrameMismatchError",

@@ -89,6 +89,23 @@ class MemoryEstimate(TypedDict):
     bytes: int
 
 
+class ErrorBound(TypedDict):
+    """How far an offset may be from the exact one (``error_bound`` of an offset report)."""
+
+    #: The zonotopes that ran (lattice-rounded or resampled steps) against the ones asked
+    #: for: the sum of their Hausdorff distances over the elementary steps.
+    tool: float
+    #: The ball approximations against their balls (0 for a family or a tool).
+    shape: float
+    #: tool + shape: a dilation is within this of the exact one, up to ``sampling``; an
+    #: erosion, opening or closing is exact for a tool this close to the one asked for.
+    total: float
+    #: What total is held to: the ball's tolerance, or one ray spacing, per elementary step.
+    target: float
+    #: Half the diagonal of a ray cell: how far between rays the result is not sampled.
+    sampling: float
+
+
 class OffsetReport(TypedDict):
     """What :func:`dexmorph.offset` did, as ``dexmorph offset --json`` reports it."""
 
@@ -113,6 +130,17 @@ class OffsetReport(TypedDict):
     max_memory: int | None
     #: Method 'auto': why the mesh path was not taken (None when it was, or not asked).
     mesh_declined: str | None
+    #: The zonotopes the mesh path ran: 'exact' (the whole sequence ran there) or
+    #: 'dexel-hull' (the hull of what the dexel steps after it do, so that both halves of an
+    #: opening or a closing use one tool); None when it did not run.
+    mesh_tool: Literal["exact", "dexel-hull"] | None
+    #: The refinement of the output lattice the dexel steps ran on (odd; 1 for none).
+    oversample: int
+    #: How far the result may be from the exact offset.
+    error_bound: ErrorBound
+    #: What the caller should hear about (also given as UserWarning): a bound above its
+    #: target, an oversampling cut short by the memory limit.
+    warnings: list[str]
 
 
 class OperationRecord(TypedDict):

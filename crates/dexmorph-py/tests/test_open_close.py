@@ -1,0 +1,76 @@
+"""Opening and closing keep their rules by default, and the report says what ran and how far.
+
+With the default options an opening or a closing runs on dexels alone, one tool for both
+halves; method='mesh' runs its leading half on the mesh with the hull of what the dexel half
+does ('dexel-hull'). Either way the opening lies inside the part and the closing contains it,
+on every ray of the output frame.
+The oversampling is chosen (odd, at most 7) so the bound stays within one ray spacing; a
+factor forced lower gives a bound above it, reported as a UserWarning and in `warnings`.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+import dexmorph
+from dexmorph import Mesh
+
+import shapes
+
+
+@pytest.fixture(scope="module")
+def torus() -> Mesh:
+    """A closed torus, 5 x 5 x 1."""
+    return Mesh(*shapes.torus(2.0, 0.5, 48, 24))
+
+
+@pytest.mark.parametrize("op", ["open", "close"])
+@pytest.mark.parametrize("method", ["auto", "mesh"])
+def test_open_and_close_keep_their_rules(
+    torus: Mesh, op: dexmorph.OperationName, method: dexmorph.MethodName
+) -> None:
+    """open(M) <= M <= close(M) ray by ray, with one tool in both halves."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        grid, report = dexmorph.offset(
+            torus, [(op, 0.3)], 0.05, "truncated-octahedron", method=method, report=True
+        )
+    if method == "auto":
+        assert [r["method"] for r in report["runs"]] == ["dexel"]
+        assert "continues on dexels" in (report["mesh_declined"] or "")
+        assert report["mesh_tool"] is None
+    else:
+        assert [r["method"] for r in report["runs"]] == ["mesh", "dexel"]
+        assert report["mesh_tool"] == "dexel-hull"
+    part = torus.dexelize_in(grid.frame)
+    broken = (grid - part) if op == "open" else (part - grid)
+    assert broken.volume() <= 1e-9 * part.volume(), broken.volume()
+    changed = (part - grid) if op == "open" else (grid - part)
+    assert changed.volume() > 0.01 * part.volume()  # not a no-op
+    assert report["oversample"] in (3, 5, 7)
+    bound = report["error_bound"]
+    assert bound["total"] == pytest.approx(bound["tool"] + bound["shape"])
+    assert 0 < bound["total"] <= bound["target"]
+    assert report["warnings"] == []
+
+
+def test_a_forced_coarse_lattice_warns(torus: Mesh) -> None:
+    """oversample=1 rounds the truncated octahedron by more than a ray spacing: a warning."""
+    with pytest.warns(UserWarning, match="may be .* from the exact one"):
+        _, report = dexmorph.offset(
+            torus, [("dilate", 1.0)], 0.1, "truncated-octahedron", oversample=1,
+            method="dexel", report=True,
+        )
+    bound = report["error_bound"]
+    assert report["oversample"] == 1
+    assert bound["total"] > bound["target"]
+    assert len(report["warnings"]) == 1
+
+
+def test_the_default_dilation_runs_exactly_on_the_mesh(torus: Mesh) -> None:
+    """A dilation alone runs the exact zonotope on the mesh: no tool error."""
+    _, report = dexmorph.offset(torus, [("dilate", 0.3)], 0.05, "cube", report=True)
+    assert report["mesh_tool"] == "exact"
+    assert report["error_bound"]["tool"] == 0.0
