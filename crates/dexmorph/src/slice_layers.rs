@@ -228,7 +228,7 @@ impl LayerStack {
                 options.layer_height
             )));
         }
-        Ok(LayerStack {
+        let mut stack = LayerStack {
             frame,
             options: *options,
             width,
@@ -236,7 +236,18 @@ impl LayerStack {
             z0,
             z_top,
             layers: count as usize,
-        })
+        };
+        // A top part thinner than that, apart from the rest (a thin rim, a lid), can still
+        // leave the last slabs dark: they are left out too, one at a time from the top.
+        let quiet = Progress::new();
+        while stack.layers > 1 {
+            let last = stack.render(grid, stack.layers - 1, 1, &quiet)?;
+            if last.iter().any(|l| l.pixels.iter().any(|&v| v > 0)) {
+                break;
+            }
+            stack.layers -= 1;
+        }
+        Ok(stack)
     }
 
     /// The options the stack was made with.
@@ -625,6 +636,18 @@ mod tests {
         ));
     }
 
+    /// Regression: a lid thinner than half a layer above a gap left the last layer dark.
+    #[test]
+    fn a_thin_top_apart_from_the_rest_leaves_no_dark_last_layer() {
+        let lid = cuboid([0.0, 0.0, 2.278], [0.2, 0.2, 2.328]);
+        let o = options(0.33, 0.1, None);
+        let grid = grid_of(merge(&[cuboid([0.0; 3], [0.2, 0.2, 1.0]), lid]), &o);
+        let stack = LayerStack::new(&grid, &o).unwrap();
+        let layers: Vec<Layer> = stack.iter(&grid, &Progress::new()).map(Result::unwrap).collect();
+        assert!(layers.last().unwrap().pixels.iter().any(|&v| v > 0));
+        assert!(stack.layers() < ((stack.z_top() - stack.z0()) / 0.33).ceil() as usize);
+    }
+
     fn boxes() -> impl Strategy<Value = Vec<([f64; 3], [f64; 3])>> {
         let corner = || (0.0..4.0f64, 0.0..4.0f64, 0.0..3.0f64);
         let size = || (0.2..2.0f64, 0.2..2.0f64, 0.05..2.0f64);
@@ -650,16 +673,16 @@ mod tests {
             let stack = LayerStack::new(&grid, &o).unwrap();
             let stats = GridStats::of(&grid);
             let last = stack.slab(stack.layers() - 1);
-            let least = if n.is_none() { h / 2.0 } else { h / 510.0 };
-            prop_assert!(last[1] >= stack.z_top() - least - 1e-9);
             prop_assert!(last[0] < stack.z_top());
             let cell = o.pixel * o.pixel * h;
-            let (mut sum, mut partial) = (0.0, 0usize);
+            let (mut sum, mut partial, mut lit) = (0.0, 0usize, false);
             for layer in stack.iter(&grid, &Progress::new()) {
                 let layer = layer.unwrap();
-                // The one layer of a solid thinner than that lights nothing.
-                if layer.index + 1 == stack.layers() && stack.z_top() - stack.z0() >= least {
-                    prop_assert!(layer.pixels.iter().any(|&v| v > 0), "empty last layer");
+                let any = layer.pixels.iter().any(|&v| v > 0);
+                lit |= any;
+                // Dark only when every layer is (a solid thinner than `least` everywhere).
+                if layer.index + 1 == stack.layers() {
+                    prop_assert!(any || !lit, "empty last layer");
                 }
                 sum += layer.pixels.iter().map(|&v| f64::from(v)).sum::<f64>() / 255.0 * cell;
                 partial += layer.pixels.iter().filter(|&&v| v > 0 && v < 255).count();
