@@ -285,7 +285,7 @@ fn the_seconds_of_the_phases_add_up_to_the_total() {
     let stl = dir.path().join("out.stl");
     let runs: [Vec<&str>; 3] = [
         vec!["offset", p, "-r", "0.02", "--shape", "truncated-octahedron", "--close", "0.2"],
-        vec!["offset", p, "-r", "0.04", "--dilate", "0.2", "-o", stl.to_str().unwrap()],
+        vec!["offset", p, "-r", "0.015", "--dilate", "0.2", "-o", stl.to_str().unwrap()],
         vec!["dexelize", p, "-r", "0.01", "--segment-dilate", "0.1", "-o", stl.to_str().unwrap()],
     ];
     for mut args in runs {

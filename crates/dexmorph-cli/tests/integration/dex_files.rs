@@ -286,7 +286,8 @@ fn real_models_offset_alike_from_the_mesh_and_from_its_grid() {
     let made = json_of(&dexmorph(&["dexelize", s(&servo), "-r", "0.4", "-o", s(&grid), "--json"]));
     let info = json_of(&dexmorph(&["info", s(&grid), "--json"]));
     assert_eq!(info["volume"], made["volume"]);
-    // On dexels both: a grid has no mesh path.
+    // On dexels both: a grid has no mesh path. On the output lattice itself: a refined one
+    // would sample the mesh finer than the grid holds it.
     let offset = [
         "-r",
         "0.4",
@@ -296,6 +297,8 @@ fn real_models_offset_alike_from_the_mesh_and_from_its_grid() {
         "2",
         "--method",
         "dexel",
+        "--oversample",
+        "1",
         "--json",
     ];
     let a = json_of(&dexmorph(&[&["offset", s(&servo)], &offset[..]].concat()));
