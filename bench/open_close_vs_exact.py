@@ -86,15 +86,20 @@ def run(binary: Path, path: Path, family: str, op: str, radius: float, dex: Path
             "runs": [r["method"] for r in report.get("runs", [])]}
 
 
+def volume(grid: Any) -> float:
+    """The volume of a grid, mm^3."""
+    return float(grid.stats()["volume"])
+
+
 def compare(case: Json, dex: Path, exact_mesh: Any, part: Any, op: str) -> None:
     """Adds to `case` the symmetric difference with the exact result and the broken rule."""
     ours = dexmorph.load(dex)
     frame = ours.frame
     theirs = exact_mesh.dexelize_in(frame)
     m = part.dexelize_in(frame)
-    case["xor"] = ((ours - theirs) | (theirs - ours)).volume()
-    case["exact_volume"] = theirs.volume()
-    case["broken"] = (ours - m).volume() if op == "open" else (m - ours).volume()
+    case["xor"] = volume((ours - theirs) | (theirs - ours))
+    case["exact_volume"] = volume(theirs)
+    case["broken"] = volume(ours - m) if op == "open" else volume(m - ours)
 
 
 def main() -> None:

@@ -29,6 +29,11 @@ RADIUS = 1.0
 FAR = 16
 
 
+def volume(grid: dexmorph.DexelGrid) -> float:
+    """The volume of a grid."""
+    return float(grid.stats()["volume"])  # type: ignore[arg-type]
+
+
 @dataclass
 class Model:
     """A model scaled to EXTENT: as our mesh, as a trimesh and as a manifold."""
@@ -218,8 +223,8 @@ def measure(
         resamplings=report["resamplings"],
         methods={s["method"] for s in report["chain"]},
         count_match=count_match,
-        symmetric_difference=((ours - theirs) | (theirs - ours)).volume(),
-        exact_volume=theirs.volume(),
+        symmetric_difference=volume((ours - theirs) | (theirs - ours)),
+        exact_volume=volume(theirs),
         report=report,
         seconds_ours=seconds_ours,
         seconds_manifold=seconds_manifold,

@@ -414,23 +414,25 @@ def test_method_and_memory_keywords() -> None:
 def test_mixed_sequences_agree_with_the_dexel_path(
     models: Path, ops: list[tuple[dexmorph.OperationName, float]], measured: dict[str, str]
 ) -> None:
-    """Mesh then dexel against dexel only, within the lattice rounding of the dexel path.
+    """Mesh then dexel against dexel only, within a cell: both run one tool.
 
-    fandisk at 64 mm, truncated octahedron, delta 0.1 mm: the leading run (a dilation for the
-    closing, an erosion for the opening) runs exactly on the mesh, the second on dexels.
-    Both results are dexel volumes of one frame; every endpoint of one lies within the other's
-    error budget of the other's boundary: the pure dexel path rounds each lattice generator of
-    its first run by the reported amount (dexels.lattice_errors) and samples the mesh's
-    surface once more (a cell diagonal), the mixed one does neither.
+    fandisk at 64 mm, truncated octahedron, delta 0.1 mm, method 'mesh': the leading run (a
+    dilation for the closing, an erosion for the opening) runs on the mesh with the hull of
+    what the dexel path's lattice steps do ('dexel-hull'), the second on dexels; by default
+    ('auto') all of it runs on dexels. Both results are dexel volumes of one frame made with
+    the same tool; every endpoint of one lies within the sampling of the mesh's surface (a
+    cell diagonal), which only the pure dexel path does once more, of the other's boundary.
     """
     model = scaled(models, "organic", "fandisk.obj")
     family: dexmorph.ShapeName = "truncated-octahedron"
-    mixed, rm = dexmorph.offset(model.mesh, ops, DELTA, shape=family, method="auto", report=True)
-    dexel, rd = dexmorph.offset(model.mesh, ops, DELTA, shape=family, report=True)
+    mixed, rm = dexmorph.offset(model.mesh, ops, DELTA, shape=family, method="mesh", report=True)
+    dexel = dexmorph.offset(model.mesh, ops, DELTA, shape=family, method="dexel")
+    _, ra = dexmorph.offset(model.mesh, ops, DELTA, shape=family, report=True)
     assert [r["method"] for r in rm["runs"]] == ["mesh", "dexel"]
+    assert rm["mesh_tool"] == "dexel-hull"
+    assert [r["method"] for r in ra["runs"]] == ["dexel"]
     assert mixed.frame == dexel.frame
-    lateral, sweep = dexels.lattice_errors(rd, dexel.frame)
-    bound = lateral + sweep + np.sqrt(2) * DELTA
+    bound = np.sqrt(2) * DELTA
     worst = 0.0
     for a, b in ((mixed, dexel), (dexel, mixed)):
         i, j, t = dexels.endpoints(a)

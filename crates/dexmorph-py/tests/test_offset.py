@@ -172,7 +172,8 @@ def test_offset_releases_the_gil_and_stops_on_ctrl_c(models: Path) -> None:
     ops: list[tuple[dexmorph.OperationName, float]] = [("close", 0.3)]
 
     def run() -> None:
-        dexmorph.offset(cow, ops, 0.01, shape="ball", tolerance=0.03)
+        # On the output lattice itself: a refined one would make each call minutes long.
+        dexmorph.offset(cow, ops, 0.01, shape="ball", tolerance=0.03, oversample=1)
 
     start = time.perf_counter()
     run()

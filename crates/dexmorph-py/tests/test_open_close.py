@@ -18,6 +18,7 @@ import dexmorph
 from dexmorph import Mesh
 
 import shapes
+from oracle_offset import volume
 
 
 @pytest.fixture(scope="module")
@@ -46,9 +47,12 @@ def test_open_and_close_keep_their_rules(
         assert report["mesh_tool"] == "dexel-hull"
     part = torus.dexelize_in(grid.frame)
     broken = (grid - part) if op == "open" else (part - grid)
-    assert broken.volume() <= 1e-9 * part.volume(), broken.volume()
+    # Up to the f32 rounding of the moved depths (3e-8 of the volume here).
+    assert volume(broken) <= 1e-6 * volume(part), volume(broken)
     changed = (part - grid) if op == "open" else (grid - part)
-    assert changed.volume() > 0.01 * part.volume()  # not a no-op
+    # Not a no-op: the opening cuts the torus's round tube to the tool's facets, the closing
+    # fills only the steps of its dexel boundary around the saddle (4e-4 of the volume).
+    assert volume(changed) > (0.01 if op == "open" else 1e-4) * volume(part)
     assert report["oversample"] in (3, 5, 7)
     bound = report["error_bound"]
     assert bound["total"] == pytest.approx(bound["tool"] + bound["shape"])
