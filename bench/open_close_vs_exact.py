@@ -28,22 +28,16 @@ import dexmorph
 import manifold3d
 import numpy as np
 import trimesh
+from offset_vs_peers import ALL_MODELS, BIN, DELTA, MODELS, OUT, SIZE_MM, THREADS
 
-ROOT = Path(__file__).resolve().parents[1]
-MODELS = ROOT.parent / "shared" / "models" / "organic"
-BIN = ROOT / "target" / "release" / "dexmorph"
-OUT = ROOT / "bench-out"
-SIZE_MM = 64.0
-DELTA = 0.05
-THREADS = 2
-ALL_MODELS = ("cheburashka", "cow", "fandisk", "homer", "rocker-arm")
 FAMILIES = ("cube", "rhombic-dodecahedron", "truncated-octahedron", "truncated-cuboctahedron")
 
 Json = dict[str, Any]
 
 
 def scaled(stem: str) -> tuple[Path, trimesh.Trimesh]:
-    """The model scaled to SIZE_MM, written as a binary STL, and as a trimesh."""
+    """The model scaled to SIZE_MM, written as a binary STL, and as a trimesh (with the
+    OBJ's shared vertices, which manifold3d needs and an STL does not keep)."""
     path = OUT / f"{stem}-64mm.stl"
     mesh = trimesh.load(MODELS / f"{stem}.obj", force="mesh", process=False)
     mesh.apply_scale(SIZE_MM / float(np.max(mesh.extents)))

@@ -631,10 +631,10 @@ pub fn offset(
     for (s, (dilate, z)) in steps.iter().enumerate().skip(first) {
         if let Some(&(_, op)) = clamps.iter().find(|c| c.0 == s) {
             let output = chain.output;
-            let resamples = z.generators().iter().any(|&g| {
-                let along = norm(cross(g, output.direction())) <= 1e-12 * norm(g);
-                !along && LatticeStep::of(&output, g).filter(|_| options.lattice_shortcut).is_none()
-            });
+            let resamples = z
+                .generators()
+                .iter()
+                .any(|&g| !along_rays(&output, g) && lattice_step(&output, g, options).is_none());
             if resamples {
                 // (A dexelization of the mesh here is a second one: its unbalanced rays are
                 // counted once, by the chain's own.)
@@ -652,11 +652,8 @@ pub fn offset(
             steps[s..].iter().filter(|t| t.0).flat_map(|t| t.1.generators().to_vec()).collect();
         let pad = reach(&later, options.resolution);
         // Generators off the output lattice first (chained frame to frame), lattice ones last.
-        let mut order: Vec<(Vec3, Option<LatticeStep>)> = z
-            .generators()
-            .iter()
-            .map(|&g| (g, LatticeStep::of(&chain.output, g).filter(|_| options.lattice_shortcut)))
-            .collect();
+        let mut order: Vec<(Vec3, Option<LatticeStep>)> =
+            z.generators().iter().map(|&g| (g, lattice_step(&chain.output, g, options))).collect();
         order.sort_by_key(|(_, l)| l.is_some());
         // The generators of the hull of what this step's segments do, for its tool error.
         let mut ran: Vec<Vec3> = Vec::new();
@@ -665,7 +662,7 @@ pub fn offset(
             progress.begin_step(step, step_count, &step_label(*dilate, g));
             let length = norm(g);
             let v = g.map(|c| c / length);
-            let along_output = norm(crate::geometry::cross(v, chain.output.direction())) < 1e-12;
+            let along_output = along_rays(&chain.output, g);
             let grid = if lattice.is_some() || along_output {
                 let output = chain.output;
                 chain.grid_in(&mut current, mesh, &output)?
@@ -747,6 +744,16 @@ pub fn offset(
         tool_error,
         warnings,
     })
+}
+
+/// Whether generator `g` runs along the rays of `frame`.
+fn along_rays(frame: &Frame, g: Vec3) -> bool {
+    norm(cross(g, frame.direction())) < 1e-12 * norm(g)
+}
+
+/// How generator `g` runs on the lattice of `frame`, where it does and the shortcut is on.
+fn lattice_step(frame: &Frame, g: Vec3, options: &OffsetOptions) -> Option<LatticeStep> {
+    LatticeStep::of(frame, g).filter(|_| options.lattice_shortcut)
 }
 
 /// The output lattice refined `k` times (odd `k`): each coarse ray centre is a fine one.

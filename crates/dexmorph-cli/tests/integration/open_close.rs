@@ -50,9 +50,14 @@ fn within(a: &DexelGrid, b: &DexelGrid, reach: i64) -> bool {
     let f = b.frame();
     let (nu, nw) = (f.nu() as i64, f.nw() as i64);
     let grown = reach as f32 * f.delta() as f32;
-    (0..a.rays()).all(|r| {
+    let mut near: Vec<(f32, f32)> = Vec::new();
+    for r in 0..a.rays() {
+        let ray = a.ray(r);
+        if ray.is_empty() {
+            continue;
+        }
         let (i, j) = ((r as i64) % nu, (r as i64) / nu);
-        let mut near: Vec<(f32, f32)> = Vec::new();
+        near.clear();
         for dj in -reach..=reach {
             for di in -reach..=reach {
                 let (x, y) = (i + di, j + dj);
@@ -62,19 +67,22 @@ fn within(a: &DexelGrid, b: &DexelGrid, reach: i64) -> bool {
                 }
             }
         }
-        a.ray(r).chunks_exact(2).all(|p| {
-            // Covered by the union of the grown neighbouring intervals.
+        near.sort_by(|x, y| x.0.total_cmp(&y.0));
+        // Each interval covered by the union of the grown neighbouring intervals.
+        let covered = ray.chunks_exact(2).all(|p| {
             let mut at = p[0];
-            let mut sorted = near.clone();
-            sorted.sort_by(|x, y| x.0.total_cmp(&y.0));
-            for (lo, hi) in sorted {
+            for &(lo, hi) in &near {
                 if lo <= at && hi > at {
                     at = hi;
                 }
             }
             at >= p[1]
-        })
-    })
+        });
+        if !covered {
+            return false;
+        }
+    }
+    true
 }
 
 /// What breaks the rules for one case (`method` on `mesh` by `shape` at `r`, ray spacing
