@@ -13,7 +13,9 @@ from __future__ import annotations
 import _thread
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -72,15 +74,22 @@ def test_report_describes_the_chain(sphere: Mesh) -> None:
     assert report["operations"][0]["hausdorff_to_ball"] == pytest.approx(z.hausdorff_to_ball(0.2))
     assert [s["op"] for s in report["chain"]] == ["dilate"] * 6 + ["erode"] * 6
     assert {s["method"] for s in report["chain"]} == {"lattice"}
-    assert all(0 <= s["rounding"] <= 0.5 for s in report["chain"])
+    # A length rounds by at most half a step: a diagonal step is sqrt(2) spacings long.
+    assert all(0 <= s["rounding"] <= 0.5 * np.sqrt(2) for s in report["chain"])
     assert report["resamplings"] == 0
     assert report["unbalanced_rays"] == 0
     assert set(report["seconds"]) == {"surface", "dexelize", "resample", "morphology", "total"}
     assert grid.frame.delta == 0.05
     assert grid.frame.direction == (0.0, 0.0, 1.0)
-    # The ball of tolerance r / 10 has generators off the lattice: they are resampled.
+    # The ball of tolerance r / 10 is made of lattice directions: no resampling.
     _, report = dexmorph.offset(sphere, [("open", 0.2)], 0.05, method="dexel", report=True)
     assert report["shape"] == "ball"
+    assert len(report["operations"][0]["generators"]) == 9
+    assert {s["method"] for s in report["chain"]} == {"lattice", "along-rays"}
+    assert report["resamplings"] == 0
+    # A tool with a generator off the lattice ((1, 3, 0) is no column step) is resampled.
+    _, report = dexmorph.offset(sphere, [("open", 0.2)], 0.05, shape=oblique_tool,
+                                method="dexel", report=True)
     assert "resampled" in {s["method"] for s in report["chain"]}
     assert report["resamplings"] > 0
     _, no_shortcut = dexmorph.offset(
@@ -440,31 +449,46 @@ def test_erosion_is_dual_to_dilation_ray_by_ray(
     assert dexels.volume(eroded) > 0.3 * dexels.volume(m)
 
 
-@pytest.mark.parametrize("shape", ["truncated-octahedron", "ball"])
-def test_closing_and_opening_bracket_the_solid(
-    fandisk: tuple[Mesh, float], shape: dexmorph.ShapeName, measured: dict[str, str]
-) -> None:
-    """Opening inside M inside closing; opening idempotent within one resampling error.
+def oblique_tool(r: float) -> Zonotope:
+    """A zonotope of radius about `r` with a generator off the lattice.
 
-    With a lattice family (no resampling: exact discrete dilation and erosion by one
-    structuring set, an adjunction), M - closing and opening - M hold only float32 slivers of
-    the depths. With the ball the chain resamples, and the paper's error bound applies
-    instead: the volume by which each order fails is at most 1.44 delta times the surface
-    area times the number of resamplings. open(open(M)) against open(M) (resampled into its
-    frame): symmetric difference volume at most 1.44 delta times the area of M.
+    Its generator along (1, 3, 0) is no column step of the lattice: the dexel path resamples.
+    """
+    return Zonotope.from_generators([[0.3 * r, 0.9 * r, 0.0], [0.0, 0.0, r]])
+
+
+@pytest.mark.parametrize("shape", ["truncated-octahedron", "ball", "oblique"])
+def test_closing_and_opening_bracket_the_solid(
+    fandisk: tuple[Mesh, float], shape: str, measured: dict[str, str]
+) -> None:
+    """Opening inside M inside closing; opening idempotent.
+
+    With a lattice family or the ball (lattice directions; no resampling: exact discrete
+    dilation and erosion by one structuring set, an adjunction), M - closing and opening - M
+    hold only float32 slivers of the depths, and so does open(open(M)) against open(M). With
+    the oblique tool the chain resamples: the opening is held inside M and the closing around
+    it all the same, and open(open(M)) against open(M) (resampled into its frame) is within
+    the paper's bound, a symmetric difference of at most 1.44 delta times the area of M per
+    resampling.
     """
     mesh, area = fandisk
     delta, r = 0.05, 0.2
+    tool: dexmorph.ShapeName | Callable[[float], Zonotope] = (
+        oblique_tool if shape == "oblique" else cast(dexmorph.ShapeName, shape)
+    )
     closed, close_report = dexmorph.offset(
-        mesh, [("close", r)], delta, shape=shape, method="dexel", report=True
+        mesh, [("close", r)], delta, shape=tool, method="dexel", report=True
     )
     opened, open_report = dexmorph.offset(
-        mesh, [("open", r)], delta, shape=shape, method="dexel", report=True
+        mesh, [("open", r)], delta, shape=tool, method="dexel", report=True
     )
     m_closed, m_opened = mesh.dexelize_in(closed.frame), mesh.dexelize_in(opened.frame)
     outside_closing = m_closed - closed
     outside_m = opened - m_opened
-    twice = dexmorph.offset(opened, [("open", r)], delta, shape=shape)
+    # Opening twice in one sequence runs both on the same (refined) lattice.
+    twice, twice_report = dexmorph.offset(
+        mesh, [("open", r), ("open", r)], delta, shape=tool, method="dexel", report=True
+    )
     twice = twice.resample(opened.frame)
     assert twice.clipped_intervals == 0
     sym = dexels.volume((twice - opened) | (opened - twice))
@@ -474,16 +498,16 @@ def test_closing_and_opening_bracket_the_solid(
         f"vol(open(open) ^ open) {sym:.3g} (bound 1.44 delta area = {1.44 * delta * area:.3g}), "
         f"resamplings close {close_report['resamplings']} open {open_report['resamplings']}"
     )
-    assert sym <= 1.44 * delta * area
-    if shape == "ball":
-        assert close_report["resamplings"] > 0
-        bound = 1.44 * delta * area
-        assert dexels.volume(outside_closing) <= bound * close_report["resamplings"]
-        assert dexels.volume(outside_m) <= bound * open_report["resamplings"]
-        return
-    assert close_report["resamplings"] == open_report["resamplings"] == 0
     sliver = float32_tolerance(closed, opened, m_closed)
     assert longest_interval(outside_closing) <= sliver
     assert longest_interval(outside_m) <= sliver
-    assert longest_interval(twice - opened) <= sliver
-    assert longest_interval(opened - twice) <= sliver
+    if shape == "oblique":
+        assert close_report["resamplings"] > 0
+        extra = twice_report["resamplings"] - open_report["resamplings"]
+        assert sym <= 1.44 * delta * area * extra
+        return
+    assert close_report["resamplings"] == open_report["resamplings"] == 0
+    # Each step of the chain rounds a moved depth to float32 up to twice.
+    moved = sliver / 8 * 2 * len(twice_report["chain"])
+    assert longest_interval(twice - opened) <= moved
+    assert longest_interval(opened - twice) <= moved

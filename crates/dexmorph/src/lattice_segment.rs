@@ -1,16 +1,23 @@
 //! Dilation by a segment along a lattice direction of the grid, without resampling.
 //!
-//! A generator `g` whose lateral part in the frame is `l` steps `(pu, pw) delta` with `pu, pw`
-//! in `{-1, 0, 1}` (the axes and the face diagonals of the lattice, which carry every
-//! generator of the zonotope families) moves the solid across whole columns. Sampled at the
-//! ray centres, `P(R) (+) [-g, g]` is the union over `s in [-l, l]` of the grid shifted by
-//! `s (pu, pw)` columns and `s pv` in depth (`pv = g.v / l`): for `s` in `(k - 1/2, k + 1/2]`
-//! the centre of column `(i, j)` falls in source column `(i - k pu, j - k pw)` (cells are
-//! half-open), so copy `k` is the source shifted by `k` steps and swept in depth over
+//! A generator `g` whose lateral part in the frame is `l` steps of `(pu, pw) delta`, for
+//! coprime integers `pu, pw` of magnitude at most [`MAX_STEP_COMPONENT`] (the axes and the
+//! face diagonals of the lattice, which carry every generator of the zonotope families, and
+//! the directions such as `(1, 2)` of the lattice ball approximations), moves the solid across
+//! whole columns. Sampled at the ray centres, `(rays) (+) [-g, g]` is the union over
+//! `s in [-l, l]` of the grid shifted by `s (pu, pw)` columns and `s pv` in depth
+//! (`pv = g.v / l`); copy `k` is the source shifted by `k` steps and swept in depth over
 //! `[(k - 1/2) pv, (k + 1/2) pv]`, for `|k| <= m = round(l)`; the end copies `k = +-m` sweep
-//! only to `+-l pv = +-g.v`. This is the exact dilation of `P(R)` at the ray centres, for
-//! any length: a lateral length that is not a whole number of steps changes which columns
-//! reach a centre only through `m`, and the depth extent is kept exactly. The `2m + 1`
+//! only to `+-l pv = +-g.v`. For the axes and the diagonals this is the exact dilation of
+//! `P(R)` (the prisms of the cells) at the ray centres, for any length: for `s` in
+//! `(k - 1/2, k + 1/2]` the centre of column `(i, j)` falls in source column
+//! `(i - k pu, j - k pw)` (cells are half-open), and a lateral length that is not a whole
+//! number of steps changes which columns reach a centre only through `m`, while the depth
+//! extent is kept exactly. A longer step such as `(1, 2)` passes between whole columns, so its
+//! copies are the dilation of the ray samples themselves (each ray's intervals as segments on
+//! its centre) by the step's displacements, which differs from the prisms' dilation by at most
+//! the cell. Either way an erosion by the same step is its exact dual on those samples, so an
+//! opening stays inside its operand and a closing contains it, on every ray. The `2m + 1`
 //! shifted copies are united along the lattice lines in three merges per column whatever `m`
 //! ([`crate::line_window`]).
 
@@ -24,12 +31,17 @@ use crate::line_window::{push_shifted, window_along_lines};
 use crate::ray_set_ops::SetOp;
 use crate::segment_morphology::{dilate_along, erode_along};
 
+/// The largest magnitude of a column step's components: steps such as `(1, 2)` and `(2, 1)`
+/// are lattice directions, `(1, 3)` is resampled.
+pub const MAX_STEP_COMPONENT: i64 = 2;
+
 /// A generator expressed on the lattice of a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatticeStep {
-    /// Column step along `u` per step: -1, 0 or 1.
+    /// Column step along `u` per step (coprime with `dw`, at most [`MAX_STEP_COMPONENT`] in
+    /// magnitude).
     pub du: i64,
-    /// Column step along `w` per step: -1, 0 or 1.
+    /// Column step along `w` per step.
     pub dw: i64,
     /// Depth change per step.
     pub dv: f64,
@@ -41,37 +53,31 @@ pub struct LatticeStep {
 }
 
 impl LatticeStep {
-    /// The generator `g` on `frame`'s lattice, if its lateral part points along an axis or a
-    /// diagonal of the lattice (to a relative 1e-9). `None` for any other direction.
+    /// The generator `g` on `frame`'s lattice, if its lateral part points along a column step
+    /// `(du, dw)` of coprime integers of magnitude at most [`MAX_STEP_COMPONENT`] (to a
+    /// relative 1e-9). `None` for any other direction.
     pub fn of(frame: &Frame, g: Vec3) -> Option<LatticeStep> {
         let (a, b, v) = (dot(g, frame.u()), dot(g, frame.w()), dot(g, frame.direction()));
         let scale = a.abs().max(b.abs()).max(v.abs());
-        let zero = |x: f64| x.abs() <= 1e-9 * scale;
-        let lateral = a.abs().max(b.abs());
-        if !(zero(a) || zero(b) || zero(a.abs() - b.abs())) {
-            return None;
+        let lateral = a.hypot(b);
+        if lateral <= 1e-9 * scale {
+            return Some(LatticeStep { du: 0, dw: 0, dv: v, steps: 0, reach: 0.0 });
         }
-        let reach = lateral / frame.delta();
+        let (du, dw) = column_step(a, b)?;
+        let reach = lateral / (frame.delta() * (du as f64).hypot(dw as f64));
         let steps = reach.round() as usize;
         if steps == 0 {
             return Some(LatticeStep { du: 0, dw: 0, dv: v, steps: 0, reach: 0.0 });
         }
-        let sign = |x: f64| {
-            if zero(x) {
-                0
-            } else if x > 0.0 {
-                1
-            } else {
-                -1
-            }
-        };
-        Some(LatticeStep { du: sign(a), dw: sign(b), dv: v / reach, steps, reach })
+        Some(LatticeStep { du, dw, dv: v / reach, steps, reach })
     }
 
-    /// How far the lateral length is from the whole steps the copies sit at, as a fraction of
-    /// `delta`: the reach of the sampled result differs from the segment's by up to this much.
+    /// How far the lateral length is from the whole steps the copies sit at, in units of
+    /// `delta`: the reach of the sampled result differs from the segment's by up to this much
+    /// (a step of `(1, 2)` columns is `sqrt(5)` spacings long, so its length rounds more
+    /// coarsely than an axis step's).
     pub fn rounding(&self) -> f64 {
-        (self.reach - self.steps as f64).abs()
+        (self.reach - self.steps as f64).abs() * (self.du as f64).hypot(self.dw as f64)
     }
 
     /// The generators of the zonotope that is the convex hull of the displacements this step
@@ -112,6 +118,28 @@ impl LatticeStep {
     fn end_sweep(&self) -> (f64, f64) {
         let lo = self.steps as f64 - 0.5;
         (0.5 * (lo + self.reach) * self.dv, 0.5 * (self.reach - lo) * self.dv.abs())
+    }
+}
+
+/// The column step `(du, dw)` along which the lateral part `(a, b)` points: coprime integers
+/// of magnitude at most [`MAX_STEP_COMPONENT`] parallel to it (to a relative 1e-9).
+fn column_step(a: f64, b: f64) -> Option<(i64, i64)> {
+    let n = MAX_STEP_COMPONENT;
+    let length = a.hypot(b);
+    (-n..=n)
+        .flat_map(|du| (-n..=n).map(move |dw| (du, dw)))
+        .filter(|&(du, dw)| (du, dw) != (0, 0) && gcd(du.abs(), dw.abs()) == 1)
+        .find(|&(du, dw)| {
+            let (p, q) = (du as f64, dw as f64);
+            (a * q - b * p).abs() <= 1e-9 * length * p.hypot(q) && a * p + b * q > 0.0
+        })
+}
+
+fn gcd(a: i64, b: i64) -> i64 {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
     }
 }
 
@@ -404,7 +432,15 @@ mod tests {
             Some(LatticeStep { du: -1, dw: 1, dv: 0.5, steps: 2, reach: 2.0 })
         );
         assert_eq!(LatticeStep::of(&f, [0.0, 0.0, 0.3]).unwrap().steps, 0);
+        // A (1, 2) step is sqrt(5) spacings long: 1.1 steps round to 1, 0.1 step = 0.22 delta.
+        let s = LatticeStep::of(&f, [0.275, -0.55, 0.2]).unwrap();
+        assert_eq!((s.du, s.dw, s.steps), (1, -2, 1));
+        assert!((s.reach - 1.1).abs() < 1e-12 && (s.rounding() - 0.1 * 5f64.sqrt()).abs() < 1e-12);
+        // Diagonal roundings are lengths too: 0.4 of a step of sqrt(2) spacings.
+        let s = LatticeStep::of(&f, [0.35, 0.35, 0.0]).unwrap();
+        assert!((s.rounding() - 0.4 * 2f64.sqrt()).abs() < 1e-12, "{s:?}");
         assert_eq!(LatticeStep::of(&f, [0.5, 0.2, 0.0]), None);
+        assert_eq!(LatticeStep::of(&f, [0.75, 0.25, 0.0]), None);
     }
 
     #[test]
@@ -480,7 +516,14 @@ mod tests {
         let frame = Frame::axis_covering(&b, Axis::Z, 0.1, 0.0).unwrap();
         let g =
             dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new()).unwrap().grid;
-        for gen in [[0.3, 0.3, 0.27], [-0.5, 0.0, -0.4], [0.1, -0.1, 0.05], [0.26, 0.0, 0.2]] {
+        for gen in [
+            [0.3, 0.3, 0.27],
+            [-0.5, 0.0, -0.4],
+            [0.1, -0.1, 0.05],
+            [0.26, 0.0, 0.2],
+            [0.2, 0.4, 0.3],
+            [-0.4, 0.2, 0.0],
+        ] {
             let step = LatticeStep::of(&frame, gen).unwrap();
             let LatticeStep { du, dw, dv, steps: m, .. } = step;
             let (centre, q) = step.end_sweep();
@@ -505,6 +548,31 @@ mod tests {
             assert!(fast.fragments() > 50);
             assert_eq!((fast.offsets(), fast.depths()), (slow.offsets(), slow.depths()), "{gen:?}");
         }
+    }
+
+    #[test]
+    fn a_longer_step_dilates_the_samples_by_its_displacements() {
+        // One sample, column (5, 5) of 11 x 11, depths [1, 2], dilated by g = 1.3 (1, 2, 1):
+        // copy k lands k (1, 2) columns away, swept over [(k - 1/2), (k + 1/2)] clipped to
+        // [-1.3, 1.3] in depth; the columns the segment passes between stay empty.
+        let frame =
+            Frame::new([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0; 3], 1.0, 11, 11)
+                .unwrap();
+        let source = 5 * 11 + 5;
+        let offsets = (0..=121).map(|r| if r > source { 2 } else { 0 }).collect();
+        let g = DexelGrid::from_parts(frame, [0.0, 4.0], offsets, vec![1.0, 2.0]).unwrap();
+        let step = LatticeStep::of(&frame, [1.3, 2.6, 1.3]).unwrap();
+        assert_eq!((step.du, step.dw, step.steps), (1, 2, 1));
+        let d = dilate_lattice(&g, &step).unwrap();
+        for (k, want) in [(-1i64, [-0.3, 1.5]), (0, [0.5, 2.5]), (1, [1.5, 3.3])] {
+            let got = d.ray(((5 + 2 * k) * 11 + 5 + k) as usize);
+            assert_eq!(got.len(), 2, "copy {k}");
+            assert!((0..2).all(|e| (f64::from(got[e]) - want[e]).abs() < 1e-6), "{got:?} {want:?}");
+        }
+        assert_eq!((0..d.rays()).filter(|&r| !d.ray(r).is_empty()).count(), 3);
+        // Opening the dilation by the same step gives it back: erosion is the exact dual.
+        let opened = dilate_lattice(&erode_lattice(&d, &step).unwrap(), &step).unwrap();
+        assert_eq!((opened.offsets(), opened.depths()), (d.offsets(), d.depths()));
     }
 
     #[test]
@@ -595,6 +663,8 @@ mod tests {
             [0.04, 0.0, 0.04],
             [0.33, -0.33, -0.2],
             [0.149, 0.0, 0.3],
+            [0.2, 0.4, 0.3],
+            [-0.43, 0.215, -0.1],
         ] {
             let step = LatticeStep::of(&f, g).unwrap();
             let hull =

@@ -3,7 +3,7 @@
 //! (M. van Herk, *Pattern Recognition Letters* 13, 1992; J. Gil and M. Werman, *IEEE PAMI* 15,
 //! 1993), on interval lists instead of numbers.
 //!
-//! A step moves by `(du, dw)` columns and `dv` in depth. Column `t` of a lattice line (the
+//! A step moves by `(du, dw)` columns (coprime integers) and `dv` in depth. Column `t` of a lattice line (the
 //! columns `p0 + t (du, dw)`) receives `out[t] = op over s in [t - n, t + n] of
 //! C[s] + (t - s) dv`. The line is cut into blocks of `W = 2n + 1` columns; within a block of
 //! first column `b`, with `E[s] = C[s] - (s - b) dv`, the suffixes `S[s] = E[s] op ... op
@@ -24,61 +24,72 @@ use crate::error::Result;
 use crate::memory_estimate::{try_reserve, try_reserve_exact};
 use crate::ray_set_ops::{combine_rays, SetOp};
 
-/// The lattice lines of one direction over a `nu x nw` frame.
-#[derive(Debug, Clone, Copy)]
+/// The lattice lines of one column step over a `nu x nw` frame: the columns
+/// `(i0, j0) + t (du, dw)`, each line from a column whose predecessor is off the frame.
+#[derive(Debug, Clone)]
 struct Lines {
     nu: usize,
     nw: usize,
-    /// `(1, 0)`, `(0, 1)`, `(1, 1)` or `(1, -1)`.
+    /// The step: `du > 0`, or `du = 0` and `dw > 0`; coprime.
     d: (i64, i64),
+    /// The first column of each line, `(i0, j0)`.
+    starts: Vec<(usize, usize)>,
 }
 
 impl Lines {
-    fn count(&self) -> usize {
-        match self.d {
-            (1, 0) => self.nw,
-            (0, 1) => self.nu,
-            _ => self.nu + self.nw - 1,
+    fn new(nu: usize, nw: usize, d: (i64, i64)) -> Lines {
+        let mut lines = Lines { nu, nw, d, starts: Vec::new() };
+        for j in 0..nw {
+            for i in 0..nu {
+                if lines.back(i, j) == 0 {
+                    lines.starts.push((i, j));
+                }
+            }
         }
+        lines
     }
 
-    /// First column and length of line `k`.
+    fn count(&self) -> usize {
+        self.starts.len()
+    }
+
+    /// How many steps back from column `(i, j)` stay on the frame.
+    fn back(&self, i: usize, j: usize) -> usize {
+        let (du, dw) = self.d;
+        let along = |x: usize, d: i64, n: usize| match d {
+            0 => usize::MAX,
+            d if d > 0 => x / d as usize,
+            d => (n - 1 - x) / d.unsigned_abs() as usize,
+        };
+        along(i, du, self.nu).min(along(j, dw, self.nw))
+    }
+
+    /// How many columns line `k` holds, and its first.
     fn line(&self, k: usize) -> ((usize, usize), usize) {
-        let (nu, nw) = (self.nu, self.nw);
-        match self.d {
-            (1, 0) => ((0, k), nu),
-            (0, 1) => ((k, 0), nw),
-            (1, 1) => {
-                // Key k = i - j + nw - 1.
-                let (i0, j0) = if k >= nw - 1 { (k + 1 - nw, 0) } else { (0, nw - 1 - k) };
-                ((i0, j0), (nu - i0).min(nw - j0))
-            }
-            _ => {
-                // Key k = i + j; the line runs towards smaller j.
-                let j0 = k.min(nw - 1);
-                let i0 = k - j0;
-                ((i0, j0), (nu - i0).min(j0 + 1))
-            }
-        }
+        let (i0, j0) = self.starts[k];
+        let (du, dw) = self.d;
+        let ahead = |x: usize, d: i64, n: usize| match d {
+            0 => usize::MAX,
+            d if d > 0 => (n - 1 - x) / d as usize,
+            d => x / d.unsigned_abs() as usize,
+        };
+        ((i0, j0), 1 + ahead(i0, du, self.nu).min(ahead(j0, dw, self.nw)))
     }
 
     /// Line and position of column `(i, j)`.
-    fn locate(&self, i: usize, j: usize) -> (usize, usize) {
-        match self.d {
-            (1, 0) => (j, i),
-            (0, 1) => (i, j),
-            (1, 1) => (i + self.nw - 1 - j, i.min(j)),
-            _ => {
-                let k = i + j;
-                (k, i - (k - k.min(self.nw - 1)))
-            }
-        }
+    fn locate(&self, i: usize, j: usize, line_of_start: &[u32]) -> (usize, usize) {
+        let t = self.back(i, j);
+        let (i0, j0) = self.at((i, j), -(t as i64));
+        (line_of_start[j0 * self.nu + i0] as usize, t)
     }
 
-    fn column(&self, (i0, j0): (usize, usize), t: usize) -> usize {
-        let i = i0 + t;
-        let j = (j0 as i64 + self.d.1 * t as i64) as usize;
-        let i = if self.d.0 == 0 { i0 } else { i };
+    /// The column `t` steps from `(i, j)`.
+    fn at(&self, (i, j): (usize, usize), t: i64) -> (usize, usize) {
+        ((i as i64 + t * self.d.0) as usize, (j as i64 + t * self.d.1) as usize)
+    }
+
+    fn column(&self, start: (usize, usize), t: usize) -> usize {
+        let (i, j) = self.at(start, t as i64);
         j * self.nu + i
     }
 }
@@ -185,7 +196,7 @@ pub fn window_along_lines(
     // The window is symmetric: the opposite step with the opposite depth gives the same copies.
     let (d, dv) = if du < 0 || (du == 0 && dw < 0) { ((-du, -dw), -dv) } else { ((du, dw), dv) };
     let f = *grid.frame();
-    let lines = Lines { nu: f.nu(), nw: f.nw(), d };
+    let lines = Lines::new(f.nu(), f.nw(), d);
     let w = 2 * n + 1;
     let outs: Vec<LineOut> = (0..lines.count())
         .into_par_iter()
@@ -198,8 +209,14 @@ pub fn window_along_lines(
     let [lo, hi] = grid.domain();
     let reach = (n as f64 * dv.abs()) as f32;
     let domain = if op == SetOp::Union { [lo - reach, hi + reach] } else { [lo, hi] };
+    let mut line_of_start = Vec::new();
+    try_reserve_exact(&mut line_of_start, f.rays(), "the lines of the columns")?;
+    line_of_start.resize(f.rays(), u32::MAX);
+    for (k, &(i, j)) in lines.starts.iter().enumerate() {
+        line_of_start[j * f.nu() + i] = k as u32;
+    }
     build_rays(f, domain, |r, out| {
-        let (line, pos) = lines.locate(r % f.nu(), r / f.nu());
+        let (line, pos) = lines.locate(r % f.nu(), r / f.nu(), &line_of_start);
         let o = &outs[line];
         out.extend_from_slice(slice(&o.offsets, &o.depths, pos));
     })
@@ -336,7 +353,7 @@ mod tests {
     #[test]
     fn horizontal_windows_equal_the_moved_copies_exactly() {
         let g = solid();
-        for d in [(1, 0), (0, 1), (1, 1), (1, -1), (-1, 1), (0, -1)] {
+        for d in [(1, 0), (0, 1), (1, 1), (1, -1), (-1, 1), (0, -1), (1, 2), (-2, 1), (2, -1)] {
             for (n, op) in [(1, SetOp::Union), (4, SetOp::Union), (3, SetOp::Intersection)] {
                 let fast = window_along_lines(&g, (d.0, d.1, 0.0), n, op).unwrap();
                 let slow = slow(&g, (d.0, d.1, 0.0), n, op);
@@ -350,7 +367,9 @@ mod tests {
     #[test]
     fn windows_with_depth_equal_the_moved_copies_to_rounding() {
         let g = solid();
-        for (d, dv) in [((1, 1), 0.1), ((1, -1), -0.07), ((0, 1), 0.1), ((-1, 0), 0.05)] {
+        for (d, dv) in
+            [((1, 1), 0.1), ((1, -1), -0.07), ((0, 1), 0.1), ((-1, 0), 0.05), ((1, -2), 0.2)]
+        {
             for (n, op) in [(5, SetOp::Union), (2, SetOp::Intersection)] {
                 let fast = window_along_lines(&g, (d.0, d.1, dv), n, op).unwrap();
                 let slow = slow(&g, (d.0, d.1, dv), n, op);

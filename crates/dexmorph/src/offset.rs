@@ -3,9 +3,10 @@
 //!
 //! `M (+) Z = (((M (+) s_1) (+) s_2) ...) (+) s_k` and `M (-) Z = (((M (-) s_1) (-) s_2) ...)`.
 //! Each segment runs in a grid where it is cheap and exact:
-//! - a generator along a lattice direction of the output frame (the axes and face diagonals,
-//!   which carry all four zonotope families in a z-up frame) runs there by shifted unions
-//!   ([`crate::lattice_segment`]), with no resampling;
+//! - a generator along a lattice direction of the output frame (a column step such as an axis,
+//!   a face diagonal or `(1, 2)`, with any depth part: every generator of the four zonotope
+//!   families and of the lattice ball approximations in a z-up frame) runs there by shifted
+//!   unions ([`crate::lattice_segment`]), with no resampling;
 //! - any other generator runs along its own rays ([`crate::segment_morphology`]) in a frame
 //!   aligned with it, reached by resampling ([`crate::resample`]); consecutive such generators
 //!   chain from frame to frame, and a mesh input is dexelized directly along the first one.
@@ -190,7 +191,8 @@ pub struct ChainStep {
     /// How it ran.
     pub method: SegmentMethod,
     /// For [`SegmentMethod::Lattice`]: how far the lateral length was rounded to whole steps,
-    /// in cells (at most 1/2); 0 otherwise.
+    /// in spacings of the lattice it ran on (at most half a step: 1/2 along an axis,
+    /// `sqrt(2) / 2` along a diagonal); 0 otherwise.
     pub rounding: f64,
 }
 
@@ -1400,14 +1402,17 @@ mod tests {
 
     #[test]
     fn openings_and_closings_that_resample_keep_their_rules() {
-        // The ball's generators off the lattice are resampled: the opening is held inside the
+        // A tool's generators off the lattice are resampled: the opening is held inside the
         // solid and the closing around it, on every ray, and both still change it.
         let mesh = Mesh::new(merge(&[
             icosphere([0.0; 3], 1.0, 3),
             cuboid([0.8, -0.3, -0.3], [1.6, 0.3, 0.3]),
         ]))
         .unwrap();
-        let shape = |r| Zonotope::ball(r, r / 10.0, Fit::Best);
+        let shape = |r: f64| {
+            let g = [[0.3, 0.9, 0.0], [0.9, -0.2, 0.4], [0.0, 0.0, 1.0]];
+            Zonotope::from_generators(g.iter().map(|g| g.map(|c| c * r)).collect())
+        };
         let p = Progress::new();
         let options = dexel_options(0.05);
         for op in [Operation::Open(0.2), Operation::Close(0.2)] {

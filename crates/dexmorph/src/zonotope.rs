@@ -35,6 +35,10 @@ const COPLANAR_TOL: f64 = 1e-9;
 /// The most generators [`Zonotope::ball`] will use.
 pub const MAX_BALL_GENERATORS: usize = 200;
 
+/// The fewest generators of the spread candidates of [`Zonotope::ball`], one more than the
+/// largest lattice candidate.
+pub const FIRST_SPREAD: usize = 40;
+
 /// How a zonotope approximating the ball `B_r` is scaled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Fit {
@@ -252,26 +256,29 @@ impl Zonotope {
     /// count and keeps the first whose exact distance ([`Zonotope::hausdorff_to_ball`]) after
     /// the fit scaling meets the tolerance. The candidates:
     ///
-    /// - 3: the cube; 4: the rhombic dodecahedron (body diagonals);
-    /// - 6: the rhombic triacontahedron (the 6 five-fold axes of the icosahedron);
-    /// - 9: the axes and face diagonals with the face diagonals `2 cos 15 deg` times longer
-    ///   than the axes (this ratio minimizes `d_H`, found numerically; equal lengths, the
-    ///   truncated cuboctahedron, are worse);
-    /// - 10: the rhombic enneacontahedron (the 10 three-fold axes of the icosahedron);
-    /// - 13: axes, body diagonals and face diagonals, lengths `1 : 0.91325 : 1.18618`
-    ///   (minimizing `d_H`, found numerically);
-    /// - from 14 to [`MAX_BALL_GENERATORS`], in steps of about 6 %: equal generators along
-    ///   directions spread over the projective plane, a golden-angle spiral of equal-area
-    ///   heights on the upper hemisphere relaxed by 30 steps of Coulomb repulsion between the
-    ///   antipodally symmetric points `{u_k, -u_k}`. With `k` generators and [`Fit::Best`]
-    ///   these reach `d_H` between `0.34 r / k` and `0.6 r / k` (lower for larger `k`),
-    ///   about twice that with the one-sided fits; the spiral alone is twice as far.
+    /// - first, zonotopes of lattice directions: integer vectors with components of at most 2
+    ///   (the axes, face and body diagonals, and the classes of `(1, 2, 0)`, `(1, 1, 2)` and
+    ///   `(1, 2, 2)`), with 3 (the cube), 4 (the rhombic dodecahedron), 9, 13, 21, 31 and 39
+    ///   generators, the lengths of each class chosen to minimize `d_H` (best fit: `0.268 r`,
+    ///   `0.172 r`, `0.0762 r`, `0.0446 r`, `0.0247 r`, `0.0192 r`, `0.0137 r`). On a dexel
+    ///   grid whose lattice has the axes of `x, y, z`, every one of these generators is a
+    ///   column step of the lattice ([`crate::lattice_segment`]): the dexel path runs them
+    ///   without resampling, so a ball opening stays inside its operand and is idempotent on
+    ///   the lattice, like the families;
+    /// - then, for the tolerances these cannot meet, from [`FIRST_SPREAD`] to
+    ///   [`MAX_BALL_GENERATORS`] in steps of about 6 %: equal generators along directions
+    ///   spread over the projective plane, a golden-angle spiral of equal-area heights on the
+    ///   upper hemisphere relaxed by 30 steps of Coulomb repulsion between the antipodally
+    ///   symmetric points `{u_k, -u_k}`. With `k` generators and [`Fit::Best`] these reach
+    ///   `d_H` between `0.34 r / k` and `0.6 r / k` (lower for larger `k`), about twice that
+    ///   with the one-sided fits. They are off the lattice, so the dexel path resamples for
+    ///   each of them.
     ///
     /// Generators needed (`d_H / r` = 0.2, 0.1, 0.05, 0.02, 0.01; the `ball_report` test
-    /// prints them): inside 6, 10, 22, 48, 92;
-    /// outside 6, 10, 22, 51, 92; best 4, 6, 10, 29, 48. The densest candidate (200) reaches
-    /// `1.7e-3 r` best and `3.5e-3 r` inside or outside. Trying every candidate takes about
-    /// half a second in an optimized build; an easy tolerance takes a few milliseconds.
+    /// prints them): inside 9, 13, 21, 48, 92; outside 9, 13, 31, 51, 92; best 4, 9, 13, 31, 48.
+    /// The densest candidate (200) reaches `1.7e-3 r` best and `3.5e-3 r` inside or outside.
+    /// Trying every candidate takes about half a second in an optimized build; an easy
+    /// tolerance takes a few milliseconds.
     ///
     /// [`Zonotope::ball_with_construction`] also says which candidate was taken.
     ///
@@ -283,7 +290,7 @@ impl Zonotope {
     }
 
     /// [`Zonotope::ball`], together with a one-line description of the construction taken
-    /// (for instance `"rhombic enneacontahedron (10 three-fold axes)"`).
+    /// (for instance `"rhombic dodecahedron (4 body diagonals)"`).
     pub fn ball_with_construction(r: f64, tolerance: f64, fit: Fit) -> Result<(Zonotope, String)> {
         check_radius(r)?;
         if !(tolerance > 0.0 && tolerance.is_finite()) {
@@ -602,14 +609,81 @@ const FACE_DIAGONALS: [Vec3; 6] = [
     [0.0, 1.0, -1.0],
 ];
 
-/// The length of the face diagonals relative to the axes that minimizes `d_H` for the
-/// 9-generator candidate of [`Zonotope::ball`]: `2 cos 15 deg = (sqrt 6 + sqrt 2) / 2`
-/// (a numerical search lands on it to 1e-15).
-const NINE_RATIO: f64 = 1.931_851_652_578_136_6;
+/// A class of integer directions (every permutation and sign change of the seed) and the
+/// length of its unit directions.
+type DirectionClass = ([i32; 3], f64);
 
-/// Lengths of the body and face diagonals relative to the axes that minimize `d_H` for the
-/// 13-generator candidate of [`Zonotope::ball`] (a numerical pattern search).
-const THIRTEEN_RATIOS: [f64; 2] = [0.913_251_717_628_008_9, 1.186_184_747_607_331];
+/// The lattice candidates of [`Zonotope::ball`], in increasing generator count: classes of
+/// integer directions (every permutation and sign change of a seed, one per antipodal pair),
+/// each with the length of its unit directions relative to the first class. The lengths
+/// minimize `d_H` after the best fit: `2 cos 15 deg = (sqrt 6 + sqrt 2) / 2` for the 9 (a
+/// numerical search lands on it to 1e-15), a pattern search for the 13, and for the larger
+/// sets a linear program over the support function (the lengths enter it linearly; its
+/// least value over the sphere is at the facet normals, its largest at the vertices, which
+/// the program adds as it goes).
+const LATTICE_BALLS: [(&str, &[DirectionClass]); 7] = [
+    ("cube (3 axes)", &[([1, 0, 0], 1.0)]),
+    ("rhombic dodecahedron (4 body diagonals)", &[([1, 1, 1], 1.0)]),
+    (
+        "axes + face diagonals, lengths 1 : 2 cos 15 deg (9)",
+        &[([1, 0, 0], 1.0), ([1, 1, 0], 1.931_851_652_578_136_6)],
+    ),
+    (
+        "axes + body + face diagonals, lengths 1 : 0.913 : 1.186 (13)",
+        &[
+            ([1, 0, 0], 1.0),
+            ([1, 1, 1], 0.913_251_717_628_008_9),
+            ([1, 1, 0], 1.186_184_747_607_331),
+        ],
+    ),
+    (
+        "axes + face diagonals + (1,1,2) directions (21)",
+        &[
+            ([1, 0, 0], 1.0),
+            ([1, 1, 0], 0.399_029_113_836_528_2),
+            ([1, 1, 2], 0.841_568_246_242_033_7),
+        ],
+    ),
+    (
+        "axes + body diagonals + (1,2,0) and (1,2,2) directions (31)",
+        &[
+            ([1, 0, 0], 1.0),
+            ([1, 1, 1], 2.261_757_498_923_839),
+            ([1, 2, 0], 2.236_068_147_439_169),
+            ([1, 2, 2], 1.016_504_310_701_161_5),
+        ],
+    ),
+    (
+        "axes + (1,2,0), (1,1,2) and (1,2,2) directions (39)",
+        &[
+            ([1, 0, 0], 1.0),
+            ([1, 2, 0], 3.090_720_162_231_682),
+            ([1, 1, 2], 2.058_395_741_136_215_5),
+            ([1, 2, 2], 1.250_250_640_838_043_2),
+        ],
+    ),
+];
+
+/// The unit generators of a lattice candidate: each class's directions at its length.
+fn lattice_ball(classes: &[DirectionClass]) -> Vec<Vec3> {
+    let mut out = Vec::new();
+    for &(seed, length) in classes {
+        let mut directions: Vec<[i32; 3]> = Vec::new();
+        for [a, b, c] in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+            for signs in 0..8 {
+                let sign = |k: usize| if signs >> k & 1 == 1 { -1 } else { 1 };
+                let d = [sign(0) * seed[a], sign(1) * seed[b], sign(2) * seed[c]];
+                // One of each antipodal pair: the first nonzero component positive.
+                let first = d.iter().copied().find(|&x| x != 0).unwrap_or(0);
+                if first > 0 && !directions.contains(&d) {
+                    directions.push(d);
+                }
+            }
+        }
+        out.extend(directions.iter().map(|d| scale(unit(d.map(f64::from)), length)));
+    }
+    out
+}
 
 /// Unit axes and face diagonals of length `t`.
 fn axes_and_face_diagonals(t: f64) -> Vec<Vec3> {
@@ -635,58 +709,13 @@ fn family(generators: &[Vec3], r: f64, fit: Fit) -> Result<Zonotope> {
 /// The candidates of [`Zonotope::ball`], unscaled, in increasing generator count, built
 /// lazily (the spread sets cost `O(k^2)` per relaxation step).
 fn ball_candidates() -> impl Iterator<Item = (String, Vec<Vec3>)> {
-    let fixed = (0..6).map(|c| match c {
-        0 => ("cube (3 axes)".to_string(), AXES.to_vec()),
-        1 => ("rhombic dodecahedron (4 body diagonals)".into(), BODY_DIAGONALS.to_vec()),
-        2 => ("rhombic triacontahedron (6 five-fold axes)".into(), icosahedral_axes(5)),
-        3 => (
-            "axes + face diagonals, lengths 1 : 2 cos 15 deg (9)".into(),
-            axes_and_face_diagonals(NINE_RATIO),
-        ),
-        4 => ("rhombic enneacontahedron (10 three-fold axes)".into(), icosahedral_axes(3)),
-        _ => {
-            let [bd, fd] = THIRTEEN_RATIOS;
-            let g = AXES
-                .iter()
-                .copied()
-                .chain(BODY_DIAGONALS.iter().map(|&d| scale(unit(d), bd)))
-                .chain(FACE_DIAGONALS.iter().map(|&d| scale(unit(d), fd)))
-                .collect();
-            ("axes + body + face diagonals, lengths 1 : 0.913 : 1.186 (13)".into(), g)
-        }
-    });
-    let spread = std::iter::successors(Some(14usize), |&k| {
+    let lattice =
+        LATTICE_BALLS.iter().map(|&(name, classes)| (name.to_string(), lattice_ball(classes)));
+    let spread = std::iter::successors(Some(FIRST_SPREAD), |&k| {
         (k < MAX_BALL_GENERATORS).then(|| (k + (k / 16).max(1)).min(MAX_BALL_GENERATORS))
     })
     .map(|k| (format!("{k} equal generators, spiral relaxed by repulsion"), spread_directions(k)));
-    fixed.chain(spread)
-}
-
-/// One unit direction per antipodal pair of the icosahedron's `fold`-fold rotation axes
-/// (`fold` 5: its 6 vertex directions; 3: the 10 vertex directions of the dual dodecahedron).
-fn icosahedral_axes(fold: u32) -> Vec<Vec3> {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let seeds: &[Vec3] = if fold == 5 {
-        &[[0.0, 1.0, t], [0.0, -1.0, t]]
-    } else {
-        &[
-            [1.0, 1.0, 1.0],
-            [1.0, -1.0, 1.0],
-            [-1.0, 1.0, 1.0],
-            [-1.0, -1.0, 1.0],
-            [0.0, 1.0 / t, t],
-            [0.0, -1.0 / t, t],
-        ]
-    };
-    let cyclic = |p: Vec3| [p, [p[1], p[2], p[0]], [p[2], p[0], p[1]]];
-    let mut out: Vec<Vec3> = Vec::new();
-    for p in seeds.iter().flat_map(|&p| cyclic(p)) {
-        let u = unit(p);
-        if !out.iter().any(|&d| norm(cross(d, u)) <= PARALLEL_TOL) {
-            out.push(u);
-        }
-    }
-    out
+    lattice.chain(spread)
 }
 
 /// The Hausdorff distance between the zonotopes with generators `a` and `b` (both centred at
@@ -796,9 +825,39 @@ fn spread_directions(k: usize) -> Vec<Vec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frame::{Axis, Frame};
+    use crate::geometry::Aabb;
+    use crate::lattice_segment::LatticeStep;
     use crate::mesh::Mesh;
     use crate::mesh_topology::MeshInfo;
     use crate::primitives::icosphere;
+
+    /// One unit direction per antipodal pair of the icosahedron's `fold`-fold rotation axes
+    /// (`fold` 5: its 6 vertex directions; 3: the 10 vertex directions of the dual dodecahedron).
+    fn icosahedral_axes(fold: u32) -> Vec<Vec3> {
+        let t = (1.0 + 5f64.sqrt()) / 2.0;
+        let seeds: &[Vec3] = if fold == 5 {
+            &[[0.0, 1.0, t], [0.0, -1.0, t]]
+        } else {
+            &[
+                [1.0, 1.0, 1.0],
+                [1.0, -1.0, 1.0],
+                [-1.0, 1.0, 1.0],
+                [-1.0, -1.0, 1.0],
+                [0.0, 1.0 / t, t],
+                [0.0, -1.0 / t, t],
+            ]
+        };
+        let cyclic = |p: Vec3| [p, [p[1], p[2], p[0]], [p[2], p[0], p[1]]];
+        let mut out: Vec<Vec3> = Vec::new();
+        for p in seeds.iter().flat_map(|&p| cyclic(p)) {
+            let u = unit(p);
+            if !out.iter().any(|&d| norm(cross(d, u)) <= PARALLEL_TOL) {
+                out.push(u);
+            }
+        }
+        out
+    }
 
     #[test]
     fn tools_parse_as_the_command_line_spells_them() {
@@ -1204,42 +1263,41 @@ mod tests {
     }
 
     #[test]
-    fn optimized_ratios_are_local_minima() {
-        let rho = |g: Vec<Vec3>| {
-            let (rv, rf) = Zonotope::from_generators(g).unwrap().radii();
-            rv / rf
-        };
-        let nine = |t: f64| rho(axes_and_face_diagonals(t));
-        let at = nine(NINE_RATIO);
-        assert!(close(NINE_RATIO, (6f64.sqrt() + 2f64.sqrt()) / 2.0, 1e-15));
-        assert!(at < nine(1.0));
-        for dt in [1e-3, -1e-3, 1e-6, -1e-6] {
-            assert!(nine(NINE_RATIO + dt) >= at - 1e-12);
+    fn lattice_ball_lengths_are_local_minima() {
+        assert_eq!(LATTICE_BALLS[2].1[1].1, 1.931_851_652_578_136_6);
+        assert!(close(LATTICE_BALLS[2].1[1].1, (6f64.sqrt() + 2f64.sqrt()) / 2.0, 1e-15));
+        for (name, classes) in LATTICE_BALLS {
+            let rho = |lengths: &[f64]| {
+                let c: Vec<_> = classes.iter().zip(lengths).map(|(&(d, _), &l)| (d, l)).collect();
+                let (rv, rf) = Zonotope::from_generators(lattice_ball(&c)).unwrap().radii();
+                rv / rf
+            };
+            let at: Vec<f64> = classes.iter().map(|c| c.1).collect();
+            let count = format!("({}", lattice_ball(classes).len());
+            assert!(name.contains(&count), "{name}");
+            let best = rho(&at);
+            if classes.len() > 1 {
+                assert!(best < rho(&vec![1.0; classes.len()]) - 1e-3, "{name}");
+            }
+            for k in 1..classes.len() {
+                for d in [1e-2, -1e-2, 1e-4, -1e-4] {
+                    let mut p = at.clone();
+                    p[k] *= 1.0 + d;
+                    assert!(rho(&p) >= best * (1.0 - 1e-9), "{name}: length {k} by {d}");
+                }
+            }
         }
-        let thirteen = |p: [f64; 2]| {
-            let g = AXES
-                .iter()
-                .copied()
-                .chain(BODY_DIAGONALS.iter().map(|&d| scale(unit(d), p[0])))
-                .chain(FACE_DIAGONALS.iter().map(|&d| scale(unit(d), p[1])))
-                .collect();
-            rho(g)
-        };
-        let at = thirteen(THIRTEEN_RATIOS);
-        assert!(at < thirteen([1.0, 1.0]));
-        for (x, y) in [
-            (1.0, 0.0),
-            (-1.0, 0.0),
-            (0.0, 1.0),
-            (0.0, -1.0),
-            (1.0, 1.0),
-            (-1.0, -1.0),
-            (1.0, -1.0),
-            (-1.0, 1.0),
-        ] {
-            for s in [1e-3, 1e-5] {
-                let p = [THIRTEEN_RATIOS[0] + s * x, THIRTEEN_RATIOS[1] + s * y];
-                assert!(thirteen(p) >= at - 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn lattice_ball_generators_are_column_steps_of_every_axis_frame() {
+        let b = Aabb { min: [0.0; 3], max: [1.0; 3] };
+        for axis in [Axis::X, Axis::Y, Axis::Z] {
+            let frame = Frame::axis_covering(&b, axis, 0.01, 0.0).unwrap();
+            for (name, classes) in LATTICE_BALLS {
+                for g in lattice_ball(classes) {
+                    assert!(LatticeStep::of(&frame, g).is_some(), "{name}: {g:?} on {axis:?}");
+                }
             }
         }
     }

@@ -2,13 +2,10 @@
 //! every ray of the output frame, with the default method and on dexels, for every family and
 //! the ball at 1, 2 and 5 ray spacings; and both are idempotent.
 //!
-//! The families run on the lattice (whole steps of the refined output lattice, the same tool in
-//! both halves), where the rules hold exactly, up to the `f32` rounding of moved depths. The
-//! ball's oblique generators are resampled into frames along them and back; the opening is then
-//! intersected with its operand (the closing united with it), so the rules hold exactly too.
-//! Idempotence is within one ray spacing on the lattice and, where the steps resample, within
-//! 1.44 spacings per resampling of the second operation (the paper's bound: each resampling
-//! samples the solid again).
+//! The families and the ball (whose approximations are made of lattice directions) run on the
+//! lattice (whole column steps of the refined output lattice, the same tool in both halves),
+//! where the rules hold exactly, up to the `f32` rounding of moved depths, and openings and
+//! closings are idempotent within one ray spacing; no step may resample.
 
 use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
 use dexmorph::ray_set_ops::{combine, SetOp};
@@ -44,12 +41,13 @@ fn longest(a: &DexelGrid, b: &DexelGrid) -> f32 {
     d.depths().chunks_exact(2).map(|p| p[1] - p[0]).fold(0.0, f32::max)
 }
 
-/// Whether every point of `a` is within `reach` ray spacings of `b`: on the ray itself or one of
-/// its neighbours up to `reach` rays away, within `reach` spacings in depth.
-fn within(a: &DexelGrid, b: &DexelGrid, reach: i64) -> bool {
+/// Whether every point of `a` is within one ray spacing of `b`: on the ray itself or one of its
+/// eight neighbours, within one spacing in depth.
+fn within(a: &DexelGrid, b: &DexelGrid) -> bool {
+    let reach = 1;
     let f = b.frame();
     let (nu, nw) = (f.nu() as i64, f.nw() as i64);
-    let grown = reach as f32 * f.delta() as f32;
+    let grown = f.delta() as f32;
     let mut near: Vec<(f32, f32)> = Vec::new();
     for r in 0..a.rays() {
         let ray = a.ray(r);
@@ -102,15 +100,18 @@ fn broken_rules(
     };
     let opened = run(Solid::Mesh(mesh), Operation::Open(r));
     let closed = run(Solid::Mesh(mesh), Operation::Close(r));
-    let resampled = [&opened, &closed]
-        .iter()
-        .any(|o| o.chain.iter().any(|s| s.method == SegmentMethod::Resampled));
     let on_dexels_only =
         [&opened, &closed].iter().all(|o| o.runs.iter().all(|r| r.method == Method::Dexel));
     let dexelized = |frame| dexelize(mesh, frame, &DexelizeOptions::default(), &p).unwrap().grid;
     let solid_o = dexelized(opened.grid.frame());
     let solid_c = dexelized(closed.grid.frame());
     let mut errors = Vec::new();
+    if [&opened, &closed]
+        .iter()
+        .any(|o| o.chain.iter().any(|s| s.method == SegmentMethod::Resampled))
+    {
+        errors.push("a step resampled".to_string());
+    }
     let b = mesh.bbox();
     let extent = (0..3).map(|k| b.max[k] - b.min[k]).fold(0.0, f64::max);
     // The f32 rounding of moved depths, relative to the part's size.
@@ -124,20 +125,17 @@ fn broken_rules(
         errors.push(format!("the closing misses M by {missed}"));
     }
     // Idempotence: opening (closing) twice in one sequence, on the same lattice, gives the
-    // opening (closing) again, within one ray spacing; where the steps resample, within the
-    // paper's bound of 1.44 spacings per resampling of the second one.
+    // opening (closing) again, within one ray spacing.
     let twice = |op, once: &Offset| {
         let t = offset(Solid::Mesh(mesh), &[op, op], shape, &options, &p).unwrap();
-        let extra = t.resamplings - once.resamplings;
-        let reach = if resampled { (1.44 * extra as f64).ceil().max(1.0) as i64 } else { 1 };
         let g = resample(&t.grid, once.grid.frame(), &p).unwrap().grid;
-        (within(&once.grid, &g, reach) && within(&g, &once.grid, reach)).then_some(()).ok_or(reach)
+        within(&once.grid, &g) && within(&g, &once.grid)
     };
-    if let Err(reach) = twice(Operation::Open(r), &opened) {
-        errors.push(format!("opening twice differs by more than {reach} ray spacings"));
+    if !twice(Operation::Open(r), &opened) {
+        errors.push("opening twice differs by more than one ray spacing".to_string());
     }
-    if let Err(reach) = twice(Operation::Close(r), &closed) {
-        errors.push(format!("closing twice differs by more than {reach} ray spacings"));
+    if !twice(Operation::Close(r), &closed) {
+        errors.push("closing twice differs by more than one ray spacing".to_string());
     }
     (errors, on_dexels_only)
 }
