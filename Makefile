@@ -5,6 +5,18 @@ PY := $(VENV)/bin/python
 CARGO ?= cargo
 PYCRATE := crates/dexmorph-py
 
+# The shared test models every test reads: DEXMORPH_MODELS, else shared/models beside the
+# repository. Under CI=true the tests refuse to run without them (nothing may be skipped).
+DEXMORPH_MODELS ?= $(abspath $(CURDIR)/../shared/models)
+export DEXMORPH_MODELS
+ifeq ($(CI),true)
+ifneq ($(filter test test-rust test-python,$(MAKECMDGOALS)),)
+ifeq ($(wildcard $(DEXMORPH_MODELS)/.),)
+$(error no test models at $(DEXMORPH_MODELS) (set DEXMORPH_MODELS): CI=true runs no test without them)
+endif
+endif
+endif
+
 .PHONY: all build demo pictures test test-rust test-python lint setup develop bench bench-accuracy fuzz clean
 
 all: build
@@ -35,9 +47,13 @@ pictures: demo
 
 test: setup lint test-rust test-python
 
+# The fuzz targets live in their own workspace (cargo-fuzz runs them on nightly); they are
+# checked here with the rest, so they cannot rot.
 lint:
 	$(CARGO) fmt --all -- --check
+	$(CARGO) fmt --manifest-path fuzz/Cargo.toml -- --check
 	$(CARGO) clippy --workspace --all-targets --quiet -- -D warnings
+	$(CARGO) clippy --manifest-path fuzz/Cargo.toml --bins --target-dir target --quiet -- -D warnings
 	$(VENV)/bin/ruff check $(PYCRATE)/python $(PYCRATE)/tests bench
 
 test-rust:

@@ -1,26 +1,14 @@
 //! `.dex` round trips of real grids: every closed model of the shared test models
 //! (`shared/models/cad` and `organic`, beside the repository) dexelized along z and along an
 //! oblique direction, and an offset of one of them, read back bit for bit. Skipped when the
-//! folder is absent.
+//! folder is absent (failed under `CI=true`).
 
-use std::path::PathBuf;
+mod common;
+use common::models;
 
 use dexmorph::offset::{offset, OffsetOptions, Operation, Solid};
 use dexmorph::{dexelize, DexelGrid, DexelizeOptions, Frame, Mesh, Progress, Zonotope};
 use dexmorph_io::{load_mesh, read_dex, write_dex, DexMetadata, DexOperation};
-
-fn models() -> Option<PathBuf> {
-    let dir = match std::env::var_os("DEXMORPH_MODELS") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models"),
-    };
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("skipping: {} is absent", dir.display());
-        None
-    }
-}
 
 fn bits(grid: &DexelGrid) -> (Vec<u64>, Vec<u32>, Vec<u32>) {
     let f = grid.frame();

@@ -2,22 +2,14 @@
 //! what the readers make of them against counts taken independently: triangles and raw vertex
 //! counts from trimesh with `process=False` (no merging) for STL, `v` lines and fan triangles
 //! counted by a script for OBJ, and for 3MF the triangles of every build item expanded through
-//! its components, as trimesh's scene dump also gives. Skipped when the folder is absent.
+//! its components, as trimesh's scene dump also gives. Skipped when the folder is absent
+//! (failed under `CI=true`).
 
-use std::path::PathBuf;
+mod common;
+use common::models;
 
 use dexmorph::Mesh;
 use dexmorph_io::{load_mesh, Format, LoadedMesh};
-
-fn models() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("skipping: {} is absent", dir.display());
-        None
-    }
-}
 
 fn load(dir: &std::path::Path, name: &str) -> LoadedMesh {
     load_mesh(&dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))

@@ -3,18 +3,24 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The shared test models (`shared/models` beside the repository), or `None` with a notice.
+/// The shared test models: `DEXMORPH_MODELS`, else `shared/models` beside the repository.
+/// `None` with a notice when the folder is absent, except under `CI=true`, where a test that
+/// would compare nothing fails instead.
 pub fn models_dir() -> Option<PathBuf> {
     let dir = match std::env::var_os("DEXMORPH_MODELS") {
         Some(d) => PathBuf::from(d),
         None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models"),
     };
     if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("SKIPPED: no test models at {} (set DEXMORPH_MODELS)", dir.display());
-        None
+        return Some(dir);
     }
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "no test models at {} (set DEXMORPH_MODELS): CI=true runs no test without them",
+        dir.display()
+    );
+    eprintln!("SKIPPED: no test models at {} (set DEXMORPH_MODELS)", dir.display());
+    None
 }
 
 /// Files of one models subfolder, sorted.
