@@ -17,7 +17,7 @@ endif
 endif
 endif
 
-.PHONY: all build demo pictures test test-rust test-python lint setup develop bench bench-accuracy fuzz clean
+.PHONY: all build demo pictures test test-rust test-python test-hashes check-hashes update-hashes lint setup develop bench bench-accuracy fuzz clean
 
 all: build
 
@@ -45,7 +45,7 @@ demo: setup build
 pictures: demo
 	cp demo-out/shell.png demo-out/closing.png docs/demo/
 
-test: setup lint test-rust test-python
+test: setup lint test-rust test-python test-hashes
 
 # The fuzz targets live in their own workspace (cargo-fuzz runs them on nightly); they are
 # checked here with the rest, so they cannot rot.
@@ -54,7 +54,7 @@ lint:
 	$(CARGO) fmt --manifest-path fuzz/Cargo.toml -- --check
 	$(CARGO) clippy --workspace --all-targets --quiet -- -D warnings
 	$(CARGO) clippy --manifest-path fuzz/Cargo.toml --bins --target-dir target --quiet -- -D warnings
-	$(VENV)/bin/ruff check $(PYCRATE)/python $(PYCRATE)/tests bench
+	$(VENV)/bin/ruff check $(PYCRATE)/python $(PYCRATE)/tests bench tests
 
 test-rust:
 	$(CARGO) test --workspace --quiet
@@ -62,6 +62,18 @@ test-rust:
 test-python: develop
 	cd $(PYCRATE) && $(PY) -m mypy.stubtest dexmorph._dexmorph --allowlist stubtest-allowlist.txt
 	$(PY) -m pytest -q $(PYCRATE)/tests
+
+# The regression manifest (tests/regression): a fixed list of commands and the hashes of their
+# outputs. `make test` checks it with the binary its Rust tests built; a change that alters
+# results runs `make update-hashes` and says why in its commit.
+test-hashes: develop
+	$(PY) tests/regression/check_hashes.py --bin target/debug/dexmorph
+
+check-hashes: build develop
+	$(PY) tests/regression/check_hashes.py
+
+update-hashes: build develop
+	$(PY) tests/regression/check_hashes.py --update
 
 # Speed against the peers, side by side (figures in bench-out/).
 bench: setup build develop
