@@ -4,9 +4,12 @@ The matrix of offset_vs_peers.py: each shared organic model scaled to 64 mm (lar
 at 0.05 mm, offset by the cube, truncated octahedron and truncated cuboctahedron with dilation
 0.2 mm, erosion 0.1 mm and dilation 2.0 mm. dexmorph runs with ``--method auto`` (the mesh
 path wherever it applies; the ``ran`` column says which ran: cow's folds send it to dexels)
-and ``--method dexel`` on 2 threads (best of ``--reps`` by total seconds, load included);
-manifold3d's exact ``minkowski_sum`` / ``minkowski_difference`` by the same zonotope runs in a
-child process with a timeout (the Minkowski call only is timed), on ``--peer-models``.
+and ``--method dexel`` on 2 threads (median of ``--reps`` runs by total seconds, load
+included, with their range); manifold3d (the release pinned in bench/requirements.txt: 3.5.5,
+16 times faster than 4.0.0 here) runs its exact ``minkowski_sum`` / ``minkowski_difference``
+by the same zonotope as many times, each in a child process held to 2 CPUs with a timeout
+(the Minkowski call only is timed; a timeout is no result, never a win), on ``--peer-models``.
+No file of an earlier run is read: each exact result is written afresh.
 Columns: seconds and fragments of each; the paper's mesh-based times (Table 2, GPU, 0.05 mm)
 for comparison. Prints one table and writes bench-out/mesh_path_vs_peers.json.
 """
@@ -34,7 +37,7 @@ from offset_vs_peers import (
     dexmorph_xor,
     fmt_s,
     key_of,
-    run_child,
+    peer_median,
     scaled_copy,
     versions,
 )
@@ -72,10 +75,11 @@ def run_dexmorph(path: Path, shape: str, op: str, radius: float, method: str) ->
     }
 
 
-def best(path: Path, shape: str, op: str, radius: float, method: str, reps: int) -> Json:
-    """Best of `reps` runs by total seconds."""
-    runs = [run_dexmorph(path, shape, op, radius, method) for _ in range(reps)]
-    out = min(runs, key=lambda r: r["seconds"]["total"])
+def median_run(path: Path, shape: str, op: str, radius: float, method: str, reps: int) -> Json:
+    """The median of `reps` runs by total seconds, with every run's total."""
+    runs = sorted((run_dexmorph(path, shape, op, radius, method) for _ in range(reps)),
+                  key=lambda r: r["seconds"]["total"])
+    out = runs[len(runs) // 2]
     out["all_totals"] = [r["seconds"]["total"] for r in runs]
     return out
 
@@ -99,15 +103,14 @@ def main() -> None:
         for shape, (op, radius) in itertools.product(args.shapes, OPS):
             k = key_of(model, shape, op, radius)
             c: Json = {"model": model, "shape": shape, "op": op, "radius": radius}
-            c["mesh"] = best(path, shape, op, radius, "auto", args.reps)
-            c["dexel"] = best(path, shape, op, radius, "dexel", args.reps)
+            c["mesh"] = median_run(path, shape, op, radius, "auto", args.reps)
+            c["dexel"] = median_run(path, shape, op, radius, "dexel", args.reps)
             if model in args.peer_models:
                 exact = EXACT / (k.replace("/", "_") + ".npz")
-                lines, err = run_child(["manifold", str(path), op,
-                                        json.dumps(c["mesh"]["generators"]), str(exact)],
-                                       args.timeout)
-                c["manifold3d"] = {**(lines[-1] if lines else {}), "error": err}
-                if exact.exists():
+                child = ["manifold", str(path), op, json.dumps(c["mesh"]["generators"]),
+                         str(exact)]
+                c["manifold3d"] = peer_median(child, args.reps, args.timeout, exact)
+                if c["manifold3d"]["error"] is None:
                     for method, key in (("auto", "mesh"), ("dexel", "dexel")):
                         c[key]["xor_volume"] = dexmorph_xor(path, c, str(exact), method)
             cases[k] = c
@@ -139,9 +142,6 @@ def print_table(report: Json) -> None:
         mf_s = mf.get("seconds")
         paper = paper_ms(c["op"], c["radius"], c["shape"])
         goal100 = "-" if mf_s is None else ("yes" if mf_s >= 100 * ours else "NO")
-        if mf_s is None and mf.get("error"):
-            goal100 = "yes*" if mf["error"].startswith("timeout") and \
-                float(mf["error"].split(">")[1].split()[0]) >= 100 * ours else "-"
         below = "-" if paper is None else ("yes" if 1000 * ours < paper else "NO")
         ran = mesh["runs"][0]["method"]
         if ran != "mesh":
@@ -155,9 +155,11 @@ def print_table(report: Json) -> None:
               f"{(f'{mf_s / on_dexels:.0f}x' if mf_s else '-'):>8}"
               f"{(f'{paper:.0f}' if paper else '-'):>7}{goal100:>7}{below:>7}")
     print()
-    print(f"seconds: total (load + surface + dexelization), {report['threads']} threads, best "
-          f"of {report['reps']}; surface: building the mesh path's surface; manifold3d: the "
-          "Minkowski call only (* = timed out, the timeout is >= 100x ours).")
+    print(f"seconds: total (load + surface + dexelization), {report['threads']} threads, median "
+          f"of {report['reps']} runs for every contender; surface: building the mesh path's "
+          "surface; manifold3d: the Minkowski call only, in a child held to "
+          f"{report['threads']} CPUs (a timeout is no result).")
+    print("versions: " + ", ".join(f"{k} {v}" for k, v in report["versions"].items()))
     print("xor: the symmetric difference with manifold3d's exact result, dexelized exactly in "
           "the same frame, over the exact volume, %.")
     print("paper: Table 2, mesh-based (GPU, 0.05 mm), the comparable case, ms:")

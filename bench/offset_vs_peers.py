@@ -4,10 +4,13 @@ The issue's benchmark: each shared organic model scaled to 64 mm (largest extent
 0.05 mm, offset by the cube, truncated octahedron and truncated cuboctahedron with dilation
 0.2 mm, erosion 0.1 mm and dilation 2.0 mm. dexmorph runs the chained segment method on dexels
 (``--method dexel``; ``--method auto``, the default of ``dexmorph offset``, has its own
-benchmark in mesh_path_vs_peers.py) on 2 threads (RAYON_NUM_THREADS=2, best of 3 by total
-seconds, load and dexelization included). The peers run on a subset of the
-matrix (``--peer-models`` x ``--peer-shapes``, all three operations), each in a child process
-with a timeout:
+benchmark in mesh_path_vs_peers.py) on 2 threads (RAYON_NUM_THREADS=2, median of 3 runs by
+total seconds, load and dexelization included). The peers run on a subset of the matrix
+(``--peer-models`` x ``--peer-shapes``, all three operations) as many times each (medians
+reported, with every run's seconds), each run in a child process held to 2 CPUs by its
+affinity mask (oneTBB sizes its pool by it; OMP_NUM_THREADS for BLAS) with a timeout, which
+is no result, never a win. Their versions are pinned in bench/requirements.txt (manifold3d
+3.5.5: its 4.0.0 Minkowski sum is 16 times slower) and printed with the table:
 
 * manifold3d: ``minkowski_sum`` / ``minkowski_difference`` of the model by the convex hull of
   the vertices of dexmorph's zonotope (all sign combinations of its generators). Exact; its
@@ -128,12 +131,13 @@ def dexmorph_xor(path: Path, case: Json, exact: str, method: str = METHOD) -> fl
     return xor_volume(ours, exact_grid(exact, ours.frame))
 
 
-def best_dexmorph(path: Path, shape: str, op: str, radius: float, reps: int) -> Json:
-    """Best of `reps` runs by total seconds; all totals kept."""
-    runs = [run_dexmorph(path, shape, op, radius) for _ in range(reps)]
-    best = min(runs, key=lambda r: r["seconds"]["total"])
-    best["all_totals"] = [r["seconds"]["total"] for r in runs]
-    return best
+def median_dexmorph(path: Path, shape: str, op: str, radius: float, reps: int) -> Json:
+    """The median of `reps` runs by total seconds; every total kept (sorted)."""
+    runs = sorted((run_dexmorph(path, shape, op, radius) for _ in range(reps)),
+                  key=lambda r: r["seconds"]["total"])
+    median = runs[len(runs) // 2]
+    median["all_totals"] = [r["seconds"]["total"] for r in runs]
+    return median
 
 
 # ----------------------------------------------------------------------------------------
@@ -431,13 +435,37 @@ def voxel_columns(grid: BitGrid, origin: np.ndarray) -> Any:
     return dexmorph.DexelGrid.from_arrays(frame, (0.0, (grid.nz + 1) * DELTA), offsets, depths)
 
 
+def held_to_threads() -> None:
+    """In a child before it starts: its CPUs limited to THREADS (oneTBB, which manifold3d
+    uses, reads no thread-count variable but sizes its pool by the affinity mask)."""
+    os.sched_setaffinity(0, range(min(THREADS, os.cpu_count() or THREADS)))
+
+
+def peer_median(args: list[str], reps: int, timeout: float, exact: Path | None = None) -> Json:
+    """A peer's child run `reps` times, as many as dexmorph's: the median run's last line,
+    every run's seconds (sorted) and the first error (a timeout is no result, never a win).
+    `exact`, the file the child writes, is removed before each run: nothing of an earlier run
+    is read."""
+    done: list[Json] = []
+    for _ in range(reps):
+        if exact is not None:
+            exact.unlink(missing_ok=True)
+        lines, err = run_child(args, timeout)
+        if err or not lines:
+            return {"error": err or "no output", "all_seconds": [d["seconds"] for d in done]}
+        done.append(lines[-1])
+    done.sort(key=lambda d: d["seconds"])
+    return {**done[len(done) // 2], "all_seconds": [d["seconds"] for d in done], "error": None}
+
+
 def run_child(args: list[str], timeout: float) -> tuple[list[Json], str | None]:
-    """Runs this script as a child; its JSON lines and an error (timeout or failure)."""
+    """Runs this script as a child held to THREADS CPUs; its JSON lines and an error (timeout
+    or failure)."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", *args]
     env = dict(os.environ, OMP_NUM_THREADS=str(THREADS), TBB_NUM_THREADS=str(THREADS))
     try:
         out = subprocess.run(cmd, check=False, capture_output=True, text=True,
-                             timeout=timeout, env=env)
+                             timeout=timeout, env=env, preexec_fn=held_to_threads)
     except subprocess.TimeoutExpired as exc:
         text = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
         return [json.loads(x) for x in text.splitlines() if x.startswith("{")], \
@@ -543,7 +571,7 @@ def main() -> None:
             shapes.append("ball")
         for shape, (op, radius) in itertools.product(shapes, OPS):
             k = key_of(model, shape, op, radius)
-            dm = best_dexmorph(paths[model], shape, op, radius, args.reps)
+            dm = median_dexmorph(paths[model], shape, op, radius, args.reps)
             cases[k] = {"model": model, "shape": shape, "op": op, "radius": radius,
                         "dexmorph": dm, "peers": {}}
             print(f"dexmorph {k}: {dm['seconds']['total']:.3f} s", file=sys.stderr)
@@ -559,21 +587,21 @@ def main() -> None:
             k = key_of(model, c["shape"], c["op"], c["radius"])
             gens = json.dumps(c["dexmorph"]["generators"])
             exact = EXACT / (k.replace("/", "_") + ".npz")
-            exact.unlink(missing_ok=True)
-            lines, err = run_child(["manifold", path, c["op"], gens, str(exact)], args.timeout)
-            c["peers"]["manifold3d"] = {**(lines[-1] if lines else {}), "error": err}
-            if exact.exists():
+            res = peer_median(["manifold", path, c["op"], gens, str(exact)], args.reps,
+                              args.timeout, exact)
+            c["peers"]["manifold3d"] = res
+            if res["error"] is None:
                 c["exact_mesh"] = str(exact)
                 c["dexmorph"]["xor_volume"] = dexmorph_xor(paths[model], c, str(exact))
-            print(f"manifold3d {k}: {lines[-1]['seconds'] if lines else err}", file=sys.stderr)
+            print(f"manifold3d {k}: {res.get('seconds', res['error'])}", file=sys.stderr)
             save()
         for op, radius in OPS:
-            lines, err = run_child(["meshlib", path, op, str(radius)], args.timeout)
-            res = {**(lines[-1] if lines else {}), "error": err}
+            res = peer_median(["meshlib", path, op, str(radius)], args.reps, args.timeout)
             for c in cases.values():
                 if c["model"] == model and c["op"] == op and c["radius"] == radius:
                     c["peers"]["meshlib"] = res
-            print(f"meshlib {model}/{op}/{radius}: {res.get('seconds', err)}", file=sys.stderr)
+            print(f"meshlib {model}/{op}/{radius}: {res.get('seconds', res['error'])}",
+                  file=sys.stderr)
             save()
         # One voxelization for all the model's voxel cases; pad by the largest support.
         support = max(float(np.abs(np.asarray(c["dexmorph"]["generators"])).sum(0).max())
@@ -581,17 +609,26 @@ def main() -> None:
         vcases = [{"key": key_of(model, c["shape"], c["op"], c["radius"]), "op": c["op"],
                    "generators": c["dexmorph"]["generators"], "exact": c.get("exact_mesh")}
                   for c in peer_cases]
-        lines, err = run_child(["voxels", path, str(support + 4 * DELTA), json.dumps(vcases)],
-                               args.timeout * (len(vcases) + 1))
-        if lines:
-            report["voxel_models"][model] = lines[0]
-        done = {x["key"]: x for x in lines[1:]}
+        runs: list[dict[str, Json]] = []
+        err = None
+        for _ in range(args.reps):
+            lines, err = run_child(["voxels", path, str(support + 4 * DELTA),
+                                    json.dumps(vcases)], args.timeout * (len(vcases) + 1))
+            if lines:
+                report["voxel_models"][model] = lines[0]
+            if err:
+                break
+            runs.append({x["key"]: x for x in lines[1:]})
         for vc in vcases:
+            got = sorted((r[vc["key"]] for r in runs if vc["key"] in r),
+                         key=lambda x: x["seconds"])
             c = cases[vc["key"]]
-            c["peers"]["voxels"] = done.get(vc["key"], {"error": err or "not run"})
-            if vc["key"] in done:
-                c["peers"]["voxels"]["error"] = None
-        print(f"voxels {model}: {lines[0] if lines else err}", file=sys.stderr)
+            if err is None and len(got) == args.reps:
+                c["peers"]["voxels"] = {**got[len(got) // 2], "error": None,
+                                        "all_seconds": [g["seconds"] for g in got]}
+            else:
+                c["peers"]["voxels"] = {"error": err or "not run"}
+        print(f"voxels {model}: {err or report['voxel_models'].get(model)}", file=sys.stderr)
         save()
 
     print_table(report)
@@ -653,14 +690,19 @@ def print_table(report: Json) -> None:
         if gpu_ok == "NO" or goal10.startswith("NO"):
             summary.append(f"{c['model']}/{c['shape']}/{c['op']} {c['radius']}")
     print()
-    print("dm s: dexmorph total seconds (load + dexelize + morphology), 2 threads, best of "
-          f"{report['reps']}. Peers' seconds exclude loading/voxelization; x = peer / dexmorph.")
+    print("dm s: dexmorph total seconds (load + dexelize + morphology), 2 threads; every "
+          f"contender's seconds are the median of {report['reps']} runs (all runs in the JSON). "
+          "Peers' seconds exclude loading/voxelization; x = peer / dexmorph.")
+    print(f"peers: each run in a child held to {report['threads']} CPUs (affinity mask; "
+          "OMP_NUM_THREADS); a timeout is no result. Versions: "
+          + ", ".join(f"{k} {v}" for k, v in report["versions"].items()))
     print("dm xor / vox xor: volume of the symmetric difference with manifold3d's exact result "
           "(dexelized exactly on the same rays), over the exact volume: the accuracy that counts.")
     print("dm vol / vox vol: volume error relative to manifold3d's exact result. mlib: meshlib "
           "offsetMesh by the BALL (voxel 0.05); mlib vol in mm^3, or vs dexmorph's ball (b).")
     print("<GPU: dexmorph total below the paper's GPU time of the comparable case; >=10x: the "
-          "fastest peer at equal or better accuracy is >= 10x slower (* = some peer timed out).")
+          "fastest peer with a result at equal or better accuracy is >= 10x slower (* = some "
+          "peer timed out: no result from it, so the goal stands on the others).")
     print("Paper Table 2, GPU, 0.05 mm (cube / truncated octahedron / truncated cuboctahedron):")
     for label, times in report["paper_gpu_ms"].items():
         print(f"  {label:<36}" + " / ".join(f"{t:.0f}" for t in times) + " ms")

@@ -192,26 +192,45 @@ def volume(grid: dexmorph.DexelGrid) -> float:
     return float((depths[1::2] - depths[0::2]).sum() * grid.frame.delta**2)
 
 
+def column_step(a: float, b: float) -> tuple[int, int] | None:
+    """The column step along which the lateral part (a, b) of a generator points.
+
+    Coprime integers (p, q) of magnitude at most 2; None when there is none (the generator is
+    resampled).
+    """
+    for p in range(-2, 3):
+        for q in range(-2, 3):
+            if (p, q) == (0, 0) or np.gcd(p, q) != 1:
+                continue
+            if abs(a * q - b * p) <= 1e-9 * np.hypot(a, b) * np.hypot(p, q) and a * p + b * q > 0:
+                return p, q
+    return None
+
+
 def lattice_errors(report: dexmorph.OffsetReport, frame: dexmorph.Frame) -> tuple[float, float]:
     """What the lattice path of an offset adds to its error, from its report: (lateral, depth).
 
-    A lattice step moves whole columns: its lateral length is rounded to whole steps
-    (`rounding` steps of length delta along an axis, delta sqrt 2 along a diagonal), which
-    moves the zonotope's support by at most that much; a step with a vertical part `pv` per
-    step sweeps each shifted copy over [(k - 1/2) pv, (k + 1/2) pv] in depth, at most |pv| / 2
-    away from the segment. Summed over the steps of the chain.
+    On the output lattice refined by the report's `oversample`, a lattice step moves whole
+    columns: its lateral length is rounded to whole steps (the
+    report's `rounding`, a length in spacings: up to half a step, a step of (p, q) columns
+    being delta |(p, q)| long), which moves the zonotope's support by at most that much; a
+    step with a vertical part `pv` per step sweeps each shifted copy over
+    [(k - 1/2) pv, (k + 1/2) pv] in depth, at most |pv| / 2 away from the segment. Summed over
+    the steps of the chain.
     """
     u, w, v = (np.asarray(x) for x in (frame.u, frame.w, frame.direction))
-    d = frame.delta
+    # The lattice steps ran on the output lattice refined `oversample` times.
+    d = frame.delta / report["oversample"]
     lateral = depth = 0.0
     for step in report["chain"]:
         if step["method"] != "lattice":
             continue
         g = np.asarray(step["generator"])
-        a, b = abs(float(g @ u)), abs(float(g @ w))
-        diagonal = min(a, b) > 1e-9 * max(a, b)
-        lateral += step["rounding"] * d * (np.sqrt(2) if diagonal else 1.0)
-        steps = round(max(a, b) / d)
-        if steps > 0:
-            depth += abs(float(g @ v)) / steps / 2
+        a, b = float(g @ u), float(g @ w)
+        lateral += step["rounding"] * d
+        pq = column_step(a, b)
+        assert pq is not None, f"a lattice step along {g} has no column step"
+        reach = np.hypot(a, b) / (d * np.hypot(*pq))
+        if round(reach) > 0:
+            depth += abs(float(g @ v)) / reach / 2
     return lateral, depth

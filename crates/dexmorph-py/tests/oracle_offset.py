@@ -18,6 +18,8 @@ from scipy.spatial import cKDTree
 import dexmorph
 
 import dexels
+import families
+import independent
 
 Floats = npt.NDArray[np.float64]
 
@@ -27,6 +29,11 @@ DELTA = 0.1
 RADIUS = 1.0
 #: Distances to a dexel volume are searched this many columns around (then capped).
 FAR = 16
+#: Rays of each exact result sampled again by embree (independent.compare).
+INDEPENDENT_RAYS = 2000
+#: A regression floor, not a derived bound: the fraction of rays whose interval counts agree
+#: (0.85 for rocker-arm and the truncated octahedron to 0.998 when this test was written).
+COUNT_MATCH_FLOOR = 0.8
 
 
 def volume(grid: dexmorph.DexelGrid) -> float:
@@ -76,6 +83,10 @@ class Measured:
     back_out: float
     back_in: float
     back_mean: float
+    #: The same, less the input's sampling term near each exact endpoint (its `s_in` for the
+    #: points outside P, `s_out` inside): the sampling term where it occurs.
+    back_out_local: float
+    back_in_local: float
     #: Sampling terms of the input in the output frame: largest distance from a point of the
     #: mesh's surface outside (inside) its dexel volume to that volume (to its complement).
     s_in: float
@@ -96,6 +107,8 @@ class Measured:
     seconds_ours: float
     seconds_manifold: float
     exact_clipped: int
+    #: dexmorph's dexelization of the exact mesh against embree's, on a sample of its rays.
+    resampled: independent.Resampled
 
     @property
     def largest(self) -> float:
@@ -120,12 +133,23 @@ def surface_points(tri: trimesh.Trimesh, samples: int, spacing: float) -> Floats
     return np.concatenate([tri.vertices, on_edges, random_points])
 
 
-def sampling_terms(model: Model, frame: dexmorph.Frame, samples: int) -> tuple[float, float]:
-    """The sampling terms (s_in, s_out) of the model in `frame`, in mm.
+@dataclass
+class Sampling:
+    """The sampling defects of points of the model's surface (`surface_points`), in mm.
 
-    How far points of the model's surface (`surface_points`, every delta / 4 along the
-    edges) are from its dexel volume in `frame` (those outside it) and from the volume's
-    complement (those inside it).
+    `d_in`: how far each is from its dexel volume in a frame (0 for the points inside it);
+    `d_out`: how far from the volume's complement (0 for the points outside it).
+    """
+
+    points: Floats
+    d_in: Floats
+    d_out: Floats
+
+
+def sampling(model: Model, frame: dexmorph.Frame, samples: int) -> Sampling:
+    """The sampling defects of the model's surface in `frame`.
+
+    At points every delta / 4 along the edges and `samples` random ones.
     """
     grid = model.mesh.dexelize_in(frame)
     rays = dexels.rays_of(grid)
@@ -134,12 +158,31 @@ def sampling_terms(model: Model, frame: dexmorph.Frame, samples: int) -> tuple[f
     i, j = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
     inside = dexels.inside(rays, i, j, t)
     d = dexels.distance_to_boundary(rays, x, y, t, far=FAR)
-    return float(d[~inside].max(initial=0.0)), float(d[inside].max(initial=0.0))
+    return Sampling(p, np.where(inside, 0.0, d), np.where(inside, d, 0.0))
 
 
-def largest_distance(tri: trimesh.Trimesh, p: Floats, upper: Floats) -> float:
+def local_terms(points: Floats, defects: Floats, q: Floats, radius: float, floor: float) -> Floats:
+    """For each point of `q`, the largest defect of the surface points within `radius`.
+
+    At least `floor`: only the points above it are searched.
+    """
+    out = np.full(len(q), floor)
+    big = defects > floor
+    if big.any() and len(q):
+        order = np.argsort(defects[big])
+        tree = cKDTree(q)
+        for near, d in zip(tree.query_ball_point(points[big][order], radius),
+                           defects[big][order]):
+            out[near] = np.maximum(out[near], d)
+    return out
+
+
+def largest_distance(
+    tri: trimesh.Trimesh, p: Floats, upper: Floats, enough: float = np.inf
+) -> float:
     """The exact largest distance from points `p` to the surface `tri`.
 
+    Or any distance above `enough` once one is found (all a checker needs to reject).
     Given an upper bound of each distance, closest points are computed in decreasing order
     of the bound until the next bound cannot beat the largest distance found.
     """
@@ -147,39 +190,77 @@ def largest_distance(tri: trimesh.Trimesh, p: Floats, upper: Floats) -> float:
     best = 0.0
     for start in range(0, len(order), 8192):
         chunk = order[start : start + 8192]
-        if upper[chunk[0]] <= best:
+        if upper[chunk[0]] <= best or best > enough:
             break
         _, d, _ = trimesh.proximity.closest_point(tri, p[chunk])
         best = max(best, float(d.max()))
     return best
 
 
+#: The wrong answers each oracle's checker must reject (the companion tests): the input
+#: itself, the offset by a radius 20 % too small or too large, and the other operation.
+MUTATIONS = ("no-op", "radius*0.8", "radius*1.2", "wrong-op")
+
+#: manifold3d's exact results, by model, family and operation (a case and its companions
+#: share one).
+_EXACT: dict[tuple[str, str, str, float], tuple[Floats, npt.NDArray[np.int64], Floats, float]] = {}
+#: The sampling defects of a model in a frame (`sampling`), by model and frame.
+_SAMPLING: dict[tuple[str, str], Sampling] = {}
+
+
+def exact_offset(
+    model: Model, family: dexmorph.ShapeName, op: dexmorph.OperationName, radius: float
+) -> tuple[Floats, npt.NDArray[np.int64], Floats, float]:
+    """manifold3d's M (+) Z or M (-) Z by the family's best fit at `radius`.
+
+    The zonotope is built from the family's definition (`families`), not from dexmorph's.
+    Returns vertices, faces, generators and seconds.
+    """
+    key = (model.name, family, op, radius)
+    if key not in _EXACT:
+        generators = families.best_fit(family, radius)
+        zonotope = manifold3d.Manifold.hull_points(families.vertices(generators))
+        start = time.perf_counter()
+        if op == "dilate":
+            exact = model.manifold.minkowski_sum(zonotope)
+        else:
+            exact = model.manifold.minkowski_difference(zonotope)
+        seconds = time.perf_counter() - start
+        mesh64 = exact.to_mesh64()
+        vertices = np.asarray(mesh64.vert_properties)[:, :3]
+        faces = np.asarray(mesh64.tri_verts, dtype=np.int64)
+        _EXACT[key] = (vertices, faces, generators, seconds)
+    return _EXACT[key]
+
+
 def measure(
     model: Model,
     family: dexmorph.ShapeName,
     op: dexmorph.OperationName,
+    *,
     method: dexmorph.MethodName = "dexel",
+    mutation: str | None = None,
+    radius: float = RADIUS,
 ) -> Measured:
-    """Offsets `model` by `family` at RADIUS both ways and measures the difference."""
+    """Offsets `model` by `family` at `radius` and measures the difference with the exact one.
+
+    With a `mutation` (one of MUTATIONS), the grid measured is that wrong answer instead,
+    against the same exact result and with the bounds of the right one's report.
+    """
     start = time.perf_counter()
     ours, report = dexmorph.offset(
-        model.mesh, [(op, RADIUS)], DELTA, shape=family, method=method, report=True
+        model.mesh, [(op, radius)], DELTA, shape=family, method=method, report=True
     )
     seconds_ours = time.perf_counter() - start
-    zonotope = manifold3d.Manifold.hull_points(
-        dexmorph.Zonotope.from_generators(report["operations"][0]["generators"]).vertices()
-    )
-    start = time.perf_counter()
-    if op == "dilate":
-        exact = model.manifold.minkowski_sum(zonotope)
-    else:
-        exact = model.manifold.minkowski_difference(zonotope)
-    seconds_manifold = time.perf_counter() - start
-    mesh64 = exact.to_mesh64()
-    vertices = np.asarray(mesh64.vert_properties)[:, :3]
-    faces = np.asarray(mesh64.tri_verts, dtype=np.int64)
-    exact_tri = trimesh.Trimesh(vertices, faces, process=False)
+    vertices, faces, generators, seconds_manifold = exact_offset(model, family, op, radius)
+    assert families.same_generators(
+        np.asarray(report["operations"][0]["generators"]), generators, 1e-9
+    ), "the report's zonotope is not the family's best fit"
     frame = ours.frame
+    if mutation is not None:
+        ours = mutated(model, family, op, method=method, mutation=mutation, frame=frame,
+                       radius=radius)
+    exact_tri = trimesh.Trimesh(vertices, faces, process=False)
     theirs = dexmorph.Mesh(vertices, faces).dexelize_in(frame)
 
     counts_ours = np.diff(np.asarray(ours.offsets))
@@ -195,8 +276,12 @@ def measure(
     q = dexels.points(frame, ie, je, te)
     upper, _ = cKDTree(q).query(p)  # exact endpoints lie on the exact surface
     inside_exact = dexels.inside(dexels.rays_of(theirs), i, j, t)
-    excess = largest_distance(exact_tri, p[~inside_exact], upper[~inside_exact])
-    deficit = largest_distance(exact_tri, p[inside_exact], upper[inside_exact])
+    lattice, sweep = dexels.lattice_errors(report, frame)
+    # A wrong answer need only be shown to exceed its bound.
+    enough = np.inf if mutation is None else DELTA * bound(report["resamplings"],
+                                                         (lattice + sweep) / DELTA)
+    excess = largest_distance(exact_tri, p[~inside_exact], upper[~inside_exact], enough)
+    deficit = largest_distance(exact_tri, p[inside_exact], upper[inside_exact], enough)
     rng = np.random.default_rng(1)
     sample = rng.choice(len(p), size=min(len(p), 5000), replace=False)
     _, d, _ = trimesh.proximity.closest_point(exact_tri, p[sample])
@@ -204,11 +289,21 @@ def measure(
 
     x, y, tq = dexels.local(frame, q)
     our_rays = dexels.rays_of(ours)
-    back = dexels.distance_to_boundary(our_rays, x, y, tq, far=FAR)
+    # (A wrong answer's distances are capped sooner: beyond its bound plus delta / 2 is enough
+    # where the sampling is good, which is all but a few places.)
+    back = dexels.distance_to_boundary(our_rays, x, y, tq, far=FAR if mutation is None else 6)
     back_inside = dexels.inside(our_rays, ie, je, te)
 
-    s_in, s_out = sampling_terms(model, frame, 100_000)
-    lattice, sweep = dexels.lattice_errors(report, frame)
+    # The input's sampling defects, where they occur: an exact endpoint q comes from points of
+    # M's surface within the zonotope's outer radius of q.
+    key = (model.name, repr(frame))
+    if key not in _SAMPLING:
+        _SAMPLING[key] = sampling(model, frame, 100_000)
+    s = _SAMPLING[key]
+    reach = float(np.linalg.norm(families.vertices(generators), axis=1).max()) + frame.delta
+    floor = 0.5 * frame.delta
+    s_in_at = local_terms(s.points, s.d_in, q, reach, floor)
+    s_out_at = local_terms(s.points, s.d_out, q, reach, floor)
     return Measured(
         excess=excess / DELTA,
         deficit=deficit / DELTA,
@@ -216,8 +311,10 @@ def measure(
         back_out=float(back[~back_inside].max(initial=0.0)) / DELTA,
         back_in=float(back[back_inside].max(initial=0.0)) / DELTA,
         back_mean=float(back.mean()) / DELTA,
-        s_in=s_in / DELTA,
-        s_out=s_out / DELTA,
+        back_out_local=float((back - s_in_at)[~back_inside].max(initial=0.0)) / DELTA,
+        back_in_local=float((back - s_out_at)[back_inside].max(initial=0.0)) / DELTA,
+        s_in=float(s.d_in.max(initial=0.0)) / DELTA,
+        s_out=float(s.d_out.max(initial=0.0)) / DELTA,
         lattice=lattice / DELTA,
         sweep=sweep / DELTA,
         resamplings=report["resamplings"],
@@ -229,4 +326,53 @@ def measure(
         seconds_ours=seconds_ours,
         seconds_manifold=seconds_manifold,
         exact_clipped=theirs.clipped_triangles,
+        resampled=independent.compare(vertices, faces, theirs, INDEPENDENT_RAYS),
     )
+
+
+def mutated(
+    model: Model,
+    family: dexmorph.ShapeName,
+    op: dexmorph.OperationName,
+    *,
+    method: dexmorph.MethodName,
+    mutation: str,
+    frame: dexmorph.Frame,
+    radius: float,
+) -> dexmorph.DexelGrid:
+    """A wrong answer (MUTATIONS) in `frame`: the input, or another offset resampled there."""
+    if mutation == "no-op":
+        return model.mesh.dexelize_in(frame)
+    other: dexmorph.OperationName = "erode" if op == "dilate" else "dilate"
+    ops = {"radius*0.8": (op, 0.8 * radius), "radius*1.2": (op, 1.2 * radius),
+           "wrong-op": (other, radius)}
+    grid = dexmorph.offset(model.mesh, [ops[mutation]], DELTA, shape=family, method=method)
+    return grid.resample(frame)
+
+
+def bound(resamplings: int, lattice: float) -> float:
+    """The bound of test_offset_oracle.py's docstring beyond the sampling term, in delta.
+
+    1.44 per resampling, half a cell diagonal and the lattice terms.
+    """
+    return 1.44 * resamplings + 1 / np.sqrt(2) + lattice
+
+
+def violations(m: Measured, op: str) -> list[str]:
+    """What breaks the derived bounds (test_offset_oracle.py's docstring), one line each."""
+    limit = bound(m.resamplings, m.lattice + m.sweep)
+    out = []
+    if op == "dilate":
+        sides = {"excess": m.excess, "back_out (beyond the local s_in)": m.back_out_local}
+    else:
+        sides = {"deficit": m.deficit, "back_in (beyond the local s_out)": m.back_in_local}
+    for name, value in sides.items():
+        if value > limit:
+            out.append(f"{name} {value:.2f} delta > {limit:.2f} delta")
+    if m.count_match < COUNT_MATCH_FLOOR:
+        out.append(f"count match {m.count_match:.4f} < {COUNT_MATCH_FLOOR}")
+    # The oracle's own sampling: embree and dexmorph agree on the exact mesh (a ray grazing an
+    # edge or vertex may differ).
+    if m.resampled.same < 0.999 or m.resampled.worst > 1e-5 * EXTENT:
+        out.append(f"embree samples the exact mesh otherwise: {m.resampled}")
+    return out

@@ -3,12 +3,14 @@
 Every closed model of the shared `organic/` and `cad/` folders, scaled to 64 mm (largest
 extent), is dilated and eroded by each zonotope family (best fit) at r = 0.2, 1 and 2 mm with
 ``method="auto"``, at delta = 0.1 mm: the mesh path wherever it applies (cow's folds, of
-negative winding, and the erosion of box.STL's overlapping shells go to dexels and are only
-recorded). manifold3d computes M (+) Z and M (-) Z with the same zonotope (the hull of
+negative winding, and the erosion of box.STL's overlapping shells go to dexels: those
+declines, listed in DECLINED, are expected failures here, and any other decline fails).
+manifold3d computes M (+) Z and M (-) Z with the same zonotope (the hull of
 ``Zonotope.vertices()``; for a dilation of several outward shells, the union of each shell's
 sum, which is the sum of the union), and that exact mesh is dexelized in our result's frame.
 The mesh path samples only once, at the end, so the two grids are the same sampling of the
-same solid: the issue's criterion is that at least 99.99% of the rays meeting either solid
+same solid (on 2000 of its rays, embree samples the exact mesh again and must agree:
+`independent`): the issue's criterion is that at least 99.99% of the rays meeting either solid
 have the same interval count with every endpoint within 1e-5 of the extent (6.4e-4 mm), and
 that on no ray the symmetric difference holds an interval longer than 2 delta (what is left:
 rays through a vertex or edge of one surface that the other meets a rounding away).
@@ -47,6 +49,7 @@ import dexmorph
 from dexmorph import DexelGrid
 
 import dexels
+import independent
 import shapes
 
 EXTENT = 64.0
@@ -64,6 +67,14 @@ DEFAULT_FAMILIES = {"cube", "truncated-octahedron"}
 DEFAULT_RADII = {1.0}
 #: Not closed (README of the models): no exact offset to compare with.
 OPEN = {"featuretype.3MF"}
+#: The cases the mesh path declines by design, with a word of the reason it gives: cow's
+#: folds wind negatively, and box.STL's shells overlap, which only a dilation takes on the
+#: mesh. Any other decline fails.
+DECLINED = {
+    ("organic", "cow.obj", "dilate"): "inside-out",
+    ("organic", "cow.obj", "erode"): "inside-out",
+    ("cad", "box.STL", "erode"): "overlapping shells",
+}
 
 
 def model_files(models: Path) -> list[tuple[str, str]]:
@@ -183,7 +194,12 @@ def exact_offset(
         offsets = np.zeros(frame.rays + 1, dtype=np.uint32)
         empty = DexelGrid.from_arrays(frame, (0.0, 0.0), offsets, np.zeros(0, dtype=np.float32))
         return empty, seconds
-    return dexmorph.Mesh(vertices, faces).dexelize_in(frame), seconds
+    grid = dexmorph.Mesh(vertices, faces).dexelize_in(frame)
+    # The oracle's sampling, by an independent ray caster on a sample of the rays.
+    again = independent.compare(vertices, faces, grid, 2000)
+    assert again.same >= 0.999, f"embree samples the exact mesh otherwise: {again}"
+    assert again.worst <= 1e-5 * EXTENT, f"embree samples the exact mesh otherwise: {again}"
+    return grid, seconds
 
 
 @dataclass
@@ -329,14 +345,17 @@ def test_mesh_path_equals_the_exact_offset(
         model.mesh, [(op, radius)], DELTA, shape=family, method="auto", report=True
     )
     seconds = time.perf_counter() - start
-    if report["runs"][0]["method"] != "mesh":
+    declined = report["runs"][0]["method"] != "mesh"
+    if (folder, name, op) in DECLINED:
         # Overlapping shells (erosion) or an inside-out region: the dexel path ran, and its
-        # accuracy is the dexel oracle's business (test_offset_oracle.py).
+        # accuracy is the dexel oracle's business (test_offset_oracle.py). Not a pass here.
+        assert declined, f"the mesh path took {name} ({op}), which it should decline"
+        assert DECLINED[folder, name, op] in report["mesh_declined"], report["mesh_declined"]
         measured[f"mesh path {name} {op} {family} {radius}"] = (
             f"declined: {report['mesh_declined']}"
         )
-        assert report["mesh_declined"]
-        return
+        pytest.xfail(f"declined by design: {report['mesh_declined']}")
+    assert not declined, f"the mesh path declined {name} ({op}): {report['mesh_declined']}"
     if model.refused:
         measured[f"mesh path {name} {op} {family} {radius}"] = f"no oracle: {model.refused}"
         pytest.skip(model.refused)

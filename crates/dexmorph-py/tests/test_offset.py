@@ -116,10 +116,51 @@ def test_shapes_given_every_way_agree(sphere: Mesh) -> None:
     assert fine["operations"][0]["hausdorff_to_ball"] <= 0.01
 
 
-def test_fine_ball_dilation_runs(sphere: Mesh) -> None:
-    """A ball within 0.005 of r = 0.15 (15 generators) dilates the sphere."""
-    grid = dexmorph.offset(sphere, [("dilate", 0.15)], 0.05, tolerance=0.005)
-    assert dexels.volume(grid) > 4.0
+def ball_dilation_violations(
+    grid: DexelGrid, sphere: Mesh, r: float, tolerance: float
+) -> list[str]:
+    """Where a dilation's endpoints are not where M (+) Z's surface can be.
+
+    The dilation of the inscribed unit sphere M by a ball approximation Z of radius `r` within
+    `tolerance`: M lies between the balls of radius rho (its smallest facet distance) and 1,
+    and Z between those of radius r - tolerance and r + tolerance, so the surface of M (+) Z
+    lies between the spheres of radius rho + r - tolerance and 1 + r + tolerance; the
+    endpoints are on it, up to float32 rounding.
+    """
+    v, f = np.asarray(sphere.vertices), np.asarray(sphere.faces)
+    normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    rho = float(np.abs(np.einsum("ij,ij->i", normals, v[f[:, 0]])).min())
+    i, j, t = dexels.endpoints(grid)
+    radius = np.linalg.norm(dexels.points(grid.frame, i, j, t), axis=1)
+    lo, hi = rho + r - tolerance - 1e-5, 1 + r + tolerance + 1e-5
+    out = []
+    if len(radius) == 0:
+        return ["no endpoints"]
+    if radius.min() < lo:
+        out.append(f"an endpoint at radius {radius.min():.4f} < {lo:.4f}")
+    if radius.max() > hi:
+        out.append(f"an endpoint at radius {radius.max():.4f} > {hi:.4f}")
+    return out
+
+
+def test_fine_ball_dilation_is_between_its_bounding_spheres(sphere: Mesh) -> None:
+    """A ball within 0.005 of r = 0.15 dilates the sphere to where M (+) Z can be.
+
+    The check rejects the input, the radius 20 % off either way and the erosion.
+    """
+    r, tolerance = 0.15, 0.005
+    grid, report = dexmorph.offset(sphere, [("dilate", r)], 0.05, tolerance=tolerance,
+                                   report=True)
+    assert report["runs"][0]["method"] == "mesh"
+    assert not ball_dilation_violations(grid, sphere, r, tolerance)
+    for wrong in (
+        sphere.dexelize_in(grid.frame),
+        dexmorph.offset(sphere, [("dilate", 0.8 * r)], 0.05, tolerance=tolerance),
+        dexmorph.offset(sphere, [("dilate", 1.2 * r)], 0.05, tolerance=tolerance),
+        dexmorph.offset(sphere, [("erode", r)], 0.05, tolerance=tolerance),
+    ):
+        assert ball_dilation_violations(wrong, sphere, r, tolerance)
 
 
 def test_fits_nest(sphere: Mesh) -> None:
@@ -314,7 +355,7 @@ def test_dilated_sphere_matches_exact_membership(
 ) -> None:
     """Points clear of a dilated sphere's boundary are inside exactly when they should be.
 
-    unit_sphere.STL (+) Z at r = 0.3, delta about 0.02: points at least 2 delta from the
+    unit_sphere.STL (+) Z at r = 0.5, delta about 0.02: points at least 2 delta from the
     result's boundary are inside it exactly when the exact convex test says so.
 
     "At least 2 delta from the boundary" is measured on the result's dexel volume P (boxes
@@ -326,19 +367,17 @@ def test_dilated_sphere_matches_exact_membership(
     fraction of delta from the surface laterally (measured when this test was written: 8 to
     3400 disagreements in 20000 such points, depending on the family).
 
-    The lattice path rounds each generator's lateral length to whole steps, which moves the
-    result by up to that rounding per generator (the `rounding` of the report; see
-    `dexels.lattice_errors`). At delta = 0.02 exactly that is up to 3.9 delta in total for
-    the truncated cuboctahedron (8 lateral generators rounded by 0.46 to 0.49 steps), and 2
-    delta was measured not to be enough there (2 of 7661 points, on the over-approximating
-    side, 0.04 and 0.1 delta outside the exact sum). So the margin is 2 delta plus that
-    lateral rounding term; the "whole-steps" cases pick the delta in [0.018, 0.022] that
-    makes the rounding smallest, where the margin is 2 delta or nearly (the cuboctahedron's
-    axis and diagonal generators cannot both be whole: 1.4 steps of rounding remain).
+    The lattice path rounds each generator's lateral length to whole steps of the (refined)
+    lattice, which moves the result by up to that rounding per generator (the `rounding` of
+    the report; see `dexels.lattice_errors`): the margin is 2 delta plus that term (measured:
+    up to 1.25 delta for the truncated cuboctahedron at delta = 0.02). The "whole-steps" cases
+    pick the delta in [0.018, 0.022] that makes the rounding smallest. At r = 25 delta a
+    radius 20 % off moves the surface by 5 delta, past any margin: the same check must reject
+    it either way, the input itself and the erosion.
     Half the points are drawn 2 to 6 delta past the margin from an endpoint along its ray,
     half uniformly in the result's bbox; at least 2000 are kept, of both kinds.
     """
-    r = 0.3
+    r = 0.5
     delta = 0.02 if delta_choice == "0.02" else near_whole_steps(family, r)
     vertices, faces = np.array(sphere.vertices), np.array(sphere.faces)
     hull = trimesh.Trimesh(vertices, faces, process=False)
@@ -351,6 +390,41 @@ def test_dilated_sphere_matches_exact_membership(
     margin = 2 * delta + rounding
     z = Zonotope.from_generators(report["operations"][0]["generators"])
     exact = ConvexSum(hull, z)
+    points, disagree, inside = membership_disagreements(grid, exact, margin)
+    key = f"sphere (+) {family} r={r} delta={delta:.5f}"
+    measured[key] = (
+        f"margin {margin / delta:.2f} delta (lattice rounding {rounding / delta:.2f} delta): "
+        f"{points} points clear ({inside} inside), {disagree} disagree with the exact test"
+    )
+    assert points >= 2000
+    assert inside >= 500
+    assert points - inside >= 500
+    assert disagree == 0, measured[key]
+    # The same check rejects the input, the radius 20 % off either way and the erosion.
+    wrong = {
+        "no-op": sphere.dexelize_in(grid.frame),
+        "radius*0.8": dexmorph.offset(sphere, [("dilate", 0.8 * r)], delta, shape=family,
+                                      method="dexel"),
+        "radius*1.2": dexmorph.offset(sphere, [("dilate", 1.2 * r)], delta, shape=family,
+                                      method="dexel"),
+        "erode": dexmorph.offset(sphere, [("erode", r)], delta, shape=family, method="dexel"),
+    }
+    for name, other in wrong.items():
+        _, disagree, _ = membership_disagreements(other, exact, margin)
+        measured[key] += f"; {name}: {disagree} disagree"
+        assert disagree > 0, measured[key]
+
+
+def membership_disagreements(
+    grid: DexelGrid, exact: ConvexSum, margin: float
+) -> tuple[int, int, int]:
+    """Points clear of the grid's boundary by `margin` whose membership differs from the exact.
+
+    Half the points are drawn 2 to 6 delta past the margin from an endpoint along its ray,
+    half uniformly in the grid's bbox. Returns the points clear of the boundary, those that
+    disagree with the exact test, and those inside the grid.
+    """
+    delta = grid.frame.delta
     rays = dexels.rays_of(grid)
     i0, j0, t0 = dexels.endpoints(grid)
     rng = np.random.default_rng(2015)
@@ -372,17 +446,7 @@ def test_dilated_sphere_matches_exact_membership(
     # The separating-axis test against linear programming, on some points of both kinds.
     for s in np.concatenate([np.flatnonzero(theirs)[:30], np.flatnonzero(~theirs)[:30]]):
         assert exact.contains_lp(p[s]) == theirs[s], p[s]
-    disagree = int(np.count_nonzero(ours != theirs))
-    key = f"sphere (+) {family} r={r} delta={delta:.5f}"
-    measured[key] = (
-        f"margin {margin / delta:.2f} delta (lattice rounding {rounding / delta:.2f} delta): "
-        f"{len(p)} points clear ({int(ours.sum())} inside), {disagree} disagree with the "
-        f"exact test"
-    )
-    assert len(p) >= 2000
-    assert ours.sum() >= 500
-    assert (~ours).sum() >= 500
-    assert disagree == 0, measured[key]
+    return len(p), int(np.count_nonzero(ours != theirs)), int(ours.sum())
 
 
 def test_lattice_rounding_stays_inside_the_frame(sphere: Mesh) -> None:

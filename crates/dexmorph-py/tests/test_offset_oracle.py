@@ -1,11 +1,14 @@
 """dexmorph.offset against manifold3d's exact Minkowski sum and difference on real models.
 
-cow, fandisk, rocker-arm and cheburashka, scaled to 64 mm, dilated and eroded at r = 1 mm by
+cow, fandisk, rocker-arm and cheburashka, scaled to 64 mm, dilated and eroded at r = 2 mm by
 each zonotope family (best fit) at delta = 0.1 mm; manifold3d computes M (+) Z and M (-) Z
-exactly with the same zonotope (the hull of `Zonotope.vertices()`), and dexmorph dexelizes
-that mesh in the result's own frame. Only cow with the cube and the truncated octahedron runs
-by default (manifold3d takes 5 to 20 s a case); the rest is marked slow
-(`pytest -m slow`).
+exactly with the family's own zonotope (`families`, built from its definition; the report's
+generators are checked against it), and dexmorph dexelizes that mesh in the result's own
+frame; on 2000 of its rays embree samples it again (`independent`), and the two must agree.
+Only cow with the cube and the truncated octahedron runs by default (manifold3d takes 5 to
+20 s a case); the rest is marked slow (`pytest -m slow`). A companion test feeds the same
+checker the wrong answers (the input itself, the radius 20 % off either way, the other
+operation) and requires it to reject each.
 
 What is measured (every length in units of delta):
 
@@ -35,24 +38,28 @@ on the sides where an inclusion gives them:
   narrower than a cell), elsewhere 0.5 to 1.1 delta. A point of the solid outside its dexel
   volume is within delta / sqrt 2 of the surface (its ray centre at that depth is outside),
   so it is within `s_in + delta / sqrt 2` of the dexel volume; the same for the complement
-  with `s_out`. (Being sampled, s_in and s_out slightly underestimate their suprema.)
+  with `s_out`. (Being sampled, s_in and s_out slightly underestimate their suprema.) The
+  term is applied where it occurs: an exact endpoint q comes from points of M's surface
+  within the zonotope's outer radius of q, so its own term is the largest defect of the
+  surface points that near it (at least delta / 2; `oracle_offset.local_terms`), and one
+  crevice of cow no longer widens the bound everywhere.
 - The lattice path rounds each generator's lateral length to whole steps and sweeps the
   copies of steps with a vertical part over a half step in depth (`dexels.lattice_errors`):
   `L`, which the core's report gives per step. Each resampling adds up to 1.44 delta (the
   paper): `R = 1.44 n delta`.
 - Dilation: ours is within P(M) (+) Z' with Z' within Z (+) B(L), so our endpoints outside the
   exact solid are within `R + delta / sqrt 2 + L` of it; and M (+) Z lies within our P grown
-  by `R + s_in + delta / sqrt 2 + L`, so exact endpoints outside P are that close to it.
+  by `R + s_in(q) + delta / sqrt 2 + L`, so each exact endpoint q outside P is that close to
+  it.
 - Erosion, the same for the complements: our endpoints inside the exact solid are within
-  `R + delta / sqrt 2 + L` of its surface, and exact endpoints inside P are within
-  `R + s_out + delta / sqrt 2 + L` of P's boundary.
+  `R + delta / sqrt 2 + L` of its surface, and each exact endpoint q inside P is within
+  `R + s_out(q) + delta / sqrt 2 + L` of P's boundary.
 
 The paper's form "deviation <= 1.44 delta n + delta / sqrt 2" does not hold as such on these
 models, and is not what is asserted: with n = 0 here (all four families run on the lattice),
 the largest distance of our endpoints to the exact surface was up to 9.2 delta (cow eroded by
 the rhombic dodecahedron: a crevice of cow narrower than a cell is missed by the input's own
-sampling, so the erosion does not open it), and the lattice rounding alone is up to 5 delta
-for the truncated octahedron at r = 1 mm.
+sampling, so the erosion does not open it).
 
 The other two sides are reported, not bounded: dilation may close a gap of the exact result
 narrower than the errors above (exact endpoints deep inside P), and erosion may remove a
@@ -67,13 +74,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
 import dexmorph
 
 import oracle_offset
-from oracle_offset import DELTA, Measured, Model
+from oracle_offset import DELTA, MUTATIONS, Measured, Model, violations
 
 MODELS = ["cow.obj", "fandisk.obj", "rocker-arm.obj", "cheburashka.obj"]
 FAMILIES: list[dexmorph.ShapeName] = [
@@ -84,9 +90,12 @@ FAMILIES: list[dexmorph.ShapeName] = [
 ]
 #: The cases that run by default; every other one is marked slow.
 DEFAULT = {("cow.obj", "cube"), ("cow.obj", "truncated-octahedron")}
-#: A regression floor, not a derived bound: the fraction of rays whose interval counts agree
-#: (0.85 for rocker-arm and the truncated octahedron to 0.998 when this test was written).
-COUNT_MATCH_FLOOR = 0.8
+#: The cases whose checker is shown to reject the wrong answers: the family with the widest
+#: bound (its lattice steps sweep in depth), on the model with the worst sampling.
+COMPANIONS = {("cow.obj", "truncated-octahedron")}
+#: The radius of the offsets, mm: 20 delta, so that a radius 20 % off moves the surface by
+#: 4 delta, beyond every bound (at most 2.4 delta here) by a clear margin.
+ORACLE_RADIUS = 2.0
 
 
 def cases() -> list[Any]:
@@ -129,17 +138,35 @@ def test_offset_matches_manifold3d(
     measured: dict[str, str],
 ) -> None:
     """Within the derived bounds of the exact Minkowski sum or difference (module docstring)."""
-    m = oracle_offset.measure(cached(models, model), family, op)
+    m = oracle_offset.measure(cached(models, model), family, op, radius=ORACLE_RADIUS)
     measured[f"oracle {model} {op} {family} (in delta = {DELTA} mm)"] = describe(m)
     assert m.exact_clipped == 0, "the exact result must fit in our frame"
     assert m.methods <= {"lattice", "along-rays", "resampled"}
-    r = 1.44 * m.resamplings
-    lattice = m.lattice + m.sweep
-    cell = 1 / np.sqrt(2)
-    if op == "dilate":
-        assert m.excess <= r + cell + lattice, describe(m)
-        assert m.back_out <= r + m.s_in + cell + lattice, describe(m)
-    else:
-        assert m.deficit <= r + cell + lattice, describe(m)
-        assert m.back_in <= r + m.s_out + cell + lattice, describe(m)
-    assert m.count_match >= COUNT_MATCH_FLOOR, describe(m)
+    assert not violations(m, op), describe(m)
+
+
+@pytest.mark.parametrize("mutation", MUTATIONS)
+@pytest.mark.parametrize(("model", "family", "op"), [
+    pytest.param(model, family, op, id=f"{model}-{family}-{op}")
+    for model, family in sorted(COMPANIONS) for op in ("dilate", "erode")
+])
+def test_the_oracle_rejects_wrong_answers(
+    models: Path,
+    *,
+    model: str,
+    family: dexmorph.ShapeName,
+    op: dexmorph.OperationName,
+    mutation: str,
+    measured: dict[str, str],
+) -> None:
+    """The checker of test_offset_matches_manifold3d fails every wrong answer of MUTATIONS.
+
+    The input itself, the offset by a radius 20 % off either way, and the other operation,
+    against the same exact result.
+    """
+    m = oracle_offset.measure(
+        cached(models, model), family, op, mutation=mutation, radius=ORACLE_RADIUS
+    )
+    found = violations(m, op)
+    measured[f"oracle rejects {mutation}: {model} {op} {family}"] = "; ".join(found) or "accepted"
+    assert found, f"{mutation} passes the oracle: {describe(m)}"

@@ -366,12 +366,22 @@ fn demo_writes_its_results() {
     assert_eq!(closed.metadata.operations[0].op, "close");
     let g = &closed.grid;
     let fr = g.frame();
-    // The ray through the middle of the 2 mm slot (x = 4 teeth of 4 + 0.3 + 0.6 + 0.9 + 1)
-    // meets the base only: 3 mm of solid.
-    let (i, j, _) = fr.to_local([4.0 * 4.0 + 1.8 + 1.0, 6.0, 0.0]);
-    let ray = g.ray(j.round() as usize * fr.nu() + i.round() as usize);
-    let length: f32 = ray.chunks_exact(2).map(|p| p[1] - p[0]).sum();
-    assert!((length - 3.0).abs() < 0.1, "{ray:?}");
+    // The rays through the middle of each slot (after k teeth of 4 and the slots before it):
+    // the three narrow ones are filled up to the teeth's top, 12 mm, short of the dent the
+    // ball leaves there (0.6 - sqrt(0.6^2 - 0.45^2) = 0.2 mm for the widest); the 2 mm one
+    // meets the base only, 3 mm of solid.
+    let mut x = 0.0;
+    for (k, (width, solid)) in
+        [(0.3, 12.0), (0.6, 12.0), (0.9, 12.0), (2.0, 3.0)].iter().enumerate()
+    {
+        x += 4.0;
+        let (i, j, _) = fr.to_local([x + width / 2.0, 6.0, 0.0]);
+        x += width;
+        let ray = g.ray(j.round() as usize * fr.nu() + i.round() as usize);
+        let length: f32 = ray.chunks_exact(2).map(|p| p[1] - p[0]).sum();
+        let dent = if *solid > 3.0 { 0.25 } else { 0.1 };
+        assert!(length <= solid + 0.01 && length >= solid - dent, "slot {k} ({width} mm): {ray:?}");
+    }
     let mesh = json_of(&dexmorph(&["info", out.join("shell.stl").to_str().unwrap(), "--json"]));
     assert_eq!(mesh["closed"], true);
     assert!((f(&mesh["volume"]) - wall).abs() < 0.01 * wall, "{mesh}");
