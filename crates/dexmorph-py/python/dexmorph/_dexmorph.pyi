@@ -319,7 +319,11 @@ class Zonotope:
         """Return the truncated cuboctahedron (axes and face diagonals) fitting the ball."""
     @staticmethod
     def ball(r: float, tolerance: float, fit: Fit = "best") -> Zonotope:
-        """Return a zonotope within `tolerance` of the ball of radius `r`, few generators."""
+        """Return a zonotope within `tolerance` of the ball of radius `r`, few generators.
+
+        Lattice directions (9 generators at r / 10, best fit) down to 0.0137 r, which the dexel
+        path runs without resampling; spread directions for tighter tolerances.
+        """
     @staticmethod
     def from_generators(generators: npt.ArrayLike) -> Zonotope:
         """Return the zonotope of the generators, an array-like of shape (k, 3)."""
