@@ -24,7 +24,9 @@ the test sides with us are manifold3d's error (its Minkowski difference misses s
 fandisk eroded by the cube: up to 3.5 delta, at points whose whole box lies inside M); the
 criterion holds on the others.
 
-A few small cases run by default; the rest is marked slow (``make bench-accuracy``).
+A few small cases run by default; the rest is marked slow (``make bench-accuracy``). A
+companion test feeds the same criterion (`verdict`) the wrong answers (the input, the radius
+20 % off either way, the other operation) and requires it to reject each.
 Also: the method and memory keywords, and mixed sequences against the pure dexel path.
 """
 
@@ -293,12 +295,14 @@ def truly_inside(
 
 def judged(
     model: Scaled, op: str, generators: np.ndarray, grids: tuple[DexelGrid, DexelGrid],
-    tolerance: float,
+    tolerance: float, *, limit: int | None = None,
 ) -> tuple[set[int], set[int], float]:
     """Judges the symmetric difference of `grids` (ours, manifold3d's) by the exact test.
 
-    Every interval longer than `tolerance` is judged at its midpoint. Returns the rays where
-    manifold3d is wrong, those where we are, and our longest wrong interval.
+    Every interval longer than `tolerance` is judged at its midpoint (with `limit`, that many
+    of them drawn at random: enough to show a wrong answer wrong, since judging more can only
+    find more of our errors). Returns the rays where manifold3d is wrong, those where we are,
+    and our longest wrong interval.
     """
     ours, exact = grids
     frame = ours.frame
@@ -315,6 +319,10 @@ def judged(
                     lengths.append(hi - lo)
     if not points:
         return set(), set(), 0.0
+    if limit is not None and len(points) > limit:
+        pick = np.random.default_rng(0).choice(len(points), size=limit, replace=False)
+        rays, points = [rays[k] for k in pick], [points[k] for k in pick]
+        ours_in, lengths = [ours_in[k] for k in pick], [lengths[k] for k in pick]
     truth = truly_inside(model, op, generators, np.asarray(points))
     oracle_wrong = {r for r, t, c in zip(rays, truth, ours_in) if t == c}
     ours_wrong = {r for r, t, c in zip(rays, truth, ours_in) if t != c}
@@ -363,23 +371,74 @@ def test_mesh_path_equals_the_exact_offset(
         model, op, report["operations"][0]["generators"], ours.frame
     )
     assert exact.clipped_triangles == 0, "the exact result must fit in our frame"
-    a = agreement(ours, exact, 1e-5 * EXTENT)
-    key = f"mesh path {name} {op} {family} {radius}"
-    measured[key] = (
-        f"rays {a.rays}, same {100 * a.same:.4f}%, worst {a.worst / DELTA:.3f} delta; "
-        f"dexmorph {seconds:.3f} s, manifold3d {seconds_exact:.2f} s"
-    )
-    if a.same >= 0.9999 and a.worst <= 2 * DELTA:
-        return
     generators = np.asarray(report["operations"][0]["generators"])
-    oracle_wrong, ours_wrong, worst = judged(model, op, generators, (ours, exact), 1e-5 * EXTENT)
+    text, failure = verdict(model, op, generators, (ours, exact))
+    key = f"mesh path {name} {op} {family} {radius}"
+    measured[key] = f"{text}; dexmorph {seconds:.3f} s, manifold3d {seconds_exact:.2f} s"
+    assert failure is None, measured[key]
+
+
+def verdict(
+    model: Scaled, op: str, generators: np.ndarray, grids: tuple[DexelGrid, DexelGrid],
+    *, limit: int | None = None,
+) -> tuple[str, str | None]:
+    """The issue's criterion on (ours, exact): what was measured, and why it fails (or None).
+
+    At least 99.99 % of the rays the same and no interval of the symmetric difference longer
+    than 2 delta, after the exact test has judged the disagreements (`judged`, with `limit`).
+    """
+    ours, exact = grids
+    a = agreement(ours, exact, 1e-5 * EXTENT)
+    text = f"rays {a.rays}, same {100 * a.same:.4f}%, worst {a.worst / DELTA:.3f} delta"
+    if a.same >= 0.9999 and a.worst <= 2 * DELTA:
+        return text, None
+    oracle_wrong, ours_wrong, worst = judged(
+        model, op, generators, (ours, exact), 1e-5 * EXTENT, limit=limit
+    )
     same = a.same + len(oracle_wrong) / a.rays
-    measured[key] += (
+    text += (
         f"; judged exactly: manifold3d wrong on {len(oracle_wrong)} rays, dexmorph on "
         f"{len(ours_wrong)} (longest {worst / DELTA:.3f} delta), same {100 * same:.4f}%"
     )
-    assert same >= 0.9999, (a, len(oracle_wrong), len(ours_wrong))
-    assert worst <= 2 * DELTA, (a, worst)
+    if worst > 2 * DELTA:
+        return text, f"dexmorph wrong by {worst / DELTA:.2f} delta on a ray"
+    if same < 0.9999:
+        return text, f"only {100 * same:.4f}% of the rays the same"
+    return text, None
+
+
+@pytest.mark.parametrize("op", ["dilate", "erode"])
+def test_the_mesh_path_oracle_rejects_wrong_answers(
+    models: Path, op: dexmorph.OperationName, measured: dict[str, str]
+) -> None:
+    """The criterion of test_mesh_path_equals_the_exact_offset fails every wrong answer.
+
+    On cylinder.stl by the truncated octahedron at 1 mm: the input itself, the offset by a
+    radius 20 % off either way and the other operation, each in the right answer's frame,
+    judged on 300 of its disagreements (enough: judging more can only find more errors).
+    """
+    model = scaled(models, "cad", "cylinder.stl")
+    family: dexmorph.ShapeName = "truncated-octahedron"
+    radius = 1.0
+    ours, report = dexmorph.offset(
+        model.mesh, [(op, radius)], DELTA, shape=family, method="auto", report=True
+    )
+    generators = np.asarray(report["operations"][0]["generators"])
+    exact, _ = exact_offset(model, op, generators, ours.frame)
+    other: dexmorph.OperationName = "erode" if op == "dilate" else "dilate"
+    wrong = {
+        "no-op": model.mesh.dexelize_in(ours.frame),
+        "radius*0.8": dexmorph.offset(model.mesh, [(op, 0.8 * radius)], DELTA, shape=family),
+        "radius*1.2": dexmorph.offset(model.mesh, [(op, 1.2 * radius)], DELTA, shape=family),
+        "wrong-op": dexmorph.offset(model.mesh, [(other, radius)], DELTA, shape=family),
+    }
+    assert verdict(model, op, generators, (ours, exact))[1] is None
+    for name, grid in wrong.items():
+        text, failure = verdict(
+            model, op, generators, (grid.resample(ours.frame), exact), limit=300
+        )
+        measured[f"mesh path oracle rejects {name}: cylinder {op}"] = failure or "accepted"
+        assert failure is not None, f"{name} passes: {text}"
 
 
 def test_method_and_memory_keywords() -> None:
