@@ -11,11 +11,15 @@ units of delta):
   a point of our dexel volume is within half a cell diagonal of a ray centre of P(M) (+) Z',
   and Z' (the tool that ran) is within `tool` of Z;
 - exact endpoints outside our volume are within `total + s_in + delta / sqrt 2` of it, s_in
-  being how far the input's own sampling misses a feature of M (a thin fin, a crevice).
+  being how far the input's own sampling misses a feature of M (a thin fin, a crevice), taken
+  near each exact endpoint (`oracle_offset.local_terms`).
+
+A companion test shows that this check rejects the wrong answers of `MUTATIONS`.
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +50,44 @@ def test_default_dilation_is_within_its_reported_bound(
     assert m.exact_clipped == 0
     assert bound["total"] <= DELTA, bound
     assert m.report["warnings"] == []
-    total = bound["total"] / DELTA
+    assert not bound_violations(m), m
+
+
+def bound_violations(m: oracle_offset.Measured) -> list[str]:
+    """Where the exact dilation is not within the reported bound, one line each.
+
+    Our endpoints outside the exact solid within `total + cell / sqrt 2` of its surface; exact
+    endpoints outside ours within `total + s_in(q) + cell / sqrt 2` of our volume, with the
+    input's sampling term where it occurs (`oracle_offset.local_terms`).
+    """
+    total = m.report["error_bound"]["total"] / DELTA
     cell = 1 / np.sqrt(2)
-    assert m.excess <= total + cell, m
-    assert m.back_out <= total + m.s_in + cell, m
+    out = []
+    if m.excess > total + cell:
+        out.append(f"excess {m.excess:.2f} delta > {total + cell:.2f}")
+    if m.back_out_local > total + cell:
+        out.append(f"back_out beyond the local s_in {m.back_out_local:.2f} delta > "
+                   f"{total + cell:.2f}")
+    if not m.resampled.same >= 0.999:
+        out.append(f"embree samples the exact mesh otherwise: {m.resampled}")
+    return out
+
+
+@pytest.mark.parametrize("mutation", oracle_offset.MUTATIONS)
+def test_the_bound_check_rejects_wrong_answers(models: Path, mutation: str) -> None:
+    """The check of the default bound test fails every wrong answer of MUTATIONS.
+
+    The input, the radius 20 % off either way and the erosion, on cheburashka, with the right
+    answer's bound.
+    """
+    m = oracle_offset.measure(
+        cached(models, "cheburashka.obj"), "truncated-octahedron", "dilate", method="auto",
+        mutation=mutation,
+    )
+    assert bound_violations(m), f"{mutation} passes"
+
+
+@lru_cache(maxsize=1)
+def cached(models: Path, name: str) -> oracle_offset.Model:
+    """The scaled model, loaded once for the companion cases."""
+    return oracle_offset.load(models, name)
