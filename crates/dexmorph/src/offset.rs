@@ -704,6 +704,9 @@ pub fn offset(
                 bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
             }
             current = Some(next);
+            // Between segments too: a lattice step polls nothing, and an operation of a ball
+            // is nine of them.
+            chain.progress.check()?;
         }
         tool_error += hausdorff_between(&ran, z.generators());
         if clamps.iter().any(|c| c.0 + 1 == s) {
@@ -1110,6 +1113,29 @@ mod tests {
     fn longest(a: &DexelGrid, b: &DexelGrid) -> f32 {
         let d = combine(SetOp::Difference, a, b).unwrap();
         d.depths().chunks_exact(2).map(|p| p[1] - p[0]).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn a_cancel_stops_the_chain_at_the_next_segment() {
+        // Cancelled as the second of a ball dilation's nine lattice steps starts: no third.
+        let steps = std::sync::Arc::new(std::sync::Mutex::new(0usize));
+        let seen = steps.clone();
+        let progress = Progress::new();
+        let handle = progress.clone();
+        let progress =
+            progress.with_step_observer(std::sync::Arc::new(move |k: usize, _: usize, _: &str| {
+                *seen.lock().unwrap() = k;
+                if k == 2 {
+                    handle.cancel();
+                }
+            }));
+        let mesh = Mesh::new(icosphere([0.0; 3], 1.0, 3)).unwrap();
+        let shape = |r| Zonotope::ball(r, r / 10.0, Fit::Best);
+        let options = dexel_options(0.05);
+        let result =
+            offset(Solid::Mesh(&mesh), &[Operation::Dilate(0.3)], &shape, &options, &progress);
+        assert!(matches!(result, Err(Error::Cancelled)), "{result:?}");
+        assert_eq!(*steps.lock().unwrap(), 2);
     }
 
     #[test]
