@@ -3,25 +3,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The shared test models: `DEXMORPH_MODELS`, else `shared/models` beside the repository.
-/// `None` with a notice when the folder is absent, except under `CI=true`, where a test that
-/// would compare nothing fails instead.
-pub fn models_dir() -> Option<PathBuf> {
-    let dir = match std::env::var_os("DEXMORPH_MODELS") {
-        Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/models"),
-    };
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "no test models at {} (set DEXMORPH_MODELS): CI=true runs no test without them",
-        dir.display()
-    );
-    eprintln!("SKIPPED: no test models at {} (set DEXMORPH_MODELS)", dir.display());
-    None
-}
+#[path = "../../../dexmorph-io/tests/common/mod.rs"]
+mod shared_models;
+
+/// The shared test models (`DEXMORPH_MODELS`, else `shared/models` beside the repository; a
+/// failure under `CI=true` when absent), by the helper the I/O crate's tests use too.
+pub use shared_models::models as models_dir;
 
 /// Files of one models subfolder, sorted.
 pub fn files_in(dir: &Path) -> Vec<PathBuf> {

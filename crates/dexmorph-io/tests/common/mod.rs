@@ -1,4 +1,5 @@
-//! Locating the shared test models for the I/O tests.
+//! Locating the shared test models: for the I/O crate's tests and the CLI's integration
+//! binary, which includes this file.
 
 use std::path::PathBuf;
 
