@@ -38,6 +38,7 @@ import argparse
 import itertools
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -106,9 +107,12 @@ def run_dexmorph(path: Path, shape: str, op: str, radius: float) -> Json:
     env = dict(os.environ, RAYON_NUM_THREADS=str(THREADS))
     cmd = [str(BIN), "offset", str(path), "-r", str(DELTA), "--shape", shape,
            f"--{op}", str(radius), "--method", METHOD, "--json", "--quiet"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run(cmd, check=True, capture_output=True, env=env, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     stats = json.loads(out.stdout)
     return {
+        "cpu_seconds": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
         "fragments": stats["fragments"],
         "volume": stats["volume"],
         "resamplings": stats["resamplings"],
@@ -161,13 +165,13 @@ def child_manifold(path: str, op: str, generators: list[list[float]], save_to: s
     model = Manifold(Mesh(vert_properties=np.asarray(mesh.vertices, dtype=np.float32),
                           tri_verts=np.asarray(mesh.faces, dtype=np.uint32)))
     tool = Manifold.hull_points(zonotope_vertices(generators).astype(np.float32))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     result = model.minkowski_sum(tool) if op == "dilate" else model.minkowski_difference(tool)
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     out = result.to_mesh64()
     np.savez(save_to, vertices=np.asarray(out.vert_properties, dtype=np.float64)[:, :3],
              faces=np.asarray(out.tri_verts, dtype=np.int64))
-    print(json.dumps({"seconds": seconds, "volume": result.volume(),
+    print(json.dumps({"seconds": seconds, "cpu_seconds": cpu, "volume": result.volume(),
                       "status": str(result.status()), "triangles": result.num_tri(),
                       "input_status": str(model.status())}), flush=True)
 
@@ -180,10 +184,10 @@ def child_meshlib(path: str, op: str, radius: float) -> None:
     params = mr.OffsetParameters()
     params.voxelSize = DELTA
     offset = radius if op == "dilate" else -radius
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     result = mr.offsetMesh(mr.MeshPart(mesh), offset, params)
-    seconds = time.perf_counter() - start
-    print(json.dumps({"seconds": seconds, "volume": result.volume(),
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+    print(json.dumps({"seconds": seconds, "cpu_seconds": cpu, "volume": result.volume(),
                       "triangles": result.topology.numValidFaces(),
                       "sign_detection": str(params.signDetectionMode)}), flush=True)
 
@@ -364,7 +368,7 @@ def child_voxels(path: str, pad: float, cases: list[Json]) -> None:
     for case in cases:
         lines = [digital_line(g) for g in case["generators"]]
         dilate = case["op"] == "dilate"
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         if calib["engine"] == "bits":
             result = grid.bits.copy()
             for step, n in lines:
@@ -379,14 +383,15 @@ def child_voxels(path: str, pad: float, cases: list[Json]) -> None:
                 if n > 0:
                     dense = scipy_line(dense, step, n, dilate)
             count = int(dense.sum())
-        seconds = time.perf_counter() - start
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
         xor = None
         if case.get("exact") and Path(case["exact"]).exists():
             if calib["engine"] != "bits":  # pragma: no cover
                 result = np.packbits(dense, axis=2, bitorder="little").view("<u8")
             ours = voxel_columns(BitGrid(result, grid.nz), origin)
             xor = xor_volume(ours, exact_grid(case["exact"], ours.frame))
-        print(json.dumps({"key": case["key"], "seconds": seconds, "voxels": count,
+        print(json.dumps({"key": case["key"], "seconds": seconds, "cpu_seconds": cpu,
+                          "voxels": count,
                           "volume": count * DELTA**3, "xor_volume": xor,
                           "lines": [[list(s), n] for s, n in lines]}), flush=True)
 
@@ -637,8 +642,8 @@ def main() -> None:
 
 def print_table(report: Json) -> None:
     """The side-by-side table, the paper's times and the goals per case."""
-    head = (f"{'model':<12}{'shape':<24}{'op':<11}{'dm s':>7}{'fragments':>10}{'dm vol':>9}"
-            f"{'dm xor':>8}{'mf3d s':>9}{'x':>7}{'vox s':>8}{'x':>7}{'vox vol':>9}{'vox xor':>9}"
+    head = (f"{'model':<12}{'shape':<24}{'op':<11}{'dm s':>7}{'dm cpu':>7}{'fragments':>10}"
+            f"{'dm vol':>9}{'dm xor':>8}{'mf3d s':>9}{'cpu':>8}{'x':>7}{'vox s':>8}{'x':>7}{'vox vol':>9}{'vox xor':>9}"
             f"{'mlib s':>8}{'x':>7}{'mlib vol':>10}{'GPU ms':>8}{'<GPU':>6}{'>=10x':>7}")
     print(head)
     print("-" * len(head))
@@ -680,9 +685,10 @@ def print_table(report: Json) -> None:
             goal10 = "-"
         c["goals"] = {"faster_than_gpu": gpu_ok, "gpu_ref": gpu, "ten_x_fastest_peer": goal10}
         print(f"{c['model']:<12}{c['shape']:<24}{c['op'] + ' ' + str(c['radius']):<11}"
-              f"{ours:>7.3f}{dm['fragments']:>10}{rel(dm['volume'], exact):>9}"
-              f"{xor_rel(dm.get('xor_volume'), exact):>8}"
-              f"{fmt_s(mf.get('seconds'), mf.get('error')):>9}{ratio(mf.get('seconds'), ours):>7}"
+              f"{ours:>7.3f}{fmt_s(dm.get('cpu_seconds')):>7}{dm['fragments']:>10}"
+              f"{rel(dm['volume'], exact):>9}{xor_rel(dm.get('xor_volume'), exact):>8}"
+              f"{fmt_s(mf.get('seconds'), mf.get('error')):>9}{fmt_s(mf.get('cpu_seconds')):>8}"
+              f"{ratio(mf.get('seconds'), ours):>7}"
               f"{fmt_s(vx.get('seconds'), vx.get('error')):>8}{ratio(vx.get('seconds'), ours):>7}"
               f"{rel(vx.get('volume'), exact):>9}{xor_rel(vx.get('xor_volume'), exact):>9}"
               f"{fmt_s(ml.get('seconds'), ml.get('error')):>8}{ratio(ml.get('seconds'), ours):>7}"
@@ -692,7 +698,9 @@ def print_table(report: Json) -> None:
     print()
     print("dm s: dexmorph total seconds (load + dexelize + morphology), 2 threads; every "
           f"contender's seconds are the median of {report['reps']} runs (all runs in the JSON). "
-          "Peers' seconds exclude loading/voxelization; x = peer / dexmorph.")
+          "Peers' seconds exclude loading/voxelization; x = peer / dexmorph (wall).")
+    print("dm cpu / cpu: CPU seconds (user + system) of the same run: dexmorph's whole process, "
+          "manifold3d's timed call (every peer's in the JSON).")
     print(f"peers: each run in a child held to {report['threads']} CPUs (affinity mask; "
           "OMP_NUM_THREADS); a timeout is no result. Versions: "
           + ", ".join(f"{k} {v}" for k, v in report["versions"].items()))
