@@ -17,7 +17,7 @@ endif
 endif
 endif
 
-.PHONY: all build demo pictures test test-rust test-python test-hashes check-hashes update-hashes lint setup develop bench bench-accuracy fuzz clean
+.PHONY: all build demo pictures test test-rust test-python test-hashes check-hashes update-hashes fixtures lint setup develop bench bench-accuracy fuzz clean
 
 all: build
 
@@ -74,6 +74,11 @@ check-hashes: build develop
 
 update-hashes: build develop
 	$(PY) tests/regression/check_hashes.py --update
+
+# manifold3d's exact results for the oracles' default cases, stored in the repository
+# (crates/dexmorph-py/tests/fixtures/exact): computes the missing or stale ones again.
+fixtures: develop
+	$(PY) $(PYCRATE)/tests/fixtures/make_exact.py
 
 # Speed against the peers, side by side (figures in bench-out/).
 bench: setup build develop

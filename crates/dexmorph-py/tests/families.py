@@ -1,7 +1,9 @@
-"""The four zonotope families from their definitions, independently of dexmorph.
+"""The four zonotope families from their definitions, independently of dexmorph; the ball checked.
 
 For the oracles: the tool handed to manifold3d is built here, not from dexmorph's report, and
-the report is checked against it.
+the report is checked against it. The ball's approximation is dexmorph's own work (its lengths
+come from a linear program), so `tool` takes dexmorph's and checks it against the ball's
+definition here: within its tolerance of the ball, by this module's own Hausdorff distance.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ import itertools
 
 import numpy as np
 import numpy.typing as npt
+
+import dexmorph
 
 Floats = npt.NDArray[np.float64]
 
@@ -22,6 +26,10 @@ UNIT = {
     "truncated-octahedron": _FACE,
     "truncated-cuboctahedron": np.vstack([_AXES, _FACE]),
 }
+
+
+#: The ball's tolerance when an offset names none: a tenth of the radius.
+BALL_TOLERANCE = 0.1
 
 
 def vertices(generators: Floats) -> Floats:
@@ -67,3 +75,27 @@ def same_generators(a: Floats, b: Floats, tolerance: float = 1e-12) -> bool:
             return False
         left.pop(k)
     return True
+
+
+def hausdorff_to_ball(generators: Floats, r: float) -> float:
+    """The Hausdorff distance of the zonotope to the ball of radius `r` (both centred at 0).
+
+    The zonotope's farthest point is a vertex; the ball's farthest point from the zonotope lies
+    on the normal of its nearest facet.
+    """
+    rv, rf = radii(generators)
+    return max(rv - r, r - rf)
+
+
+def tool(name: str, r: float) -> Floats:
+    """The generators of a tool at radius `r`: a family's best fit, or dexmorph's ball.
+
+    The ball (the default tolerance, best fit) must lie within BALL_TOLERANCE r of the ball.
+    """
+    if name != "ball":
+        return best_fit(name, r)
+    generators = np.asarray(dexmorph.Zonotope.ball(r, BALL_TOLERANCE * r).generators,
+                            dtype=np.float64)
+    distance = hausdorff_to_ball(generators, r)
+    assert distance <= BALL_TOLERANCE * r * (1 + 1e-9), f"the ball is {distance} off"
+    return generators

@@ -18,6 +18,7 @@ from scipy.spatial import cKDTree
 import dexmorph
 
 import dexels
+import exact
 import families
 import independent
 
@@ -31,6 +32,8 @@ RADIUS = 1.0
 FAR = 16
 #: Rays of each exact result sampled again by embree (independent.compare).
 INDEPENDENT_RAYS = 2000
+#: Endpoints (ours, and the exact ones) a wrong answer is judged on: drawn at random.
+MUTATION_POINTS = 20_000
 #: A regression floor, not a derived bound: the fraction of rays whose interval counts agree
 #: (0.85 for rocker-arm and the truncated octahedron to 0.998 when this test was written).
 COUNT_MATCH_FLOOR = 0.8
@@ -45,15 +48,20 @@ def volume(grid: dexmorph.DexelGrid) -> float:
 class Model:
     """A model scaled to EXTENT: as our mesh, as a trimesh and as a manifold."""
 
+    folder: str
     name: str
     mesh: dexmorph.Mesh
     tri: trimesh.Trimesh
     manifold: manifold3d.Manifold
 
+    def arrays(self) -> tuple[Floats, npt.NDArray[np.int64]]:
+        """Its vertices and faces, as manifold3d takes them."""
+        return np.asarray(self.tri.vertices), np.asarray(self.tri.faces, dtype=np.int64)
 
-def load(models: Path, name: str) -> Model:
-    """`organic/name` scaled about the origin so that its largest extent is EXTENT."""
-    src = dexmorph.load_mesh(models / "organic" / name)
+
+def load(models: Path, name: str, folder: str = "organic") -> Model:
+    """`folder/name` scaled about the origin so that its largest extent is EXTENT."""
+    src = dexmorph.load_mesh(models / folder / name)
     vertices = np.array(src.vertices)
     vertices *= EXTENT / np.ptp(vertices, axis=0).max()
     faces = np.array(src.faces, dtype=np.int64)
@@ -62,6 +70,7 @@ def load(models: Path, name: str) -> Model:
     )
     assert manifold.status() == manifold3d.Error.NoError, manifold.status()
     return Model(
+        folder,
         name,
         dexmorph.Mesh(vertices, faces),
         trimesh.Trimesh(vertices, faces, process=False),
@@ -183,17 +192,20 @@ def largest_distance(
     """The exact largest distance from points `p` to the surface `tri`.
 
     Or any distance above `enough` once one is found (all a checker needs to reject).
-    Given an upper bound of each distance, closest points are computed in decreasing order
-    of the bound until the next bound cannot beat the largest distance found.
+    Given an upper bound of each distance (inf where none is known), closest points are
+    computed in growing chunks in decreasing order of the bound until the next bound cannot
+    beat the largest distance found.
     """
     order = np.argsort(-upper)
     best = 0.0
-    for start in range(0, len(order), 8192):
-        chunk = order[start : start + 8192]
+    start, size = 0, 256
+    while start < len(order):
+        chunk = order[start : start + size]
         if upper[chunk[0]] <= best or best > enough:
             break
         _, d, _ = trimesh.proximity.closest_point(tri, p[chunk])
         best = max(best, float(d.max()))
+        start, size = start + size, min(2 * size, 8192)
     return best
 
 
@@ -201,36 +213,56 @@ def largest_distance(
 #: itself, the offset by a radius 20 % too small or too large, and the other operation.
 MUTATIONS = ("no-op", "radius*0.8", "radius*1.2", "wrong-op")
 
-#: manifold3d's exact results, by model, family and operation (a case and its companions
-#: share one).
-_EXACT: dict[tuple[str, str, str, float], tuple[Floats, npt.NDArray[np.int64], Floats, float]] = {}
-#: The sampling defects of a model in a frame (`sampling`), by model and frame.
-_SAMPLING: dict[tuple[str, str], Sampling] = {}
+#: manifold3d's exact results, by model, tool, operation and radius (a case and its
+#: companions share one).
+_EXACT: dict[tuple[str, str, str, float], tuple[exact.Exact, Floats]] = {}
+#: The sampling defects of a model (`sampling`), by model and the frame they were taken in.
+_SAMPLING: dict[str, tuple[dexmorph.Frame, Sampling]] = {}
+
+
+def same_rays(a: dexmorph.Frame, b: dexmorph.Frame) -> bool:
+    """Whether the rays of two frames lie on one lattice.
+
+    Same axes and spacing, origins a whole number of spacings apart across the rays (the depth
+    origin does not matter).
+    """
+    if (a.direction, a.u, a.w, a.delta) != (b.direction, b.u, b.w, b.delta):
+        return False
+    shift = np.subtract(b.origin, a.origin) / a.delta
+    across = np.array([np.dot(shift, a.u), np.dot(shift, a.w)])
+    return bool(np.all(np.abs(across - np.round(across)) < 1e-6))
+
+
+def sampling_in(model: Model, frame: dexmorph.Frame) -> Sampling:
+    """The model's sampling defects on the rays of `frame` (`sampling`, 100 000 random points).
+
+    Taken once per model in its own frame, on the lattice every offset's frame shares (the
+    defects are distances of surface points, the same on the same rays); again for a frame
+    off that lattice.
+    """
+    if model.name not in _SAMPLING:
+        own = model.mesh.dexelize(frame.delta).frame
+        _SAMPLING[model.name] = (own, sampling(model, own, 100_000))
+    own, found = _SAMPLING[model.name]
+    return found if same_rays(own, frame) else sampling(model, frame, 100_000)
 
 
 def exact_offset(
-    model: Model, family: dexmorph.ShapeName, op: dexmorph.OperationName, radius: float
-) -> tuple[Floats, npt.NDArray[np.int64], Floats, float]:
-    """manifold3d's M (+) Z or M (-) Z by the family's best fit at `radius`.
+    model: Model, tool: str, op: dexmorph.OperationName, radius: float
+) -> tuple[exact.Exact, Floats]:
+    """manifold3d's M (+) Z or M (-) Z by the tool at `radius`, and the tool's generators.
 
-    The zonotope is built from the family's definition (`families`), not from dexmorph's.
-    Returns vertices, faces, generators and seconds.
+    The tool is `families.tool`'s (a family's best fit, built from its definition, not from
+    dexmorph's report). A case of `exact.FIXTURE_CASES` reads its stored fixture.
     """
-    key = (model.name, family, op, radius)
-    if key not in _EXACT:
-        generators = families.best_fit(family, radius)
-        zonotope = manifold3d.Manifold.hull_points(families.vertices(generators))
-        start = time.perf_counter()
-        if op == "dilate":
-            exact = model.manifold.minkowski_sum(zonotope)
-        else:
-            exact = model.manifold.minkowski_difference(zonotope)
-        seconds = time.perf_counter() - start
-        mesh64 = exact.to_mesh64()
-        vertices = np.asarray(mesh64.vert_properties)[:, :3]
-        faces = np.asarray(mesh64.tri_verts, dtype=np.int64)
-        _EXACT[key] = (vertices, faces, generators, seconds)
-    return _EXACT[key]
+    case = (model.folder, model.name, tool, op, radius)
+    if case[1:] not in _EXACT:
+        generators = families.tool(tool, radius)
+        fixture = exact.fixture_name(*case) if case in exact.FIXTURE_CASES else None
+        found = exact.exact([model.manifold], model.manifold, model.arrays(), op, generators,
+                            fixture=fixture)
+        _EXACT[case[1:]] = (found, generators)
+    return _EXACT[case[1:]]
 
 
 def measure(
@@ -252,7 +284,8 @@ def measure(
         model.mesh, [(op, radius)], DELTA, shape=family, method=method, report=True
     )
     seconds_ours = time.perf_counter() - start
-    vertices, faces, generators, seconds_manifold = exact_offset(model, family, op, radius)
+    found, generators = exact_offset(model, family, op, radius)
+    vertices, faces = found.vertices, found.faces
     assert families.same_generators(
         np.asarray(report["operations"][0]["generators"]), generators, 1e-9
     ), "the report's zonotope is not the family's best fit"
@@ -271,10 +304,18 @@ def measure(
     # Our endpoints against the exact surface; which side from the exact grid on the same ray
     # (exact at the ray centres).
     i, j, t = dexels.endpoints(ours)
-    p = dexels.points(frame, i, j, t)
     ie, je, te = dexels.endpoints(theirs)
+    q_all = dexels.points(frame, ie, je, te)
+    rng = np.random.default_rng(1)
+    if mutation is not None:
+        # A wrong answer is judged on a random subset of the endpoints: every measure the
+        # checker bounds is a largest value, which more points can only raise.
+        i, j, t = subset((i, j, t), MUTATION_POINTS, rng)
+        ie, je, te = subset((ie, je, te), MUTATION_POINTS, rng)
+    p = dexels.points(frame, i, j, t)
     q = dexels.points(frame, ie, je, te)
-    upper, _ = cKDTree(q).query(p)  # exact endpoints lie on the exact surface
+    # An upper bound of each distance (exact endpoints lie on the exact surface), or none.
+    upper, _ = cKDTree(q_all).query(p, distance_upper_bound=FAR * DELTA, workers=-1)
     inside_exact = dexels.inside(dexels.rays_of(theirs), i, j, t)
     lattice, sweep = dexels.lattice_errors(report, frame)
     # A wrong answer need only be shown to exceed its bound.
@@ -282,7 +323,6 @@ def measure(
                                                          (lattice + sweep) / DELTA)
     excess = largest_distance(exact_tri, p[~inside_exact], upper[~inside_exact], enough)
     deficit = largest_distance(exact_tri, p[inside_exact], upper[inside_exact], enough)
-    rng = np.random.default_rng(1)
     sample = rng.choice(len(p), size=min(len(p), 5000), replace=False)
     _, d, _ = trimesh.proximity.closest_point(exact_tri, p[sample])
     mean = float(d.mean())
@@ -296,10 +336,7 @@ def measure(
 
     # The input's sampling defects, where they occur: an exact endpoint q comes from points of
     # M's surface within the zonotope's outer radius of q.
-    key = (model.name, repr(frame))
-    if key not in _SAMPLING:
-        _SAMPLING[key] = sampling(model, frame, 100_000)
-    s = _SAMPLING[key]
+    s = sampling_in(model, frame)
     reach = float(np.linalg.norm(families.vertices(generators), axis=1).max()) + frame.delta
     floor = 0.5 * frame.delta
     s_in_at = local_terms(s.points, s.d_in, q, reach, floor)
@@ -324,10 +361,21 @@ def measure(
         exact_volume=volume(theirs),
         report=report,
         seconds_ours=seconds_ours,
-        seconds_manifold=seconds_manifold,
+        seconds_manifold=found.seconds,
         exact_clipped=theirs.clipped_triangles,
         resampled=independent.compare(vertices, faces, theirs, INDEPENDENT_RAYS),
     )
+
+
+def subset(
+    arrays: tuple[npt.NDArray[np.generic], ...], limit: int, rng: np.random.Generator
+) -> tuple[npt.NDArray[np.generic], ...]:
+    """The same `limit` random rows of each array (all of them when there are fewer)."""
+    n = len(arrays[0])
+    if n <= limit:
+        return arrays
+    pick = np.sort(rng.choice(n, size=limit, replace=False))
+    return tuple(a[pick] for a in arrays)
 
 
 def mutated(

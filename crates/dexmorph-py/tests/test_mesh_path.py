@@ -5,9 +5,9 @@ extent), is dilated and eroded by each zonotope family (best fit) at r = 0.2, 1 
 ``method="auto"``, at delta = 0.1 mm: the mesh path wherever it applies (cow's folds, of
 negative winding, and the erosion of box.STL's overlapping shells go to dexels: those
 declines, listed in DECLINED, are expected failures here, and any other decline fails).
-manifold3d computes M (+) Z and M (-) Z with the same zonotope (the hull of
-``Zonotope.vertices()``; for a dilation of several outward shells, the union of each shell's
-sum, which is the sum of the union), and that exact mesh is dexelized in our result's frame.
+manifold3d computes M (+) Z and M (-) Z with the same zonotope (the hull of its vertices;
+for a dilation of several outward shells, the union of each shell's sum, which is the sum of
+the union; `exact`), and that exact mesh is dexelized in our result's frame.
 The mesh path samples only once, at the end, so the two grids are the same sampling of the
 same solid (on 2000 of its rays, embree samples the exact mesh again and must agree:
 `independent`): the issue's criterion is that at least 99.99% of the rays meeting either solid
@@ -24,20 +24,23 @@ the test sides with us are manifold3d's error (its Minkowski difference misses s
 fandisk eroded by the cube: up to 3.5 delta, at points whose whole box lies inside M); the
 criterion holds on the others.
 
-A few small cases run by default; the rest is marked slow (``make bench-accuracy``). A
-companion test feeds the same criterion (`verdict`) the wrong answers (the input, the radius
-20 % off either way, the other operation) and requires it to reject each.
+The zonotope handed to manifold3d is the family's own (`families`, built from its
+definition; dexmorph's ball, checked against the ball there), and the report's generators must
+be it. By default an organic model (cheburashka) and a CAD part (servo) run with every family
+and the ball (tolerance r / 10) at r = 2 mm, both operations, and three small CAD models with
+two families at 1 mm, their exact results stored (`exact.MESH_ORACLE`); the rest is marked
+slow (``make bench-accuracy``) and computes them. A companion test feeds the same criterion
+(`verdict`) the wrong answers (the input, the radius 20 % off either way, the other
+operation) and requires it to reject each.
 Also: the method and memory keywords, and mixed sequences against the pure dexel path.
 """
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import time
 from dataclasses import dataclass
 from functools import lru_cache
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +54,8 @@ import dexmorph
 from dexmorph import DexelGrid
 
 import dexels
+import exact
+import families
 import independent
 import shapes
 
@@ -63,10 +68,6 @@ FAMILIES: list[dexmorph.ShapeName] = [
     "truncated-cuboctahedron",
 ]
 RADII = (0.2, 1.0, 2.0)
-#: Small models whose manifold3d offsets take well under a second: the default subset.
-DEFAULT = {("cad", "7_8ths_cube.stl"), ("cad", "cylinder.stl"), ("cad", "unit_sphere.STL")}
-DEFAULT_FAMILIES = {"cube", "truncated-octahedron"}
-DEFAULT_RADII = {1.0}
 #: Not closed (README of the models): no exact offset to compare with.
 OPEN = {"featuretype.3MF"}
 #: The cases the mesh path declines by design, with a word of the reason it gives: cow's
@@ -91,9 +92,10 @@ def model_files(models: Path) -> list[tuple[str, str]]:
 
 @dataclass
 class Scaled:
-    """A model scaled to EXTENT: ours, and manifold3d's whole and per outward shell."""
+    """A model scaled to EXTENT: ours (and its arrays), manifold3d's whole and its shells."""
 
     mesh: dexmorph.Mesh
+    arrays: tuple[np.ndarray, np.ndarray]
     manifold: manifold3d.Manifold | None
     shells: list[manifold3d.Manifold]
     #: Why manifold3d cannot take the model, if it cannot.
@@ -128,68 +130,27 @@ def scaled(models: Path, folder: str, name: str) -> Scaled:
         tri = trimesh.Trimesh(vertices, faces, process=True)
         manifold = to_manifold(np.asarray(tri.vertices), np.asarray(tri.faces))
     if manifold.status() != manifold3d.Error.NoError:
-        return Scaled(ours, None, [], f"manifold3d refuses it: {manifold.status()}")
+        return Scaled(ours, (vertices, faces), None, [],
+                      f"manifold3d refuses it: {manifold.status()}")
     parts = tri.split(only_watertight=False)
     shells = [to_manifold(np.asarray(p.vertices), np.asarray(p.faces)) for p in parts]
     if len(shells) < 2 or any(sh.volume() <= 0 for sh in shells):
         shells = [manifold]
-    return Scaled(ours, manifold, shells, None)
-
-
-#: manifold3d's results kept between runs (`make bench-accuracy` takes hours: a run that is
-#: stopped goes on where it was), keyed by the input, the operation, the generators and the
-#: manifold3d version. Only the peer's output is kept; the comparison always runs.
-CACHE = Path(__file__).resolve().parents[3] / "bench-out" / "oracle-cache"
-
-
-def exact_mesh(
-    model: Scaled, op: str, generators: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """manifold3d's exact result as arrays, and its seconds when it ran (cached, see CACHE).
-
-    The union of the shells' Minkowski sums for a dilation, the whole's difference for an
-    erosion.
-    """
-    assert model.manifold is not None
-    key = hashlib.sha1(usedforsecurity=False)
-    for array in (model.mesh.vertices, model.mesh.faces, generators):
-        key.update(np.ascontiguousarray(array).tobytes())
-    key.update(f"{op} {version('manifold3d')}".encode())
-    path = CACHE / f"{key.hexdigest()}.npz"
-    if path.exists():
-        with np.load(path) as kept:
-            return kept["vertices"], kept["faces"], float(kept["seconds"])
-    zonotope = manifold3d.Manifold.hull_points(
-        dexmorph.Zonotope.from_generators(generators).vertices()
-    )
-    start = time.perf_counter()
-    if op == "dilate":
-        results = [shell.minkowski_sum(zonotope) for shell in model.shells]
-    else:
-        results = [model.manifold.minkowski_difference(zonotope)]
-    seconds = time.perf_counter() - start
-    vertices: list[np.ndarray] = [np.zeros((0, 3))]
-    faces: list[np.ndarray] = [np.zeros((0, 3), dtype=np.int64)]
-    base = 0
-    for r in results:
-        mesh = r.to_mesh64()
-        v = np.asarray(mesh.vert_properties)[:, :3]
-        vertices.append(v)
-        faces.append(np.asarray(mesh.tri_verts, dtype=np.int64) + base)
-        base += len(v)
-    out = (np.concatenate(vertices), np.concatenate(faces), seconds)
-    CACHE.mkdir(parents=True, exist_ok=True)
-    partial = path.with_suffix(".part.npz")
-    np.savez(partial, vertices=out[0], faces=out[1], seconds=seconds)
-    partial.replace(path)
-    return out
+    return Scaled(ours, (vertices, faces), manifold, shells, None)
 
 
 def exact_offset(
-    model: Scaled, op: str, generators: np.ndarray, frame: dexmorph.Frame
+    model: Scaled, case: Case, frame: dexmorph.Frame
 ) -> tuple[DexelGrid, float]:
-    """manifold3d's exact result dexelized in `frame`, and its seconds."""
-    vertices, faces, seconds = exact_mesh(model, op, generators)
+    """manifold3d's exact result of `case` dexelized in `frame`, and its seconds.
+
+    The stored fixture for a case of `exact.MESH_ORACLE`; else from the cache or computed.
+    """
+    assert model.manifold is not None
+    fixture = exact.fixture_name(*case.key()) if case.key() in exact.MESH_ORACLE else None
+    found = exact.exact(model.shells, model.manifold, model.arrays, case.op,
+                        families.tool(case.family, case.radius), fixture=fixture)
+    vertices, faces, seconds = found.vertices, found.faces, found.seconds
     if len(faces) == 0:
         # The erosion removed everything (thin parts eroded by more than half their
         # thickness): the empty grid.
@@ -239,18 +200,21 @@ def agreement(a: DexelGrid, b: DexelGrid, tolerance: float) -> Agreement:
 
 
 def cases() -> list[Any]:
-    """Every closed model x family x radius x operation, slow unless in the default subset."""
+    """Every closed model x family x radius x operation, and the ball's stored cases.
+
+    Slow unless stored (`exact.MESH_ORACLE`).
+    """
     out: list[Any] = []
     if not MODELS.is_dir():
         return out
-    for folder, name in model_files(MODELS):
-        for family, r, op in itertools.product(FAMILIES, RADII, ("dilate", "erode")):
-            default = (
-                (folder, name) in DEFAULT and family in DEFAULT_FAMILIES and r in DEFAULT_RADII
-            )
-            marks = () if default else (pytest.mark.slow,)
-            case = Case(folder, name, family, r, op)
-            out.append(pytest.param(case, marks=marks, id=f"{name}-{family}-{r}-{op}"))
+    every = [Case(folder, name, family, r, op) for folder, name in model_files(MODELS)
+             for family, r, op in itertools.product(FAMILIES, RADII, exact.OPS)]
+    every += [Case(folder, name, tool, radius, op)  # type: ignore[arg-type]
+              for folder, name, tool, op, radius in exact.MESH_ORACLE if tool == "ball"]
+    for case in every:
+        marks = () if case.key() in exact.MESH_ORACLE else (pytest.mark.slow,)
+        out.append(pytest.param(case, marks=marks,
+                                id=f"{case.name}-{case.family}-{case.radius}-{case.op}"))
     return out
 
 
@@ -340,6 +304,10 @@ class Case:
     radius: float
     op: dexmorph.OperationName
 
+    def key(self) -> exact.Case:
+        """As `exact` lists its cases: (folder, model, tool, operation, radius)."""
+        return (self.folder, self.name, self.family, self.op, self.radius)
+
 
 @pytest.mark.parametrize("case", cases())
 def test_mesh_path_equals_the_exact_offset(
@@ -367,12 +335,13 @@ def test_mesh_path_equals_the_exact_offset(
     if model.refused:
         measured[f"mesh path {name} {op} {family} {radius}"] = f"no oracle: {model.refused}"
         pytest.skip(model.refused)
-    exact, seconds_exact = exact_offset(
-        model, op, report["operations"][0]["generators"], ours.frame
-    )
-    assert exact.clipped_triangles == 0, "the exact result must fit in our frame"
-    generators = np.asarray(report["operations"][0]["generators"])
-    text, failure = verdict(model, op, generators, (ours, exact))
+    generators = families.tool(family, radius)
+    assert families.same_generators(
+        np.asarray(report["operations"][0]["generators"]), generators, 1e-9
+    ), "the report's zonotope is not the tool's"
+    theirs, seconds_exact = exact_offset(model, case, ours.frame)
+    assert theirs.clipped_triangles == 0, "the exact result must fit in our frame"
+    text, failure = verdict(model, op, generators, (ours, theirs))
     key = f"mesh path {name} {op} {family} {radius}"
     measured[key] = f"{text}; dexmorph {seconds:.3f} s, manifold3d {seconds_exact:.2f} s"
     assert failure is None, measured[key]
@@ -420,11 +389,9 @@ def test_the_mesh_path_oracle_rejects_wrong_answers(
     model = scaled(models, "cad", "cylinder.stl")
     family: dexmorph.ShapeName = "truncated-octahedron"
     radius = 1.0
-    ours, report = dexmorph.offset(
-        model.mesh, [(op, radius)], DELTA, shape=family, method="auto", report=True
-    )
-    generators = np.asarray(report["operations"][0]["generators"])
-    exact, _ = exact_offset(model, op, generators, ours.frame)
+    ours = dexmorph.offset(model.mesh, [(op, radius)], DELTA, shape=family, method="auto")
+    generators = families.tool(family, radius)
+    theirs, _ = exact_offset(model, Case("cad", "cylinder.stl", family, radius, op), ours.frame)
     other: dexmorph.OperationName = "erode" if op == "dilate" else "dilate"
     wrong = {
         "no-op": model.mesh.dexelize_in(ours.frame),
@@ -432,10 +399,10 @@ def test_the_mesh_path_oracle_rejects_wrong_answers(
         "radius*1.2": dexmorph.offset(model.mesh, [(op, 1.2 * radius)], DELTA, shape=family),
         "wrong-op": dexmorph.offset(model.mesh, [(other, radius)], DELTA, shape=family),
     }
-    assert verdict(model, op, generators, (ours, exact))[1] is None
+    assert verdict(model, op, generators, (ours, theirs))[1] is None
     for name, grid in wrong.items():
         text, failure = verdict(
-            model, op, generators, (grid.resample(ours.frame), exact), limit=300
+            model, op, generators, (grid.resample(ours.frame), theirs), limit=300
         )
         measured[f"mesh path oracle rejects {name}: cylinder {op}"] = failure or "accepted"
         assert failure is not None, f"{name} passes: {text}"
@@ -538,7 +505,7 @@ def test_the_exact_membership_test_against_closed_forms() -> None:
     assert zonotope_meets_triangles(corner, np.zeros(3), np.array([[1.3, 1.3, 0.0]]))
     assert not zonotope_meets_triangles(corner, np.zeros(3), np.array([[1.1, 1.1, 0.0]]))
     vertices, faces = shapes.box((0.0, 0.0, 0.0), (4.0, 2.0, 2.0))
-    model = Scaled(dexmorph.Mesh(vertices, faces), None, [], None)
+    model = Scaled(dexmorph.Mesh(vertices, faces), (vertices, faces), None, [], None)
     g = 0.25 * np.eye(3)
     points = np.array([[0.2, 1.0, 1.0], [0.3, 1.0, 1.0], [-0.2, 1.0, 1.0], [-0.3, 1.0, 1.0]])
     np.testing.assert_array_equal(truly_inside(model, "erode", g, points), [0, 1, 0, 0])

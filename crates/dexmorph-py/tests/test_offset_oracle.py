@@ -1,14 +1,16 @@
 """dexmorph.offset against manifold3d's exact Minkowski sum and difference on real models.
 
-cow, fandisk, rocker-arm and cheburashka, scaled to 64 mm, dilated and eroded at r = 2 mm by
-each zonotope family (best fit) at delta = 0.1 mm; manifold3d computes M (+) Z and M (-) Z
-exactly with the family's own zonotope (`families`, built from its definition; the report's
+cow, fandisk, rocker-arm, cheburashka and servo, scaled to 64 mm, dilated and eroded at
+r = 2 mm by each zonotope family (best fit) and the ball (tolerance r / 10) at delta = 0.1 mm;
+manifold3d computes M (+) Z and M (-) Z exactly with the family's own zonotope (`families`,
+built from its definition; dexmorph's ball, checked against the ball there; the report's
 generators are checked against it), and dexmorph dexelizes that mesh in the result's own
 frame; on 2000 of its rays embree samples it again (`independent`), and the two must agree.
-Only cow with the cube and the truncated octahedron runs by default (manifold3d takes 5 to
-20 s a case); the rest is marked slow (`pytest -m slow`). A companion test feeds the same
-checker the wrong answers (the input itself, the radius 20 % off either way, the other
-operation) and requires it to reject each.
+cow (organic) and servo (CAD) run by default with every tool, their exact results stored
+(`exact.DEXEL_ORACLE`: manifold3d takes 5 to 30 s a case); the rest is marked slow
+(`pytest -m slow`) and computes them. A companion test feeds the same checker the wrong
+answers (the input itself, the radius 20 % off either way, the other operation) and requires
+it to reject each.
 
 What is measured (every length in units of delta):
 
@@ -78,43 +80,38 @@ import pytest
 
 import dexmorph
 
+import exact
 import oracle_offset
 from oracle_offset import DELTA, MUTATIONS, Measured, Model, violations
 
-MODELS = ["cow.obj", "fandisk.obj", "rocker-arm.obj", "cheburashka.obj"]
-FAMILIES: list[dexmorph.ShapeName] = [
-    "cube",
-    "rhombic-dodecahedron",
-    "truncated-octahedron",
-    "truncated-cuboctahedron",
-]
-#: The cases that run by default; every other one is marked slow.
-DEFAULT = {("cow.obj", "cube"), ("cow.obj", "truncated-octahedron")}
-#: The cases whose checker is shown to reject the wrong answers: the family with the widest
-#: bound (its lattice steps sweep in depth), on the model with the worst sampling.
-COMPANIONS = {("cow.obj", "truncated-octahedron")}
+MODELS = [("organic", "cow.obj"), ("organic", "fandisk.obj"), ("organic", "rocker-arm.obj"),
+          ("organic", "cheburashka.obj"), ("cad", "servo.stl")]
 #: The radius of the offsets, mm: 20 delta, so that a radius 20 % off moves the surface by
 #: 4 delta, beyond every bound (at most 2.4 delta here) by a clear margin.
 ORACLE_RADIUS = 2.0
+#: The cases whose checker is shown to reject the wrong answers: the family with the widest
+#: bound (its lattice steps sweep in depth), on the model with the worst sampling, and the
+#: ball on the CAD part.
+COMPANIONS = [("organic", "cow.obj", "truncated-octahedron"), ("cad", "servo.stl", "ball")]
 
 
 def cases() -> list[Any]:
-    """Every model x family x operation, slow unless in DEFAULT."""
+    """Every model x tool x operation, slow unless a stored case (`exact.DEXEL_ORACLE`)."""
     out = []
-    for model in MODELS:
-        for family in FAMILIES:
-            for op in ("dilate", "erode"):
-                marks = () if (model, family) in DEFAULT else (pytest.mark.slow,)
-                out.append(
-                    pytest.param(model, family, op, marks=marks, id=f"{model}-{family}-{op}")
-                )
+    for folder, model in MODELS:
+        for tool in exact.TOOLS:
+            for op in exact.OPS:
+                default = (folder, model, tool, op, ORACLE_RADIUS) in exact.DEXEL_ORACLE
+                marks = () if default else (pytest.mark.slow,)
+                out.append(pytest.param(folder, model, tool, op, marks=marks,
+                                        id=f"{model}-{tool}-{op}"))
     return out
 
 
 @lru_cache(maxsize=1)
-def cached(models: Path, name: str) -> Model:
+def cached(models: Path, folder: str, name: str) -> Model:
     """The scaled model (one at a time: the cases run model by model)."""
-    return oracle_offset.load(models, name)
+    return oracle_offset.load(models, name, folder)
 
 
 def describe(m: Measured) -> str:
@@ -129,16 +126,18 @@ def describe(m: Measured) -> str:
     )
 
 
-@pytest.mark.parametrize(("model", "family", "op"), cases())
+@pytest.mark.parametrize(("folder", "model", "family", "op"), cases())
 def test_offset_matches_manifold3d(
     models: Path,
+    *,
+    folder: str,
     model: str,
     family: dexmorph.ShapeName,
     op: dexmorph.OperationName,
     measured: dict[str, str],
 ) -> None:
     """Within the derived bounds of the exact Minkowski sum or difference (module docstring)."""
-    m = oracle_offset.measure(cached(models, model), family, op, radius=ORACLE_RADIUS)
+    m = oracle_offset.measure(cached(models, folder, model), family, op, radius=ORACLE_RADIUS)
     measured[f"oracle {model} {op} {family} (in delta = {DELTA} mm)"] = describe(m)
     assert m.exact_clipped == 0, "the exact result must fit in our frame"
     assert m.methods <= {"lattice", "along-rays", "resampled"}
@@ -146,13 +145,14 @@ def test_offset_matches_manifold3d(
 
 
 @pytest.mark.parametrize("mutation", MUTATIONS)
-@pytest.mark.parametrize(("model", "family", "op"), [
-    pytest.param(model, family, op, id=f"{model}-{family}-{op}")
-    for model, family in sorted(COMPANIONS) for op in ("dilate", "erode")
+@pytest.mark.parametrize(("folder", "model", "family", "op"), [
+    pytest.param(folder, model, family, op, id=f"{model}-{family}-{op}")
+    for folder, model, family in COMPANIONS for op in exact.OPS
 ])
 def test_the_oracle_rejects_wrong_answers(
     models: Path,
     *,
+    folder: str,
     model: str,
     family: dexmorph.ShapeName,
     op: dexmorph.OperationName,
@@ -165,7 +165,7 @@ def test_the_oracle_rejects_wrong_answers(
     against the same exact result.
     """
     m = oracle_offset.measure(
-        cached(models, model), family, op, mutation=mutation, radius=ORACLE_RADIUS
+        cached(models, folder, model), family, op, mutation=mutation, radius=ORACLE_RADIUS
     )
     found = violations(m, op)
     measured[f"oracle rejects {mutation}: {model} {op} {family}"] = "; ".join(found) or "accepted"
