@@ -38,10 +38,6 @@ SMOOTH = [
     "organic/cheburashka.obj",
     "organic/rocker-arm.obj",
 ]
-#: Models embree samples otherwise, left out of its cross-check: box.STL's 10 overlapping
-#: shells (1.5 % of the rays differ, by up to 0.12 mm; not investigated further: the likeliest
-#: cause is faces the shells share, which a multi-hit loop stepping past each hit reports once).
-EMBREE_DIFFERS = {"cad/box.STL"}
 CAD = [
     "cad/20mm-xyz-cube.stl",
     "cad/box.STL",
@@ -97,11 +93,13 @@ def test_smooth_volume(models: Path, name: str, direction: dexmorph.Direction) -
 
 @pytest.mark.parametrize("name", CAD + SMOOTH)
 def test_volume_within_the_shell_bound(models: Path, name: str) -> None:
-    """Dexel volumes of watertight models are within the shell bound; their rays are embree's.
+    """Dexel volumes of watertight models are within the shell bound; every ray is right.
 
     The shell bound is loose on thin parts (a plate's area times delta is much of its
-    volume), so the sampling itself is checked against an independent ray caster: on 2000
-    rays, the same crossings (a ray grazing an edge may differ) at the same depths.
+    volume), so the sampling itself is checked against an independent one on every ray of
+    the frame (`independent.sampling_errors`: embree, and every triangle tested where embree
+    differs), endpoints within 1e-5 of the extent: a ray's symmetric difference with the
+    exact one is that small, or the ray grazes an edge.
     """
     mesh, oracle, resolution = load(models, name)
     extent = float(np.ptp(np.array(mesh.bbox), axis=0).max())
@@ -111,11 +109,36 @@ def test_volume_within_the_shell_bound(models: Path, name: str) -> None:
         error = grid.stats()["volume"] - oracle.volume  # type: ignore[operator]
         bound = np.sqrt(2) * oracle.area * resolution
         assert abs(error) <= bound, f"{direction}: error {error:.3e}, bound {bound:.3e}"
-        if name in EMBREE_DIFFERS:
-            continue
-        again = independent.compare(vertices, faces, grid, 2000)
-        assert again.same >= 0.999, f"{direction}: {again}"
-        assert again.worst <= 1e-5 * extent, f"{direction}: {again}"
+        wrong = independent.sampling_errors(vertices, faces, grid, 1e-5 * extent)
+        assert not wrong, f"{direction}: {len(wrong)} rays wrong, first {wrong[0]}"
+
+
+@pytest.mark.parametrize("name", ["cad/plate_holes.STL", "cad/box.STL"])
+def test_the_sampling_check_rejects_one_wrong_ray(models: Path, name: str) -> None:
+    """`independent.sampling_errors` fails a dexelization with a single ray wrong.
+
+    On the plate (where the shell bound is loosest) and on box.STL's overlapping shells
+    (where embree is wrong on 1.9 % of the rays): the ray with the longest run inside, its
+    intervals dropped, or its last endpoint moved by 1e-4 of the extent.
+    """
+    mesh, _, resolution = load(models, name)
+    extent = float(np.ptp(np.array(mesh.bbox), axis=0).max())
+    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    grid = mesh.dexelize(resolution, (1.0, 2.0, 3.0))
+    offsets = np.asarray(grid.offsets, dtype=np.int64)
+    depths = np.asarray(grid.depths)
+    length = column_lengths(grid).ravel()
+    ray = int(np.argmax(length))
+    dropped = np.concatenate([depths[: offsets[ray]], depths[offsets[ray + 1]:]])
+    fewer = offsets.copy()
+    fewer[ray + 1:] -= offsets[ray + 1] - offsets[ray]
+    moved = depths.copy()
+    moved[offsets[ray + 1] - 1] += np.float32(1e-4 * extent)
+    span = (float(depths.min()), float(depths.max()) + 1e-4 * extent)
+    for label, (o, d) in {"dropped": (fewer, dropped), "moved": (offsets, moved)}.items():
+        wrong = dexmorph.DexelGrid.from_arrays(grid.frame, span, o.astype(np.uint32), d)
+        found = independent.sampling_errors(vertices, faces, wrong, 1e-5 * extent)
+        assert [f.split(":")[0] for f in found] == [f"ray {ray}"], (label, found)
 
 
 def test_mesh_volume_matches_trimesh(models: Path) -> None:
