@@ -15,7 +15,7 @@ import warnings
 import pytest
 
 import dexmorph
-from dexmorph import Mesh
+from dexmorph import DexelGrid, Mesh
 
 import shapes
 from oracle_offset import volume
@@ -46,18 +46,44 @@ def test_open_and_close_keep_their_rules(
         assert [r["method"] for r in report["runs"]] == ["mesh", "dexel"]
         assert report["mesh_tool"] == "dexel-hull"
     part = torus.dexelize_in(grid.frame)
-    broken = (grid - part) if op == "open" else (part - grid)
-    # Up to the f32 rounding of the moved depths (3e-8 of the volume here).
-    assert volume(broken) <= 1e-6 * volume(part), volume(broken)
-    changed = (part - grid) if op == "open" else (grid - part)
-    # Not a no-op: the opening cuts the torus's round tube to the tool's facets, the closing
-    # fills only the steps of its dexel boundary around the saddle (4e-4 of the volume).
-    assert volume(changed) > (0.01 if op == "open" else 1e-4) * volume(part)
+    assert not rule_violations(op, grid, part)
     assert report["oversample"] in (3, 5, 7)
     bound = report["error_bound"]
     assert bound["total"] == pytest.approx(bound["tool"] + bound["shape"])
     assert 0 < bound["total"] <= bound["target"]
     assert report["warnings"] == []
+
+
+def rule_violations(op: str, grid: DexelGrid, part: DexelGrid) -> list[str]:
+    """What breaks the rules of an opening (`grid` inside `part`) or a closing, one line each.
+
+    Up to the f32 rounding of the moved depths (3e-8 of the volume here), and not a no-op: the
+    opening cuts the torus's round tube to the tool's facets, the closing fills only the steps
+    of its dexel boundary around the saddle (4e-4 of the volume).
+    """
+    broken = (grid - part) if op == "open" else (part - grid)
+    changed = (part - grid) if op == "open" else (grid - part)
+    out = []
+    if volume(broken) > 1e-6 * volume(part):
+        out.append(f"{volume(broken):.3e} of the result on the wrong side of the part")
+    if volume(changed) <= (0.01 if op == "open" else 1e-4) * volume(part):
+        out.append(f"only {volume(changed):.3e} changed: a no-op")
+    return out
+
+
+@pytest.mark.parametrize("op", ["open", "close"])
+def test_the_rule_check_rejects_wrong_answers(torus: Mesh, op: dexmorph.OperationName) -> None:
+    """`rule_violations` fails the part itself and the other operation.
+
+    A radius 20 % off keeps the rules (an opening by any tool lies inside the part), so those
+    mutations are the oracles' (test_offset_oracle.py, both halves by themselves).
+    """
+    grid = dexmorph.offset(torus, [(op, 0.3)], 0.05, "truncated-octahedron")
+    part = torus.dexelize_in(grid.frame)
+    other: dexmorph.OperationName = "close" if op == "open" else "open"
+    wrong = dexmorph.offset(torus, [(other, 0.3)], 0.05, "truncated-octahedron")
+    assert rule_violations(op, part, part)
+    assert rule_violations(op, wrong.resample(grid.frame), part)
 
 
 def test_a_forced_coarse_lattice_warns(torus: Mesh) -> None:
