@@ -5,7 +5,9 @@ frame's direction) and reports every hit. The solid is where the winding number 
 so the hits are resolved the same way from their own triangles' orientation: a hit on a
 triangle facing the ray enters (+1), one facing away leaves (-1), and the endpoints
 are where the running count starts or stops being positive. Those must equal the grid's
-interval endpoints to within 1e-4 of the model's extent.
+interval endpoints to within 1e-4 of the model's extent, on every ray but those passing
+within 1e-6 of the extent of an edge (`independent.grazing`) or where testing every triangle
+(`independent.brute_intervals`) sides with the grid.
 
 The raw hit lists are compared as well, for the record: they differ from the intervals
 where the model's surface intersects itself (overlapping or folded parts), since there
@@ -26,8 +28,9 @@ from trimesh.ray.ray_triangle import RayMeshIntersector as ExactIntersector
 
 import dexmorph
 
+import independent
+
 RAYS_ACROSS = 200
-REQUIRED_AGREEMENT = 0.999
 INTERSECTORS = {"trimesh.ray.ray_triangle": ExactIntersector, "embree": EmbreeIntersector}
 
 
@@ -96,10 +99,21 @@ def test_cow_matches_ray_casting(
     ours = [grid.ray(r).astype(np.float64) for r in range(frame.rays)]
 
     fraction = agreement(ours, resolved, tol)
+    differ = np.array([r for r, (a, b) in enumerate(zip(ours, resolved))
+                       if len(a) != len(b) or not np.all(np.abs(a - b) <= tol)], dtype=np.int64)
+    vertices, faces = np.asarray(oracle.vertices), np.asarray(oracle.faces)
+    edge = independent.grazing(vertices, faces, frame, differ, 1e-6 * extent)
+    wrong = []
+    for r in differ[~edge]:
+        truth = independent.brute_intervals(vertices, faces, frame, int(r))
+        if len(truth) != len(ours[r]) or not np.all(np.abs(truth - ours[r]) <= tol):
+            wrong.append(int(r))
     key = f"cow.obj {frame.rays} rays along {direction}, {intersector}"
     measured[key] = (
-        f"{fraction:.5f} of rays agree with winding-resolved hits, "
+        f"{fraction:.5f} of rays agree with winding-resolved hits "
+        f"({len(differ)} differ: {int(edge.sum())} graze an edge, "
+        f"{len(differ) - int(edge.sum()) - len(wrong)} the triangles side with us), "
         f"{agreement(ours, raw, tol):.5f} with raw hits"
     )
-    assert fraction >= REQUIRED_AGREEMENT, measured[key]
+    assert not wrong, f"rays {wrong[:10]} wrong: {measured[key]}"
     assert np.mean([len(r) > 0 for r in ours]) > 0.2, "too few rays meet the model"
