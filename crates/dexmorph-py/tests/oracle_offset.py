@@ -288,7 +288,7 @@ def measure(
     vertices, faces = found.vertices, found.faces
     assert families.same_generators(
         np.asarray(report["operations"][0]["generators"]), generators, 1e-9
-    ), "the report's zonotope is not the family's best fit"
+    ), "the report's zonotope is not the tool's"
     frame = ours.frame
     if mutation is not None:
         ours = mutated(model, family, op, method=method, mutation=mutation, frame=frame,
