@@ -6,9 +6,10 @@ both operations, for each oracle) read manifold3d's results from `fixtures/exact
 (`fixtures/make_exact.py`) computes them again. Every other case computes its result with
 manifold3d and keeps it in `bench-out/oracle-cache` (a stopped sweep goes on where it was).
 
-A result is found by a key of its input: the model's vertices and faces, the tool's generators,
-the operation and manifold3d's version. A fixture made from another input is never read: a
-default case whose key is not in the index fails, naming the command that makes it again.
+A result is found by a key of its input: the model's vertices and faces, the operation,
+manifold3d's version and the tool's generators (a fixture's stored beside its key). A fixture
+made from another input is never read: a default case whose key or tool does not match the
+index fails, naming the command that makes it again.
 """
 
 from __future__ import annotations
@@ -81,14 +82,28 @@ class Exact:
     source: str
 
 
-def key(vertices: Floats, faces: Ints, generators: Floats, op: str) -> str:
-    """The key of an input: a hash of its arrays, the operation and manifold3d's version."""
+def key(vertices: Floats, faces: Ints, op: str, generators: Floats | None = None) -> str:
+    """The key of an input: a hash of its arrays, the operation and manifold3d's version.
+
+    A fixture's key leaves the generators out (a matrix product's last bit may differ from
+    one machine's BLAS to another's): they are stored beside it and compared to a tolerance.
+    """
     h = hashlib.sha1(usedforsecurity=False)
-    for array in (np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
-                  np.asarray(generators, np.float64)):
+    arrays = [np.asarray(vertices, np.float64), np.asarray(faces, np.int64)]
+    if generators is not None:
+        arrays.append(np.asarray(generators, np.float64))
+    for array in arrays:
         h.update(np.ascontiguousarray(array).tobytes())
     h.update(f"{op} {version('manifold3d')}".encode())
     return h.hexdigest()
+
+
+def same_tool(stored: object, generators: Floats) -> bool:
+    """Whether a fixture's stored generators are `generators`, to 1e-12 of their size."""
+    kept = np.asarray(stored, dtype=np.float64)
+    scale = float(np.abs(generators).max(initial=1.0))
+    return kept.shape == generators.shape and bool(
+        np.all(np.abs(kept - generators) <= 1e-12 * scale))
 
 
 def minkowski(
@@ -139,10 +154,10 @@ def exact(
     With `fixture` (a default case's name), from the stored fixture, which must have been made
     from this very input; else from the cache, or computed and cached.
     """
-    k = key(*model, generators, op)
     if fixture is not None:
         entry = index().get(fixture)
-        if entry is None or entry["key"] != k:
+        if entry is None or entry["key"] != key(*model, op) or not same_tool(
+                entry["generators"], np.asarray(generators, dtype=np.float64)):
             why = "is missing" if entry is None else (
                 f"was made from another input or manifold3d (this is {version('manifold3d')})")
             raise AssertionError(
@@ -153,7 +168,7 @@ def exact(
                           float(entry["seconds"]), "fixture")  # type: ignore[arg-type]
         assert len(found.faces) == entry["triangles"], f"{fixture}.npz is not its index entry"
         return found
-    path = CACHE / f"{k}.npz"
+    path = CACHE / f"{key(*model, op, generators)}.npz"
     if path.exists():
         with np.load(path) as kept:
             return Exact(kept["vertices"], kept["faces"], float(kept["seconds"]), "cache")
