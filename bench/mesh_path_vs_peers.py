@@ -20,6 +20,7 @@ import argparse
 import itertools
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -63,9 +64,12 @@ def run_dexmorph(path: Path, shape: str, op: str, radius: float, method: str) ->
     env = dict(os.environ, RAYON_NUM_THREADS=str(THREADS))
     cmd = [str(BIN), "offset", str(path), "-r", str(DELTA), "--shape", shape,
            f"--{op}", str(radius), "--method", method, "--json", "--quiet"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run(cmd, check=True, capture_output=True, env=env, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     stats = json.loads(out.stdout)
     return {
+        "cpu_seconds": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
         "fragments": stats["fragments"],
         "volume": stats["volume"],
         "seconds": stats["seconds"],
@@ -129,8 +133,9 @@ def xor(run: Json, exact: Json) -> str:
 
 def print_table(report: Json) -> None:
     """The side-by-side table and the goals per case."""
-    head = (f"{'model':<9}{'shape':<24}{'op':<11}{'ran':>6}{'mesh s':>8}{'surface':>8}{'fragments':>10}"
-            f"{'xor':>7}{'dexel s':>8}{'fragments':>10}{'xor':>7}{'mf3d s':>9}{'x mesh':>8}"
+    head = (f"{'model':<9}{'shape':<24}{'op':<11}{'ran':>6}{'mesh s':>8}{'cpu':>7}{'surface':>8}"
+            f"{'fragments':>10}{'xor':>7}{'dexel s':>8}{'fragments':>10}{'xor':>7}{'mf3d s':>9}"
+            f"{'cpu':>8}{'x mesh':>8}"
             f"{'x dexel':>8}{'paper':>7}"
             f"{'>=100x':>7}{'<paper':>7}")
     print(head)
@@ -148,9 +153,11 @@ def print_table(report: Json) -> None:
             # auto declined the mesh path (the input is not exact on it): no mesh-path goals.
             goal100 = below = "n/a"
         print(f"{c['model']:<9}{c['shape']:<24}{c['op'] + ' ' + str(c['radius']):<11}"
-              f"{ran:>6}{ours:>8.3f}{mesh['seconds'].get('surface', 0.0):>8.3f}{mesh['fragments']:>10}"
+              f"{ran:>6}{ours:>8.3f}{fmt_s(mesh.get('cpu_seconds')):>7}"
+              f"{mesh['seconds'].get('surface', 0.0):>8.3f}{mesh['fragments']:>10}"
               f"{xor(mesh, mf):>7}{on_dexels:>8.3f}{dexel['fragments']:>10}"
               f"{xor(dexel, mf):>7}{fmt_s(mf_s, mf.get('error')):>9}"
+              f"{fmt_s(mf.get('cpu_seconds')):>8}"
               f"{(f'{mf_s / ours:.0f}x' if mf_s else '-'):>8}"
               f"{(f'{mf_s / on_dexels:.0f}x' if mf_s else '-'):>8}"
               f"{(f'{paper:.0f}' if paper else '-'):>7}{goal100:>7}{below:>7}")
@@ -158,7 +165,8 @@ def print_table(report: Json) -> None:
     print(f"seconds: total (load + surface + dexelization), {report['threads']} threads, median "
           f"of {report['reps']} runs for every contender; surface: building the mesh path's "
           "surface; manifold3d: the Minkowski call only, in a child held to "
-          f"{report['threads']} CPUs (a timeout is no result).")
+          f"{report['threads']} CPUs (a timeout is no result); cpu: CPU seconds (user + "
+          "system) of the same run, dexmorph's whole process, manifold3d's timed call.")
     print("versions: " + ", ".join(f"{k} {v}" for k, v in report["versions"].items()))
     print("xor: the symmetric difference with manifold3d's exact result, dexelized exactly in "
           "the same frame, over the exact volume, %.")
