@@ -13,11 +13,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use dexmorph::camera::View;
-use dexmorph::offset::{offset, OffsetOptions, Operation, Solid};
+use dexmorph::offset::{offset, OffsetOptions, Operation};
 use dexmorph::primitives::{cuboid, merge};
 use dexmorph::ray_set_ops::{combine, SetOp};
 use dexmorph::resample::resample;
 use dexmorph::slice_layers::SliceOptions;
+use dexmorph::Solid;
 use dexmorph::{dexelize, Axis, DexelGrid, DexelizeOptions, Fit, Frame, GridStats, Mesh, Zonotope};
 use dexmorph_io::{DexMetadata, DexOperation, LayerFormat};
 use serde_json::{json, Map, Value};

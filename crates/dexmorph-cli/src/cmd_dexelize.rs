@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
 use clap::ArgMatches;
-use dexmorph::memory_estimate::check_dexelization;
-use dexmorph::resample::resample;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
-use dexmorph::{dexelize, DexelGrid, Dexelization, DexelizeOptions, Error, Frame, GridStats};
+use dexmorph::{
+    DexelGrid, DexelizeOptions, Error, Frame, GridStats, SampleOptions, Sampled, Sampling,
+};
 use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
 
@@ -135,22 +135,27 @@ pub fn check_length(name: &str, value: f64, positive: bool) -> Result<()> {
     Ok(())
 }
 
-/// Dexelizes `mesh` along `direction`, turning an unbalanced result into an error naming the
-/// file and the way out unless `allow_unbalanced`. Its memory bound is checked first against
-/// `max_memory` (`None`: the default limit).
-pub fn dexelize_model(
+/// `solid`, read from `path`, sampled along the rays of `frame`: the one call every command
+/// makes to turn a file into a grid ([`dexmorph::Solid::sample`]). Its warnings (what a
+/// mesh's dexelization left out) go to `ui`; its errors name the file and the way out: an
+/// unbalanced mesh unless `allow_unbalanced`, a memory bound over `max_memory` (`None`: the
+/// default limit), a frame that would clip a grid.
+pub fn sample_solid(
     path: &Path,
-    mesh: &dexmorph::Mesh,
+    solid: dexmorph::Solid<'_>,
     frame: &Frame,
     allow_unbalanced: bool,
     max_memory: Option<u64>,
-    progress: &dexmorph::Progress,
-) -> Result<Dexelization> {
-    let options = DexelizeOptions { allow_unbalanced };
-    check_dexelization(mesh, frame, max_memory)
-        .map_err(|e| dexmorph::memory_estimate::name_limit(e, "--max-memory"))
-        .and_then(|()| dexelize(mesh, frame, &options, progress))
-        .map_err(|e| explain(path, e))
+    ui: &Ui,
+) -> Result<Sampled> {
+    let options =
+        SampleOptions { dexelize: DexelizeOptions { allow_unbalanced }, memory_limit: max_memory };
+    let sampled = solid.sample(frame, &options, ui.progress());
+    ui.clear();
+    let sampled = sampled
+        .map_err(|e| explain(path, dexmorph::memory_estimate::name_limit(e, "--max-memory")))?;
+    warn_about(ui, path, &sampled.how);
+    Ok(sampled)
 }
 
 /// A core error about the model at `path` as a one-line message naming it.
@@ -192,39 +197,31 @@ pub fn stats_json(
 }
 
 /// Warns (through `ui`) about what the dexelization had to leave out or interpret.
-pub fn warn_about(ui: &Ui, path: &Path, d: &Dexelization) {
+fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
+    let Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles, .. } =
+        *how
+    else {
+        return;
+    };
     let p = path.display();
-    if d.unbalanced_rays > 0 {
-        ui.warn(format!("{p}: dropped the intervals of {} unbalanced rays", d.unbalanced_rays));
+    if unbalanced_rays > 0 {
+        ui.warn(format!("{p}: dropped the intervals of {unbalanced_rays} unbalanced rays"));
     }
-    if d.negative_winding_rays > 0 {
+    if negative_winding_rays > 0 {
         ui.warn(format!(
-            "{p}: {} rays cross inside-out regions (inverted shells or folds of a \
-             self-intersecting surface), taken as outside",
-            d.negative_winding_rays
+            "{p}: {negative_winding_rays} rays cross inside-out regions (inverted shells or \
+             folds of a self-intersecting surface), taken as outside"
         ));
     }
-    if d.clipped_triangles > 0 {
+    if clipped_triangles > 0 {
         ui.warn(format!(
-            "{p}: {} triangles reach outside the grid and were clipped",
-            d.clipped_triangles
+            "{p}: {clipped_triangles} triangles reach outside the grid and were clipped"
         ));
     }
-}
-
-/// A solid in the frame asked for, with what sampling it reported.
-struct Sampled {
-    grid: DexelGrid,
-    /// For a mesh, what the dexelization left out or interpreted: unbalanced rays, clipped
-    /// triangles, negative-winding rays.
-    counts: Option<[u64; 3]>,
-    /// For a grid: the resampling method that ran.
-    resample_method: Option<&'static str>,
 }
 
 /// The solid at `path` along rays of `direction` spaced `resolution` apart, covering it plus
-/// `margin`: a mesh is dexelized (warning about what it left out); a grid is resampled exactly
-/// (an error if anything is clipped).
+/// `margin`: a mesh is dexelized, a grid resampled exactly ([`sample_solid`]).
 fn sample(
     path: &Path,
     solid: &Solid,
@@ -234,47 +231,20 @@ fn sample(
     common: &Common,
     ui: &Ui,
 ) -> Result<Sampled> {
-    let allow_unbalanced = common.allow_unbalanced;
-    match solid {
+    let core = match solid {
         Solid::Mesh(model) => {
             model::warn_about_units(ui, path, &model.mesh, Some([resolution; 3]));
-            let frame = Frame::covering(&model.mesh.bbox(), direction, resolution, margin)?;
-            let d = dexelize_model(
-                path,
-                &model.mesh,
-                &frame,
-                allow_unbalanced,
-                common.max_memory,
-                ui.progress(),
-            );
-            ui.clear();
-            let d = d?;
-            warn_about(ui, path, &d);
-            let counts = [d.unbalanced_rays, d.clipped_triangles, d.negative_winding_rays];
-            Ok(Sampled { grid: d.grid, counts: Some(counts), resample_method: None })
+            dexmorph::Solid::Mesh(&model.mesh)
         }
-        Solid::Grid(file) => {
-            let bbox = GridStats::of(&file.grid).bbox;
-            if bbox.is_empty() {
-                bail!(
-                    "{}: the grid holds no interval, there is nothing to resample",
-                    path.display()
-                );
-            }
-            let frame = Frame::covering(&bbox, direction, resolution, margin)?;
-            let r = resample(&file.grid, &frame, ui.progress());
-            ui.clear();
-            let r = r.map_err(|e| explain(path, e))?;
-            if r.clipped_intervals > 0 {
-                bail!(
-                    "{}: resampling clipped {} intervals at the edge of the frame",
-                    path.display(),
-                    r.clipped_intervals
-                );
-            }
-            Ok(Sampled { grid: r.grid, counts: None, resample_method: Some(r.method.name()) })
-        }
+        Solid::Grid(file) => dexmorph::Solid::Grid(&file.grid),
+    };
+    let bbox = core.bbox();
+    if bbox.is_empty() {
+        // Only a grid can be empty: a mesh holds triangles.
+        bail!("{}: the grid holds no interval, there is nothing to resample", path.display());
     }
+    let frame = Frame::covering(&bbox, direction, resolution, margin)?;
+    sample_solid(path, core, &frame, common.allow_unbalanced, common.max_memory, ui)
 }
 
 pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
@@ -295,8 +265,14 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let mut timer = Timer::start();
     let solid = model::load_solid(&args.model, scale)?;
     timer.lap("load");
-    let Sampled { mut grid, counts, resample_method } =
+    let Sampled { mut grid, how } =
         sample(&args.model, &solid, direction, args.resolution, margin, &args.common, ui)?;
+    let (counts, resample_method) = match how {
+        Sampling::Dexelized {
+            unbalanced_rays, clipped_triangles, negative_winding_rays, ..
+        } => (Some([unbalanced_rays, clipped_triangles, negative_winding_rays]), None),
+        Sampling::Resampled(method) => (None, Some(method.name())),
+    };
     timer.lap(if counts.is_some() { "dexelize" } else { "resample" });
     let frame = *grid.frame();
     for op in &ops {

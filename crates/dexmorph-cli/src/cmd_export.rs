@@ -10,7 +10,7 @@ use dexmorph::mesh_topology::enclosed_volume;
 use dexmorph::{DexelGrid, Frame, GridStats, Progress};
 use serde_json::{json, Map, Value};
 
-use crate::cmd_dexelize::{check_length, dexelize_model, stats_json, warn_about};
+use crate::cmd_dexelize::{check_length, sample_solid, stats_json};
 use crate::model;
 use crate::output::{fixed, write_atomically, Timer, Ui};
 
@@ -46,46 +46,27 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
     if let Some(r) = args.resolution {
         check_length("resolution", r, true)?;
     }
-    let model = match model::load_solid(&args.solid, args.scale)? {
-        model::Solid::Mesh(model) => model,
-        model::Solid::Grid(file) => {
-            timer.lap("load");
-            let Some(resolution) = args.resolution else { return Ok((file.grid, 0)) };
-            let bbox = dexmorph::GridStats::of(&file.grid).bbox;
-            let frame = Frame::covering(&bbox, [0.0, 0.0, 1.0], resolution, resolution)?;
-            let r = dexmorph::resample::resample(&file.grid, &frame, ui.progress());
-            ui.clear();
-            let r = r?;
-            if r.clipped_intervals > 0 {
-                bail!(
-                    "{}: resampling along z clipped {} intervals",
-                    args.solid.display(),
-                    r.clipped_intervals
-                );
-            }
-            timer.lap("resample");
-            return Ok((r.grid, 0));
-        }
+    let file = model::load_solid(&args.solid, args.scale)?;
+    timer.lap("load");
+    let file = match (file, args.resolution) {
+        (model::Solid::Grid(f), None) => return Ok((f.grid, 0)),
+        (file, _) => file,
+    };
+    let (solid, phase) = match &file {
+        model::Solid::Grid(f) => (dexmorph::Solid::Grid(&f.grid), "resample"),
+        model::Solid::Mesh(model) => (dexmorph::Solid::Mesh(&model.mesh), "dexelize"),
     };
     let resolution = args.resolution.with_context(|| {
         format!("{}: --resolution is needed to dexelize a mesh", args.solid.display())
     })?;
-    timer.lap("load");
-    model::warn_about_units(ui, &args.solid, &model.mesh, Some([resolution; 3]));
-    let frame = Frame::covering(&model.mesh.bbox(), [0.0, 0.0, 1.0], resolution, resolution)?;
-    let d = dexelize_model(
-        &args.solid,
-        &model.mesh,
-        &frame,
-        args.allow_unbalanced,
-        None,
-        ui.progress(),
-    );
-    ui.clear();
-    let d = d?;
-    timer.lap("dexelize");
-    warn_about(ui, &args.solid, &d);
-    Ok((d.grid, d.unbalanced_rays))
+    if let model::Solid::Mesh(model) = &file {
+        model::warn_about_units(ui, &args.solid, &model.mesh, Some([resolution; 3]));
+    }
+    let frame = Frame::covering(&solid.bbox(), [0.0, 0.0, 1.0], resolution, resolution)?;
+    let sampled = sample_solid(&args.solid, solid, &frame, args.allow_unbalanced, None, ui)?;
+    timer.lap(phase);
+    let unbalanced = sampled.unbalanced_rays();
+    Ok((sampled.grid, unbalanced))
 }
 
 /// Meshes `grid`, decimates the mesh if asked, and writes it atomically to `path` in the

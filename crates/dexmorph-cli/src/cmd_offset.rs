@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use clap::ArgMatches;
-use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod, Solid};
+use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod};
 use dexmorph::zonotope::{Fit, Zonotope};
+use dexmorph::Solid;
 use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
 

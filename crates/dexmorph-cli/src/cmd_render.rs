@@ -5,14 +5,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use dexmorph::camera::{Camera, View, VIEW_NAMES};
-use dexmorph::offset::Solid;
 use dexmorph::picture::Picture;
 use dexmorph::render::{cameras_at_one_scale, render, screen_box, turntable_views};
 use dexmorph::shade::Material;
+use dexmorph::Solid;
 use dexmorph::{Axis, DexelGrid, Frame, GridStats, Mesh, MeshInfo};
 use serde_json::json;
 
-use crate::cmd_dexelize::{check_length, dexelize_model, warn_about};
+use crate::cmd_dexelize::{check_length, sample_solid};
 use crate::model;
 use crate::output::{write_atomically, Timer, Ui};
 
@@ -151,11 +151,9 @@ fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)
         return Ok((Loaded::Mesh(model.mesh), Vec::new()));
     };
     let frame = Frame::axis_covering(&model.mesh.bbox(), Axis::Z, delta, delta)?;
-    let d = dexelize_model(path, &model.mesh, &frame, args.allow_unbalanced, None, ui.progress());
-    ui.clear();
-    let d = d?;
-    warn_about(ui, path, &d);
-    Ok((Loaded::Grid(d.grid), Vec::new()))
+    let solid = Solid::Mesh(&model.mesh);
+    let sampled = sample_solid(path, solid, &frame, args.allow_unbalanced, None, ui)?;
+    Ok((Loaded::Grid(sampled.grid), Vec::new()))
 }
 
 /// One recorded operation for a caption, e.g. `erode 2 (6 generators)`.

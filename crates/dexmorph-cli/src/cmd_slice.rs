@@ -15,7 +15,7 @@ use dexmorph_io::{LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManife
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::cmd_dexelize::{check_length, dexelize_model, stats_json, warn_about};
+use crate::cmd_dexelize::{check_length, sample_solid, stats_json};
 use crate::model;
 use crate::output::{fixed, write_file_atomically, Timer, Ui};
 
@@ -73,42 +73,23 @@ fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOp
     let options =
         SliceOptions { layer_height: args.layer_height, pixel, antialias: args.antialias };
     let solid = match file {
-        model::Solid::Mesh(model) => {
-            let spacing = [pixel, pixel, args.layer_height];
-            model::warn_about_units(ui, path, &model.mesh, Some(spacing));
-            let frame: Frame = slice_frame(&model.mesh.bbox(), &options)?;
-            let d = dexelize_model(
-                path,
-                &model.mesh,
-                &frame,
-                args.allow_unbalanced,
-                None,
-                ui.progress(),
-            );
-            ui.clear();
-            let d = d?;
-            timer.lap("dexelize");
-            warn_about(ui, path, &d);
-            Solid { grid: d.grid, unbalanced_rays: d.unbalanced_rays }
-        }
         model::Solid::Grid(f) if is_slice_frame(f.grid.frame(), &options) => {
             Solid { grid: f.grid, unbalanced_rays: 0 }
         }
-        model::Solid::Grid(f) => {
-            let frame = slice_frame(&GridStats::of(&f.grid).bbox, &options)
-                .with_context(|| path.display().to_string())?;
-            let r = dexmorph::resample::resample(&f.grid, &frame, ui.progress());
-            ui.clear();
-            let r = r?;
-            if r.clipped_intervals > 0 {
-                bail!(
-                    "{}: resampling into the slice frame clipped {} intervals",
-                    path.display(),
-                    r.clipped_intervals
-                );
-            }
-            timer.lap("resample");
-            Solid { grid: r.grid, unbalanced_rays: 0 }
+        file => {
+            let (solid, phase) = match &file {
+                model::Solid::Mesh(model) => {
+                    let spacing = [pixel, pixel, args.layer_height];
+                    model::warn_about_units(ui, path, &model.mesh, Some(spacing));
+                    (dexmorph::Solid::Mesh(&model.mesh), "dexelize")
+                }
+                model::Solid::Grid(f) => (dexmorph::Solid::Grid(&f.grid), "resample"),
+            };
+            let frame: Frame =
+                slice_frame(&solid.bbox(), &options).with_context(|| path.display().to_string())?;
+            let sampled = sample_solid(path, solid, &frame, args.allow_unbalanced, None, ui)?;
+            timer.lap(phase);
+            Solid { unbalanced_rays: sampled.unbalanced_rays(), grid: sampled.grid }
         }
     };
     Ok((solid, options))

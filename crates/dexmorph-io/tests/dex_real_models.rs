@@ -6,7 +6,8 @@
 mod common;
 use common::models;
 
-use dexmorph::offset::{offset, OffsetOptions, Operation, Solid};
+use dexmorph::offset::{offset, OffsetOptions, Operation};
+use dexmorph::Solid;
 use dexmorph::{dexelize, DexelGrid, DexelizeOptions, Frame, Mesh, Progress, Zonotope};
 use dexmorph_io::{load_mesh, read_dex, write_dex, DexMetadata, DexOperation};
 

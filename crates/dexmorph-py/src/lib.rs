@@ -88,7 +88,7 @@ pub(crate) fn kind_error(error: &dexmorph::Error, message: String) -> PyErr {
         E::InvalidParameter(_) => InvalidParameterError::new_err(message),
         E::InvalidGrid(_) => InvalidGridError::new_err(message),
         E::FrameMismatch(_) => FrameMismatchError::new_err(message),
-        E::ResourceLimit(_) => ResourceLimitError::new_err(message),
+        E::ResourceLimit(_) | E::Clipped { .. } => ResourceLimitError::new_err(message),
         E::Cancelled => DexmorphError::new_err(message),
         E::OutOfMemory(_) => pyo3::exceptions::PyMemoryError::new_err(message),
         E::Unbalanced { rays } => Python::attach(|py| {

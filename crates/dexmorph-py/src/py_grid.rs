@@ -5,7 +5,7 @@ use dexmorph::resample::resample;
 use dexmorph::segment_morphology::{dilate_along, erode_along};
 use std::path::PathBuf;
 
-use dexmorph::{DexelGrid, Dexelization, GridStats};
+use dexmorph::{DexelGrid, GridStats, Sampled, Sampling};
 use dexmorph_io::DexMetadata;
 use numpy::ndarray::ArrayView1;
 use numpy::PyArray1;
@@ -39,17 +39,24 @@ pub struct PyDexelGrid {
 }
 
 impl PyDexelGrid {
-    /// The grid of a dexelization, with its counts of what was left out.
-    pub(crate) fn from_dexelization(d: Dexelization) -> Self {
-        Self {
-            grid: d.grid,
-            unbalanced_rays: d.unbalanced_rays,
-            negative_winding_rays: d.negative_winding_rays,
-            clipped_triangles: d.clipped_triangles,
-            clipped_intervals: 0,
-            resample_method: None,
-            metadata: None,
-            file: None,
+    /// The grid of a solid sampled in a frame, with what the sampling reported: a
+    /// dexelization's counts of what was left out, or the resampling's method.
+    pub(crate) fn from_sampled(s: Sampled) -> Self {
+        match s.how {
+            Sampling::Dexelized {
+                unbalanced_rays,
+                negative_winding_rays,
+                clipped_triangles,
+                ..
+            } => Self {
+                unbalanced_rays,
+                negative_winding_rays,
+                clipped_triangles,
+                ..Self::derived(s.grid)
+            },
+            Sampling::Resampled(method) => {
+                Self { resample_method: Some(method.name()), ..Self::derived(s.grid) }
+            }
         }
     }
 

@@ -2,8 +2,7 @@
 
 use std::path::PathBuf;
 
-use dexmorph::memory_estimate::check_dexelization;
-use dexmorph::{dexelize, DexelizeOptions, Error, Frame, Mesh, MeshBuffer, MeshInfo};
+use dexmorph::{DexelizeOptions, Error, Frame, Mesh, MeshBuffer, MeshInfo, SampleOptions, Solid};
 use numpy::ndarray::ArrayView2;
 use numpy::PyArray2;
 use pyo3::prelude::*;
@@ -186,12 +185,11 @@ impl PyMesh {
         frame: &Frame,
         allow_unbalanced: bool,
     ) -> PyResult<PyDexelGrid> {
-        let options = DexelizeOptions { allow_unbalanced };
-        let result = cancellable(py, |progress| {
-            check_dexelization(&self.mesh, frame, None)?;
-            dexelize(&self.mesh, frame, &options, progress)
-        })?;
-        Ok(PyDexelGrid::from_dexelization(result))
+        let options =
+            SampleOptions { dexelize: DexelizeOptions { allow_unbalanced }, memory_limit: None };
+        let sampled =
+            cancellable(py, |progress| Solid::Mesh(&self.mesh).sample(frame, &options, progress))?;
+        Ok(PyDexelGrid::from_sampled(sampled))
     }
 }
 

@@ -3,11 +3,9 @@
 
 use std::time::Instant;
 
-use dexmorph::offset::{
-    offset as core_offset, Method, OffsetOptions, Operation, SegmentMethod, Solid,
-};
+use dexmorph::offset::{offset as core_offset, Method, OffsetOptions, Operation, SegmentMethod};
 use dexmorph::zonotope::Zonotope;
-use dexmorph::{Error, Fit};
+use dexmorph::{Error, Fit, Solid};
 use dexmorph_io::{DexMetadata, DexOperation};
 use pyo3::exceptions::{PyTypeError, PyUserWarning};
 use pyo3::prelude::*;

@@ -7,14 +7,13 @@ use dexmorph::layer_contours::layer_contours as core_contours;
 use dexmorph::slice_layers::{
     is_slice_frame, slice_frame, Layer, LayerStack, SliceOptions, DEFAULT_PIXEL,
 };
-use dexmorph::{Error, GridStats};
+use dexmorph::{DexelizeOptions, Error, SampleOptions, Solid};
 use numpy::ndarray::Array2;
 use numpy::{PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::{PyIndexError, PyOverflowError, PyTypeError};
 use pyo3::prelude::*;
 
 use crate::core_error;
-use crate::py_frame::PyFrame;
 use crate::py_grid::PyDexelGrid;
 use crate::py_mesh::PyMesh;
 use crate::work::cancellable;
@@ -213,9 +212,8 @@ pub fn slice_solid(
     {
         let pixel = pixel.unwrap_or(DEFAULT_PIXEL);
         let options = SliceOptions { layer_height, pixel, antialias };
-        let frame = slice_frame(&mesh.get().mesh.bbox(), &options).map_err(core_error)?;
-        let grid = mesh.call_method1("dexelize_in", (PyFrame { frame }, allow_unbalanced))?;
-        (grid.extract()?, options)
+        let solid = Solid::Mesh(&mesh.get().mesh);
+        (sampled_for(py, solid, &options, allow_unbalanced)?, options)
     } else if let Ok(grid) = solid.cast::<PyDexelGrid>() {
         let own = grid.get().grid.frame();
         let options = SliceOptions { layer_height, pixel: pixel.unwrap_or(own.delta()), antialias };
@@ -223,10 +221,8 @@ pub fn slice_solid(
         if is_slice_frame(own, &options) {
             (grid.clone().unbind(), options)
         } else {
-            let g = &grid.get().grid;
-            let bbox = py.detach(|| GridStats::of(g).bbox);
-            let frame = slice_frame(&bbox, &options).map_err(core_error)?;
-            (grid.call_method1("resample", (PyFrame { frame },))?.extract()?, options)
+            let solid = Solid::Grid(&grid.get().grid);
+            (sampled_for(py, solid, &options, allow_unbalanced)?, options)
         }
     } else {
         return Err(PyTypeError::new_err(format!(
@@ -239,6 +235,20 @@ pub fn slice_solid(
         py.detach(|| LayerStack::new(g, &options)).map_err(core_error)?
     };
     Ok(PySliceLayers { grid, stack })
+}
+
+/// `solid` sampled into the z-up frame of its slice stack ([`Solid::sample`]).
+fn sampled_for(
+    py: Python<'_>,
+    solid: Solid<'_>,
+    options: &SliceOptions,
+    allow_unbalanced: bool,
+) -> PyResult<Py<PyDexelGrid>> {
+    let frame = py.detach(|| slice_frame(&solid.bbox(), options)).map_err(core_error)?;
+    let sampling =
+        SampleOptions { dexelize: DexelizeOptions { allow_unbalanced }, memory_limit: None };
+    let sampled = cancellable(py, |progress| solid.sample(&frame, &sampling, progress))?;
+    Py::new(py, PyDexelGrid::from_sampled(sampled))
 }
 
 /// One contour for Python: its points, whether it is a hole, its parent.

@@ -12,10 +12,10 @@ use std::time::Instant;
 use criterion::{criterion_group, criterion_main, Criterion};
 use dexmorph::camera::{Camera, View};
 use dexmorph::camera_dexelization::camera_dexelization;
-use dexmorph::offset::Solid;
 use dexmorph::primitives::{merge, torus};
 use dexmorph::render::{cameras_at_one_scale, render, screen_box};
 use dexmorph::shade::{shade, Material};
+use dexmorph::Solid;
 use dexmorph::{dexelize, Axis, DexelGrid, Frame, Mesh, Progress};
 
 const DELTA: f64 = 0.05;

@@ -26,6 +26,13 @@ pub enum Error {
         /// How many rays were unbalanced.
         rays: u64,
     },
+    /// Resampling a grid into a frame would cut off part of it: intervals whose boxes reach
+    /// outside the frame's cells.
+    #[error("resampling clipped {intervals} intervals at the edge of the frame")]
+    Clipped {
+        /// How many source intervals reach outside.
+        intervals: u64,
+    },
     /// The work would exceed a hard limit (memory, index width).
     #[error("resource limit: {0}")]
     ResourceLimit(String),

@@ -43,6 +43,7 @@ pub mod resample_oblique;
 pub mod segment_morphology;
 pub mod shade;
 pub mod slice_layers;
+pub mod solid;
 pub mod stats;
 pub mod zonotope;
 
@@ -54,5 +55,6 @@ pub use geometry::{Aabb, Vec3};
 pub use mesh::{Mesh, MeshBuffer};
 pub use mesh_topology::MeshInfo;
 pub use progress::Progress;
+pub use solid::{SampleOptions, Sampled, Sampling, Solid};
 pub use stats::GridStats;
 pub use zonotope::{Fit, Zonotope};

@@ -53,8 +53,8 @@ use crate::mesh::Mesh;
 use crate::mesh_offset::OffsetSurface;
 use crate::progress::Progress;
 use crate::ray_set_ops::{combine, SetOp};
-use crate::resample::resample;
 use crate::segment_morphology::{dilate_along, erode_along};
+use crate::solid::{SampleOptions, Solid};
 use crate::stats::GridStats;
 use crate::zonotope::{hausdorff_between, Zonotope};
 
@@ -351,14 +351,6 @@ impl Offset {
     }
 }
 
-/// The solid to offset: a mesh, dexelized by the chain where it suits it, or a grid.
-pub enum Solid<'a> {
-    /// A closed mesh.
-    Mesh(&'a Mesh),
-    /// A dexel grid in any frame.
-    Grid(&'a DexelGrid),
-}
-
 /// How far a list of generators can grow a box, componentwise: `sum_k |g_k|`, plus for each
 /// generator the slack of its sampling, `2 delta` (a lattice step rounds a length by at most
 /// `delta / 2`; a resampling enlarges `P(R)` by at most a cell diagonal, Lemma 1).
@@ -423,13 +415,8 @@ impl Chain<'_> {
             (Some(g), _) => {
                 self.resamplings += 1;
                 let progress = self.progress;
-                let r = self.timed(1, || resample(&g, frame, progress))?;
-                if r.clipped_intervals > 0 {
-                    return Err(Error::ResourceLimit(format!(
-                        "resampling clipped {} intervals at the edge of an intermediate frame",
-                        r.clipped_intervals
-                    )));
-                }
+                let options = SampleOptions::default();
+                let r = self.timed(1, || Solid::Grid(&g).sample(frame, &options, progress))?;
                 Ok(r.grid)
             }
             (None, Some(m)) => {
@@ -441,15 +428,18 @@ impl Chain<'_> {
                     return Ok(d.grid);
                 }
                 let surface = if frame == &self.output { self.surface.take() } else { None };
-                if surface.is_none() {
-                    let estimate = estimate_dexelization(m, frame);
-                    memory_estimate::check(&estimate, self.options.memory_limit(), "dexelizing")?;
+                let (dexelize, progress) = (self.options.dexelize, self.progress);
+                if let Some(along) = surface {
+                    // The mesh path's surface, whose memory bound was checked with it.
+                    let d =
+                        self.timed(0, || dexelize_along(m, frame, &dexelize, progress, &along))?;
+                    self.unbalanced += d.unbalanced_rays;
+                    return Ok(d.grid);
                 }
-                let (opts, progress) = (self.options.dexelize, self.progress);
-                let along = surface.unwrap_or_default();
-                let d = self.timed(0, || dexelize_along(m, frame, &opts, progress, &along))?;
-                self.unbalanced += d.unbalanced_rays;
-                Ok(d.grid)
+                let options = SampleOptions { dexelize, memory_limit: self.options.memory_limit() };
+                let sampled = self.timed(0, || Solid::Mesh(m).sample(frame, &options, progress))?;
+                self.unbalanced += sampled.unbalanced_rays();
+                Ok(sampled.grid)
             }
             (None, None) => Err(Error::InvalidParameter("nothing to offset".into())),
         }
@@ -1095,6 +1085,7 @@ mod tests {
     use super::*;
     use crate::primitives::{cuboid, icosphere, merge};
     use crate::ray_set_ops::{combine, complement, SetOp};
+    use crate::resample::resample;
     use crate::zonotope::Fit;
 
     fn unit_cube_tool(r: f64) -> Result<Zonotope> {

@@ -9,11 +9,11 @@
 use crate::camera::{Camera, ScreenBox, View};
 use crate::camera_dexelization::camera_dexelization;
 use crate::error::{Error, Result};
-use crate::offset::Solid;
 use crate::picture::Picture;
 use crate::progress::Progress;
 use crate::rasterize_mesh::rasterize_mesh;
 use crate::shade::{shade, Material, Surface};
+use crate::solid::Solid;
 
 /// The border left around a solid, as a fraction of the picture's width and height.
 pub const MARGIN: f64 = 0.04;
