@@ -158,6 +158,14 @@ pub fn sample_solid(
     Ok(sampled)
 }
 
+/// The name of the phase a sampling ran, for the `seconds` report.
+pub fn phase(sampled: &Sampled) -> &'static str {
+    match sampled.how {
+        Sampling::Dexelized { .. } => "dexelize",
+        Sampling::Resampled(_) => "resample",
+    }
+}
+
 /// A core error about the model at `path` as a one-line message naming it.
 pub fn explain(path: &Path, e: Error) -> anyhow::Error {
     match e {
@@ -198,8 +206,7 @@ pub fn stats_json(
 
 /// Warns (through `ui`) about what the dexelization had to leave out or interpret.
 fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
-    let Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles, .. } =
-        *how
+    let Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } = *how
     else {
         return;
     };
@@ -231,13 +238,8 @@ fn sample(
     common: &Common,
     ui: &Ui,
 ) -> Result<Sampled> {
-    let core = match solid {
-        Solid::Mesh(model) => {
-            model::warn_about_units(ui, path, &model.mesh, Some([resolution; 3]));
-            dexmorph::Solid::Mesh(&model.mesh)
-        }
-        Solid::Grid(file) => dexmorph::Solid::Grid(&file.grid),
-    };
+    solid.warn_about_units(ui, path, Some([resolution; 3]));
+    let core = solid.core();
     let bbox = core.bbox();
     if bbox.is_empty() {
         // Only a grid can be empty: a mesh holds triangles.
@@ -265,15 +267,16 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let mut timer = Timer::start();
     let solid = model::load_solid(&args.model, scale)?;
     timer.lap("load");
-    let Sampled { mut grid, how } =
+    let sampled =
         sample(&args.model, &solid, direction, args.resolution, margin, &args.common, ui)?;
+    timer.lap(phase(&sampled));
+    let Sampled { mut grid, how } = sampled;
     let (counts, resample_method) = match how {
-        Sampling::Dexelized {
-            unbalanced_rays, clipped_triangles, negative_winding_rays, ..
-        } => (Some([unbalanced_rays, clipped_triangles, negative_winding_rays]), None),
-        Sampling::Resampled(method) => (None, Some(method.name())),
+        Sampling::Dexelized { unbalanced_rays, clipped_triangles, negative_winding_rays } => {
+            ([unbalanced_rays, clipped_triangles, negative_winding_rays], None)
+        }
+        Sampling::Resampled(method) => ([0; 3], Some(method.name())),
     };
-    timer.lap(if counts.is_some() { "dexelize" } else { "resample" });
     let frame = *grid.frame();
     for op in &ops {
         grid = op.apply(&grid)?;
@@ -299,7 +302,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     }
 
     let s = GridStats::of(&grid);
-    let [unbalanced, clipped, negative] = counts.unwrap_or_default();
+    let [unbalanced, clipped, negative] = counts;
     let dropped = match &solid {
         Solid::Mesh(model) => model.mesh.dropped_triangles(),
         Solid::Grid(_) => 0,

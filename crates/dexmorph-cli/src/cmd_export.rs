@@ -10,7 +10,7 @@ use dexmorph::mesh_topology::enclosed_volume;
 use dexmorph::{DexelGrid, Frame, GridStats, Progress};
 use serde_json::{json, Map, Value};
 
-use crate::cmd_dexelize::{check_length, sample_solid, stats_json};
+use crate::cmd_dexelize::{check_length, phase, sample_solid, stats_json};
 use crate::model;
 use crate::output::{fixed, write_atomically, Timer, Ui};
 
@@ -52,19 +52,14 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
         (model::Solid::Grid(f), None) => return Ok((f.grid, 0)),
         (file, _) => file,
     };
-    let (solid, phase) = match &file {
-        model::Solid::Grid(f) => (dexmorph::Solid::Grid(&f.grid), "resample"),
-        model::Solid::Mesh(model) => (dexmorph::Solid::Mesh(&model.mesh), "dexelize"),
-    };
     let resolution = args.resolution.with_context(|| {
         format!("{}: --resolution is needed to dexelize a mesh", args.solid.display())
     })?;
-    if let model::Solid::Mesh(model) = &file {
-        model::warn_about_units(ui, &args.solid, &model.mesh, Some([resolution; 3]));
-    }
+    file.warn_about_units(ui, &args.solid, Some([resolution; 3]));
+    let solid = file.core();
     let frame = Frame::covering(&solid.bbox(), [0.0, 0.0, 1.0], resolution, resolution)?;
     let sampled = sample_solid(&args.solid, solid, &frame, args.allow_unbalanced, None, ui)?;
-    timer.lap(phase);
+    timer.lap(phase(&sampled));
     let unbalanced = sampled.unbalanced_rays();
     Ok((sampled.grid, unbalanced))
 }

@@ -6,7 +6,6 @@ use anyhow::{bail, Result};
 use clap::ArgMatches;
 use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod};
 use dexmorph::zonotope::{Fit, Zonotope};
-use dexmorph::Solid;
 use dexmorph_io::DexOperation;
 use serde_json::{json, Value};
 
@@ -218,14 +217,8 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let mut timer = Timer::start();
     let input = model::load_solid(&args.model, scale)?;
     timer.lap("load");
-    let solid = match &input {
-        model::Solid::Mesh(model) => {
-            model::warn_about_units(ui, &args.model, &model.mesh, Some([args.resolution; 3]));
-            Solid::Mesh(&model.mesh)
-        }
-        model::Solid::Grid(file) => Solid::Grid(&file.grid),
-    };
-    let result = offset(solid, &ops, &*shape, &options, ui.progress());
+    input.warn_about_units(ui, &args.model, Some([args.resolution; 3]));
+    let result = offset(input.core(), &ops, &*shape, &options, ui.progress());
     ui.clear();
     let result = result.map_err(|e| {
         let e = dexmorph::memory_estimate::name_limit(e, "--max-memory");

@@ -15,7 +15,7 @@ use dexmorph_io::{LayerFormat, LayerSink, SliceArchive, SliceFolder, SliceManife
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::cmd_dexelize::{check_length, sample_solid, stats_json};
+use crate::cmd_dexelize::{check_length, phase, sample_solid, stats_json};
 use crate::model;
 use crate::output::{fixed, write_file_atomically, Timer, Ui};
 
@@ -77,18 +77,12 @@ fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOp
             Solid { grid: f.grid, unbalanced_rays: 0 }
         }
         file => {
-            let (solid, phase) = match &file {
-                model::Solid::Mesh(model) => {
-                    let spacing = [pixel, pixel, args.layer_height];
-                    model::warn_about_units(ui, path, &model.mesh, Some(spacing));
-                    (dexmorph::Solid::Mesh(&model.mesh), "dexelize")
-                }
-                model::Solid::Grid(f) => (dexmorph::Solid::Grid(&f.grid), "resample"),
-            };
+            file.warn_about_units(ui, path, Some([pixel, pixel, args.layer_height]));
+            let solid = file.core();
             let frame: Frame =
                 slice_frame(&solid.bbox(), &options).with_context(|| path.display().to_string())?;
             let sampled = sample_solid(path, solid, &frame, args.allow_unbalanced, None, ui)?;
-            timer.lap(phase);
+            timer.lap(phase(&sampled));
             Solid { unbalanced_rays: sampled.unbalanced_rays(), grid: sampled.grid }
         }
     };

@@ -93,6 +93,23 @@ pub enum Solid {
     Grid(DexFile),
 }
 
+impl Solid {
+    /// The core's view of it, to sample or offset.
+    pub fn core(&self) -> dexmorph::Solid<'_> {
+        match self {
+            Solid::Mesh(model) => dexmorph::Solid::Mesh(&model.mesh),
+            Solid::Grid(file) => dexmorph::Solid::Grid(&file.grid),
+        }
+    }
+
+    /// [`warn_about_units`] for a mesh; a grid keeps the lengths it was sampled in.
+    pub fn warn_about_units(&self, ui: &Ui, path: &Path, spacing: Option<[f64; 3]>) {
+        if let Solid::Mesh(model) = self {
+            warn_about_units(ui, path, &model.mesh, spacing);
+        }
+    }
+}
+
 /// Reads the file at `path`: a `.dex` grid by its extension (in any case) or, when the
 /// extension is no mesh format, by its signature; otherwise a mesh, its coordinates multiplied
 /// by `scale` (which a grid refuses), or a mesh file without triangles. Errors name the file.

@@ -49,8 +49,6 @@ pub enum Sampling {
         negative_winding_rays: u64,
         /// Triangles reaching outside the frame's cells.
         clipped_triangles: u64,
-        /// Rays crossing overlapping shells, kept as the union.
-        overlapping_rays: u64,
     },
     /// A grid, resampled exactly by this method.
     Resampled(ResampleMethod),
@@ -62,7 +60,6 @@ impl Sampled {
             unbalanced_rays: d.unbalanced_rays,
             negative_winding_rays: d.negative_winding_rays,
             clipped_triangles: d.clipped_triangles,
-            overlapping_rays: d.overlapping_rays,
         };
         Sampled { grid: d.grid, how }
     }
