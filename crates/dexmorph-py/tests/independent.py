@@ -189,25 +189,34 @@ def brute_intervals(vertices: Floats, faces: npt.NDArray[np.int64], frame: dexmo
     return depth[((before <= 0) & (winding > 0)) | ((before > 0) & (winding <= 0))]
 
 
-def sampling_errors(vertices: Floats, faces: npt.NDArray[np.int64], grid: dexmorph.DexelGrid,
-                    tolerance: float) -> list[str]:
+def sampling_errors(
+    vertices: Floats,
+    faces: npt.NDArray[np.int64],
+    grid: dexmorph.DexelGrid,
+    tolerance: float,
+    *,
+    edge: float,
+    theirs: list[Floats] | None = None,
+) -> list[str]:
     """Every ray of `grid` (dexmorph's sampling of the mesh) that is wrong, one line each.
 
-    Compared with embree on every ray of the frame, endpoints within `tolerance`. Where the
-    two differ, a ray passing within a tenth of `tolerance` of an edge of the mesh may rightly
-    differ (`grazing`); any other is judged by testing every triangle (`brute_intervals`), and
-    is wrong when that differs from ours too.
+    Compared with another caster's intervals on every ray of the frame (`theirs`; embree's by
+    default), endpoints within `tolerance`. Where the two differ, a ray passing within `edge`
+    of an edge of the mesh may rightly differ (`grazing`); any other is judged by testing
+    every triangle (`brute_intervals`), and is wrong when that differs from ours too.
     """
-    theirs = every_ray(vertices, faces, grid)
+    if theirs is None:
+        theirs = every_ray(vertices, faces, grid)
     differ = differing_rays(grid, theirs, tolerance)
-    edge = grazing(vertices, faces, grid.frame, differ, 0.1 * tolerance)
+    near_edge = grazing(vertices, faces, grid.frame, differ, edge)
     depths = np.asarray(grid.depths, dtype=np.float64)
     offsets = np.asarray(grid.offsets)
     out = []
-    for r in differ[~edge]:
+    for r in differ[~near_edge]:
         truth = brute_intervals(vertices, faces, grid.frame, int(r))
         ours = depths[offsets[r]:offsets[r + 1]]
         if len(truth) != len(ours) or (len(ours) and np.abs(truth - ours).max() > tolerance):
             out.append(f"ray {r}: ours {ours.round(6).tolist()}, every triangle tested "
-                       f"{truth.round(6).tolist()}, embree {theirs[r].round(6).tolist()}")
+                       f"{truth.round(6).tolist()}, the other caster "
+                       f"{theirs[r].round(6).tolist()}")
     return out

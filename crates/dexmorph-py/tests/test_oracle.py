@@ -98,22 +98,14 @@ def test_cow_matches_ray_casting(
     raw = split(ray_index, depth, frame.rays)
     ours = [grid.ray(r).astype(np.float64) for r in range(frame.rays)]
 
-    fraction = agreement(ours, resolved, tol)
-    differ = np.array([r for r, (a, b) in enumerate(zip(ours, resolved))
-                       if len(a) != len(b) or not np.all(np.abs(a - b) <= tol)], dtype=np.int64)
     vertices, faces = np.asarray(oracle.vertices), np.asarray(oracle.faces)
-    edge = independent.grazing(vertices, faces, frame, differ, 1e-6 * extent)
-    wrong = []
-    for r in differ[~edge]:
-        truth = independent.brute_intervals(vertices, faces, frame, int(r))
-        if len(truth) != len(ours[r]) or not np.all(np.abs(truth - ours[r]) <= tol):
-            wrong.append(int(r))
+    wrong = independent.sampling_errors(vertices, faces, grid, tol, edge=1e-6 * extent,
+                                        theirs=resolved)
     key = f"cow.obj {frame.rays} rays along {direction}, {intersector}"
     measured[key] = (
-        f"{fraction:.5f} of rays agree with winding-resolved hits "
-        f"({len(differ)} differ: {int(edge.sum())} graze an edge, "
-        f"{len(differ) - int(edge.sum()) - len(wrong)} the triangles side with us), "
+        f"{agreement(ours, resolved, tol):.5f} of rays agree with winding-resolved hits "
+        f"({len(wrong)} wrong after the edge and triangle checks), "
         f"{agreement(ours, raw, tol):.5f} with raw hits"
     )
-    assert not wrong, f"rays {wrong[:10]} wrong: {measured[key]}"
+    assert not wrong, f"{len(wrong)} rays wrong, first {wrong[:1]}: {measured[key]}"
     assert np.mean([len(r) > 0 for r in ours]) > 0.2, "too few rays meet the model"

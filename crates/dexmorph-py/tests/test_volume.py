@@ -109,7 +109,8 @@ def test_volume_within_the_shell_bound(models: Path, name: str) -> None:
         error = grid.stats()["volume"] - oracle.volume  # type: ignore[operator]
         bound = np.sqrt(2) * oracle.area * resolution
         assert abs(error) <= bound, f"{direction}: error {error:.3e}, bound {bound:.3e}"
-        wrong = independent.sampling_errors(vertices, faces, grid, 1e-5 * extent)
+        wrong = independent.sampling_errors(vertices, faces, grid, 1e-5 * extent,
+                                            edge=1e-6 * extent)
         assert not wrong, f"{direction}: {len(wrong)} rays wrong, first {wrong[0]}"
 
 
@@ -137,7 +138,8 @@ def test_the_sampling_check_rejects_one_wrong_ray(models: Path, name: str) -> No
     span = (float(depths.min()), float(depths.max()) + 1e-4 * extent)
     for label, (o, d) in {"dropped": (fewer, dropped), "moved": (offsets, moved)}.items():
         wrong = dexmorph.DexelGrid.from_arrays(grid.frame, span, o.astype(np.uint32), d)
-        found = independent.sampling_errors(vertices, faces, wrong, 1e-5 * extent)
+        found = independent.sampling_errors(vertices, faces, wrong, 1e-5 * extent,
+                                            edge=1e-6 * extent)
         assert [f.split(":")[0] for f in found] == [f"ray {ray}"], (label, found)
 
 
