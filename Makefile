@@ -54,6 +54,7 @@ lint:
 	$(CARGO) fmt --manifest-path fuzz/Cargo.toml -- --check
 	$(CARGO) clippy --workspace --all-targets --quiet -- -D warnings
 	$(CARGO) clippy --manifest-path fuzz/Cargo.toml --bins --target-dir target --quiet -- -D warnings
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --workspace --no-deps --quiet
 	$(VENV)/bin/ruff check $(PYCRATE)/python $(PYCRATE)/tests bench tests
 
 test-rust:

@@ -12,12 +12,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use dexmorph::camera::View;
+use dexmorph::fabricate::slice_layers::SliceOptions;
+use dexmorph::grid::ray_set_ops::{combine, SetOp};
+use dexmorph::mesh::primitives::{cuboid, merge};
 use dexmorph::offset::{offset, OffsetOptions, Operation};
-use dexmorph::primitives::{cuboid, merge};
-use dexmorph::ray_set_ops::{combine, SetOp};
-use dexmorph::resample::resample;
-use dexmorph::slice_layers::SliceOptions;
+use dexmorph::render::camera::View;
+use dexmorph::sample::resample::resample;
 use dexmorph::Solid;
 use dexmorph::{dexelize, Axis, DexelGrid, DexelizeOptions, Fit, Frame, GridStats, Mesh, Zonotope};
 use dexmorph_io::{DexMetadata, DexOperation, LayerFormat};

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
 use clap::ArgMatches;
-use dexmorph::segment_morphology::{dilate_along, erode_along};
+use dexmorph::offset::segment_morphology::{dilate_along, erode_along};
 use dexmorph::{
     DexelGrid, DexelizeOptions, Error, Frame, GridStats, SampleOptions, Sampled, Sampling,
 };
@@ -66,15 +66,15 @@ pub struct Common {
     pub max_memory: Option<u64>,
 }
 
-/// `--max-memory`: [`dexmorph::memory_estimate::parse_bytes`], its error as clap wants it.
+/// `--max-memory`: [`dexmorph::sample::memory_estimate::parse_bytes`], its error as clap wants it.
 fn parse_bytes(s: &str) -> std::result::Result<u64, String> {
-    dexmorph::memory_estimate::parse_bytes(s).map_err(|e| e.to_string())
+    dexmorph::sample::memory_estimate::parse_bytes(s).map_err(|e| e.to_string())
 }
 
 /// Writes the depth map of `grid` to `path` (atomically).
 pub fn write_depth_map(path: &Path, grid: &DexelGrid) -> Result<()> {
     let (nu, nw) = (grid.frame().nu() as u32, grid.frame().nw() as u32);
-    let pixels = dexmorph::depth_map::depth_map(grid);
+    let pixels = dexmorph::render::depth_map::depth_map(grid);
     write_atomically(path, |w| Ok(dexmorph_io::write_png_gray8(w, nu, nw, &pixels)?))
 }
 
@@ -152,8 +152,9 @@ pub fn sample_solid(
         SampleOptions { dexelize: DexelizeOptions { allow_unbalanced }, memory_limit: max_memory };
     let sampled = solid.sample(frame, &options, ui.progress());
     ui.clear();
-    let sampled = sampled
-        .map_err(|e| explain(path, dexmorph::memory_estimate::name_limit(e, "--max-memory")))?;
+    let sampled = sampled.map_err(|e| {
+        explain(path, dexmorph::sample::memory_estimate::name_limit(e, "--max-memory"))
+    })?;
     warn_about(ui, path, &sampled.how);
     Ok(sampled)
 }

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use dexmorph::decimate::decimate;
-use dexmorph::mesh_from_dexels::mesh_from_dexels;
-use dexmorph::mesh_topology::enclosed_volume;
+use dexmorph::fabricate::decimate::decimate;
+use dexmorph::fabricate::mesh_from_dexels::mesh_from_dexels;
+use dexmorph::mesh::mesh_topology::enclosed_volume;
 use dexmorph::{DexelGrid, Frame, GridStats, Progress};
 use serde_json::{json, Map, Value};
 

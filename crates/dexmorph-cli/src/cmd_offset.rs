@@ -221,7 +221,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let result = offset(input.core(), &ops, &*shape, &options, ui.progress());
     ui.clear();
     let result = result.map_err(|e| {
-        let e = dexmorph::memory_estimate::name_limit(e, "--max-memory");
+        let e = dexmorph::sample::memory_estimate::name_limit(e, "--max-memory");
         crate::cmd_dexelize::explain(&args.model, e)
     })?;
     let tolerance = args.tolerance;

@@ -4,10 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use dexmorph::camera::{Camera, View, VIEW_NAMES};
-use dexmorph::picture::Picture;
+use dexmorph::render::camera::{Camera, View, VIEW_NAMES};
+use dexmorph::render::picture::Picture;
+use dexmorph::render::shade::Material;
 use dexmorph::render::{cameras_at_one_scale, render, screen_box, turntable_views};
-use dexmorph::shade::Material;
 use dexmorph::Solid;
 use dexmorph::{Axis, DexelGrid, Frame, GridStats, Mesh, MeshInfo};
 use serde_json::json;

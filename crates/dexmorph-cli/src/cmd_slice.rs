@@ -5,8 +5,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use dexmorph::layer_contours::layer_contours;
-use dexmorph::slice_layers::{
+use dexmorph::fabricate::layer_contours::layer_contours;
+use dexmorph::fabricate::slice_layers::{
     is_slice_frame, shortest_decimal, slice_frame, Layer, LayerStack, SliceOptions, DEFAULT_PIXEL,
     MAX_ANTIALIAS,
 };

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use dexmorph::primitives::{icosphere, torus};
+use dexmorph::mesh::primitives::{icosphere, torus};
 use dexmorph::{dexelize, Axis, DexelGrid, DexelizeOptions, Frame, Mesh, MeshBuffer, Progress};
 use dexmorph_io::{load_mesh, read_dex, write_dex, DexMetadata};
 

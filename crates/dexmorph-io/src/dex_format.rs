@@ -496,7 +496,7 @@ impl<W: Write> Write for CrcWriter<'_, W> {
 
 #[cfg(test)]
 mod tests {
-    use dexmorph::frame::basis_for;
+    use dexmorph::grid::frame::basis_for;
     use dexmorph::{Axis, DexelizeOptions, Mesh, Progress};
     use proptest::prelude::*;
 
@@ -560,7 +560,8 @@ mod tests {
     }
 
     fn sphere_grid(direction: [f64; 3], delta: f64) -> DexelGrid {
-        let mesh = Mesh::new(dexmorph::primitives::icosphere([0.3, -0.2, 0.1], 1.0, 3)).unwrap();
+        let mesh =
+            Mesh::new(dexmorph::mesh::primitives::icosphere([0.3, -0.2, 0.1], 1.0, 3)).unwrap();
         let frame = Frame::covering(&mesh.bbox(), direction, delta, delta).unwrap();
         dexmorph::dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new())
             .unwrap()

@@ -68,7 +68,7 @@ pub(crate) fn write_error(format: &'static str, source: std::io::Error) -> IoErr
 
 #[cfg(test)]
 mod tests {
-    use dexmorph::primitives::{icosphere, torus};
+    use dexmorph::mesh::primitives::{icosphere, torus};
 
     use super::*;
     use crate::read_mesh;

@@ -2,12 +2,12 @@
 
 use std::io::Write;
 
-use dexmorph::layer_contours::Contour;
+use dexmorph::fabricate::layer_contours::Contour;
 
 use crate::IoError;
 
 /// Writes the contours of one layer image (`width x height` pixels of side `pixel`, in the
-/// coordinates of [`dexmorph::layer_contours`]) as an SVG 1.1 document.
+/// coordinates of [`dexmorph::fabricate::layer_contours`]) as an SVG 1.1 document.
 ///
 /// The document is `width * pixel` by `height * pixel` millimetres (`width`/`height` in `mm`,
 /// the `viewBox` in millimetres, so one user unit is one millimetre), with the image's

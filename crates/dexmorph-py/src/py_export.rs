@@ -1,7 +1,7 @@
 //! `dexmorph.DexelGrid.to_mesh`: a closed triangle mesh of a grid's dexel volume.
 
-use dexmorph::decimate::decimate;
-use dexmorph::mesh_from_dexels::mesh_from_dexels;
+use dexmorph::fabricate::decimate::decimate;
+use dexmorph::fabricate::mesh_from_dexels::mesh_from_dexels;
 use dexmorph::{DexelGrid, Mesh};
 use pyo3::prelude::*;
 

@@ -1,8 +1,8 @@
 //! `dexmorph.DexelGrid`: per ray, the sorted intervals inside a solid.
 
-use dexmorph::ray_set_ops::{combine, complement, SetOp};
-use dexmorph::resample::resample;
-use dexmorph::segment_morphology::{dilate_along, erode_along};
+use dexmorph::grid::ray_set_ops::{combine, complement, SetOp};
+use dexmorph::offset::segment_morphology::{dilate_along, erode_along};
+use dexmorph::sample::resample::resample;
 use std::path::PathBuf;
 
 use dexmorph::{DexelGrid, GridStats, Sampled, Sampling};

@@ -216,7 +216,9 @@ fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u6
         return Ok(None);
     }
     if let Ok(s) = m.cast::<PyString>() {
-        return dexmorph::memory_estimate::parse_bytes(&s.to_cow()?).map(Some).map_err(core_error);
+        return dexmorph::sample::memory_estimate::parse_bytes(&s.to_cow()?)
+            .map(Some)
+            .map_err(core_error);
     }
     let bytes: u64 = m.extract().map_err(|_| {
         core_error(Error::InvalidParameter(
@@ -344,7 +346,7 @@ pub fn offset<'py>(
                 .map_or_else(|| shape.make(r), Ok)
         };
         let result = core_offset(solid, &ops, &lookup, &options, progress)
-            .map_err(|e| dexmorph::memory_estimate::name_limit(e, "max_memory"))?;
+            .map_err(|e| dexmorph::sample::memory_estimate::name_limit(e, "max_memory"))?;
         Ok((zonotopes, result))
     })?;
     let ball = matches!(shape, Shape::Named("ball", ..));

@@ -3,8 +3,8 @@
 
 use std::collections::VecDeque;
 
-use dexmorph::layer_contours::layer_contours as core_contours;
-use dexmorph::slice_layers::{
+use dexmorph::fabricate::layer_contours::layer_contours as core_contours;
+use dexmorph::fabricate::slice_layers::{
     is_slice_frame, slice_frame, Layer, LayerStack, SliceOptions, DEFAULT_PIXEL,
 };
 use dexmorph::{DexelizeOptions, Error, SampleOptions, Solid};

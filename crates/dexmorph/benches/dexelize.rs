@@ -1,8 +1,8 @@
 //! Dexelization and segment morphology on synthetic solids at printer-like resolution.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use dexmorph::primitives::{icosphere, merge, torus};
-use dexmorph::segment_morphology::{dilate_along, erode_along};
+use dexmorph::mesh::primitives::{icosphere, merge, torus};
+use dexmorph::offset::segment_morphology::{dilate_along, erode_along};
 use dexmorph::{dexelize, DexelizeOptions, Frame, Mesh, Progress};
 
 fn solids() -> Vec<(&'static str, Mesh)> {

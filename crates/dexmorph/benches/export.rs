@@ -1,9 +1,9 @@
 //! Meshing a dexel grid and decimating the mesh, on a 60 mm sphere at printer resolution.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use dexmorph::decimate::decimate;
-use dexmorph::mesh_from_dexels::mesh_from_dexels;
-use dexmorph::primitives::icosphere;
+use dexmorph::fabricate::decimate::decimate;
+use dexmorph::fabricate::mesh_from_dexels::mesh_from_dexels;
+use dexmorph::mesh::primitives::icosphere;
 use dexmorph::{dexelize, DexelGrid, DexelizeOptions, Frame, Mesh, Progress};
 
 fn sphere_grid(delta: f64) -> DexelGrid {

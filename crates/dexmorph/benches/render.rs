@@ -10,11 +10,11 @@
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use dexmorph::camera::{Camera, View};
-use dexmorph::camera_dexelization::camera_dexelization;
-use dexmorph::primitives::{merge, torus};
+use dexmorph::mesh::primitives::{merge, torus};
+use dexmorph::render::camera::{Camera, View};
+use dexmorph::render::camera_dexelization::camera_dexelization;
+use dexmorph::render::shade::{shade, Material};
 use dexmorph::render::{cameras_at_one_scale, render, screen_box};
-use dexmorph::shade::{shade, Material};
 use dexmorph::Solid;
 use dexmorph::{dexelize, Axis, DexelGrid, Frame, Mesh, Progress};
 

@@ -16,9 +16,9 @@
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use dexmorph::frame::basis_for;
-use dexmorph::primitives::{cuboid, icosphere};
-use dexmorph::resample::{resample_axis, resample_oblique, Resampled};
+use dexmorph::grid::frame::basis_for;
+use dexmorph::mesh::primitives::{cuboid, icosphere};
+use dexmorph::sample::resample::{resample_axis, resample_oblique, Resampled};
 use dexmorph::{dexelize, Aabb, Axis, DexelGrid, DexelizeOptions, Frame, Mesh, Progress};
 
 const DELTA: f64 = 0.05;

@@ -5,9 +5,9 @@
 //! contours of one layer image (what an SVG layer costs beyond its pixels).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use dexmorph::layer_contours::layer_contours;
-use dexmorph::primitives::icosphere;
-use dexmorph::slice_layers::{slice_frame, LayerStack, SliceOptions};
+use dexmorph::fabricate::layer_contours::layer_contours;
+use dexmorph::fabricate::slice_layers::{slice_frame, LayerStack, SliceOptions};
+use dexmorph::mesh::primitives::icosphere;
 use dexmorph::{dexelize, DexelGrid, DexelizeOptions, Mesh, Progress};
 
 fn sliced(antialias: Option<u32>) -> (DexelGrid, LayerStack) {

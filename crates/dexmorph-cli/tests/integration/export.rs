@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use dexmorph::primitives::{cuboid, icosphere, merge};
+use dexmorph::mesh::primitives::{cuboid, icosphere, merge};
 use dexmorph::{Mesh, MeshBuffer, MeshInfo};
 use serde_json::Value;
 

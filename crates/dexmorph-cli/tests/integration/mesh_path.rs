@@ -116,7 +116,7 @@ fn the_mesh_path_fails_clearly_when_it_cannot_run() {
 
 #[test]
 fn offset_surfaces_of_the_real_models_stay_closed_and_oriented() {
-    use dexmorph::mesh_offset::OffsetSurface;
+    use dexmorph::offset::mesh_offset::OffsetSurface;
     use dexmorph::{Fit, Mesh, MeshBuffer, MeshInfo, Zonotope};
 
     let Some(dir) = models_dir() else { return };

@@ -7,9 +7,9 @@
 //! where the rules hold exactly, up to the `f32` rounding of moved depths, and openings and
 //! closings are idempotent within one ray spacing; no step may resample.
 
+use dexmorph::grid::ray_set_ops::{combine, SetOp};
 use dexmorph::offset::{offset, Method, Offset, OffsetOptions, Operation, SegmentMethod};
-use dexmorph::ray_set_ops::{combine, SetOp};
-use dexmorph::resample::resample;
+use dexmorph::sample::resample::resample;
 use dexmorph::zonotope::{Fit, Zonotope};
 use dexmorph::Solid;
 use dexmorph::{dexelize, DexelGrid, DexelizeOptions, Mesh, MeshInfo, Progress, Result};

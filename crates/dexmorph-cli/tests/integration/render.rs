@@ -4,7 +4,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use dexmorph::primitives::cuboid;
+use dexmorph::mesh::primitives::cuboid;
 use serde_json::Value;
 
 use crate::support::{assert_bad_input, dexmorph, models_dir};

@@ -1,0 +1,8 @@
+//! Sampling along rays: meshes dexelized, grids resampled into other frames, and the memory
+//! bounds that guard both.
+
+pub(crate) mod dexelize_mesh;
+pub mod memory_estimate;
+pub(crate) mod memory_limits;
+pub mod resample;
+pub(crate) mod resample_oblique;

@@ -1,0 +1,154 @@
+//! The solids dexmorph reads, and the one call that samples any of them into a frame.
+//!
+//! Every command reaches a dexel grid through [`Solid::sample`]: a mesh is dexelized, its
+//! memory bound checked first; a grid is resampled exactly, and a frame that would clip it is
+//! an error. Callers that can use a grid as it is (a frame they accept) do not sample it.
+
+use crate::sample::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
+use crate::sample::memory_estimate::check_dexelization;
+use crate::sample::resample::{resample, ResampleMethod};
+use crate::{Aabb, DexelGrid, Error, Frame, GridStats, Mesh, Progress, Result};
+
+/// A solid: a closed mesh, or a dexel grid in any frame.
+#[derive(Debug, Clone, Copy)]
+pub enum Solid<'a> {
+    /// A closed mesh.
+    Mesh(&'a Mesh),
+    /// A dexel grid in any frame.
+    Grid(&'a DexelGrid),
+}
+
+/// How a solid is sampled into a frame.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SampleOptions {
+    /// For a mesh: whether unbalanced rays are dropped (else an error).
+    pub dexelize: DexelizeOptions,
+    /// For a mesh: the memory its dexelization may take, in bytes (`None`: the default limit,
+    /// [`crate::sample::memory_estimate::default_limit`]).
+    pub memory_limit: Option<u64>,
+}
+
+/// A solid sampled in a frame, and what the sampling reported.
+#[derive(Debug)]
+pub struct Sampled {
+    /// The grid in the frame asked for.
+    pub grid: DexelGrid,
+    /// How it was made.
+    pub how: Sampling,
+}
+
+/// How a solid became a grid, and what that reported.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sampling {
+    /// A mesh, dexelized: what the dexelization left out or interpreted (as in
+    /// [`Dexelization`]).
+    Dexelized {
+        /// Rays whose intervals were dropped as unbalanced.
+        unbalanced_rays: u64,
+        /// Rays crossing inside-out regions, taken as outside there.
+        negative_winding_rays: u64,
+        /// Triangles reaching outside the frame's cells.
+        clipped_triangles: u64,
+    },
+    /// A grid, resampled exactly by this method.
+    Resampled(ResampleMethod),
+}
+
+impl Sampled {
+    fn of(d: Dexelization) -> Sampled {
+        let how = Sampling::Dexelized {
+            unbalanced_rays: d.unbalanced_rays,
+            negative_winding_rays: d.negative_winding_rays,
+            clipped_triangles: d.clipped_triangles,
+        };
+        Sampled { grid: d.grid, how }
+    }
+
+    /// Rays whose intervals were dropped as unbalanced (0 for a grid).
+    pub fn unbalanced_rays(&self) -> u64 {
+        match self.how {
+            Sampling::Dexelized { unbalanced_rays, .. } => unbalanced_rays,
+            Sampling::Resampled(_) => 0,
+        }
+    }
+}
+
+impl Solid<'_> {
+    /// The solid's bounding box: the mesh's, or the boxes of the grid's intervals.
+    pub fn bbox(&self) -> Aabb {
+        match self {
+            Solid::Mesh(m) => m.bbox(),
+            Solid::Grid(g) => GridStats::of(g).bbox,
+        }
+    }
+
+    /// The solid sampled along the rays of `frame`.
+    ///
+    /// A mesh is dexelized ([`dexelize`]) once its memory bound fits `options.memory_limit`
+    /// ([`Error::OutOfMemory`] otherwise); a grid is resampled exactly ([`resample`]), and
+    /// [`Error::Clipped`] when part of it lies outside the frame's cells.
+    pub fn sample(
+        &self,
+        frame: &Frame,
+        options: &SampleOptions,
+        progress: &Progress,
+    ) -> Result<Sampled> {
+        match self {
+            Solid::Mesh(m) => {
+                check_dexelization(m, frame, options.memory_limit)?;
+                Ok(Sampled::of(dexelize(m, frame, &options.dexelize, progress)?))
+            }
+            Solid::Grid(g) => {
+                let r = resample(g, frame, progress)?;
+                if r.clipped_intervals > 0 {
+                    return Err(Error::Clipped { intervals: r.clipped_intervals });
+                }
+                Ok(Sampled { grid: r.grid, how: Sampling::Resampled(r.method) })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::primitives::cuboid;
+
+    fn block() -> Mesh {
+        Mesh::new(cuboid([0.0; 3], [2.0, 1.0, 1.5])).unwrap()
+    }
+
+    #[test]
+    fn a_mesh_and_its_grid_sample_to_the_same_rays() {
+        let mesh = block();
+        let own = Frame::covering(&mesh.bbox(), [0.0, 0.0, 1.0], 0.125, 0.125).unwrap();
+        let p = Progress::default();
+        let options = SampleOptions::default();
+        let grid = Solid::Mesh(&mesh).sample(&own, &options, &p).unwrap().grid;
+        let wide = Frame::covering(&mesh.bbox(), [0.0, 0.0, 1.0], 0.125, 0.5).unwrap();
+        let from_mesh = Solid::Mesh(&mesh).sample(&wide, &options, &p).unwrap();
+        let from_grid = Solid::Grid(&grid).sample(&wide, &options, &p).unwrap();
+        assert_eq!(from_grid.how, Sampling::Resampled(ResampleMethod::Axis));
+        // The same intervals on the same rays (the depth domains differ: a dexelization's is
+        // its vertices' range, a resampling keeps the source's).
+        assert_eq!(from_mesh.grid.frame(), from_grid.grid.frame());
+        assert_eq!(from_mesh.grid.offsets(), from_grid.grid.offsets());
+        assert_eq!(from_mesh.grid.depths(), from_grid.grid.depths());
+        assert_eq!(Solid::Grid(&grid).bbox(), GridStats::of(&grid).bbox);
+    }
+
+    #[test]
+    fn a_frame_that_clips_a_grid_is_an_error_and_a_tight_memory_limit_too() {
+        let mesh = block();
+        let frame = Frame::covering(&mesh.bbox(), [0.0, 0.0, 1.0], 0.125, 0.125).unwrap();
+        let p = Progress::default();
+        let grid = Solid::Mesh(&mesh).sample(&frame, &SampleOptions::default(), &p).unwrap();
+        let half = Aabb { min: [0.0; 3], max: [1.0, 1.0, 1.5] };
+        let small = Frame::covering(&half, [0.0, 0.0, 1.0], 0.125, 0.0).unwrap();
+        let clipped = Solid::Grid(&grid.grid).sample(&small, &SampleOptions::default(), &p);
+        assert!(matches!(clipped, Err(Error::Clipped { intervals }) if intervals > 0));
+        let tight = SampleOptions { memory_limit: Some(1024), ..SampleOptions::default() };
+        let over = Solid::Mesh(&mesh).sample(&frame, &tight, &p);
+        assert!(matches!(over, Err(Error::OutOfMemory(_))));
+    }
+}
