@@ -32,4 +32,5 @@ pub use mesh::{Mesh, MeshBuffer};
 pub use progress::Progress;
 pub use sample::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
 pub use solid::{SampleOptions, Sampled, Sampling, Solid};
+pub use zonotope::shape::{Family, Shape};
 pub use zonotope::{Fit, Zonotope};

@@ -14,6 +14,8 @@
 //! `sum_k sign(g_k . n) g_k`. A vertex is named by its sign vector (the sign with which each
 //! generator enters), which welds the mesh without any tolerance.
 
+pub mod shape;
+
 use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
 use std::fmt;
@@ -76,13 +78,9 @@ impl Fit {
 }
 
 impl fmt::Display for Fit {
-    /// `inside`, `outside` or `best`.
+    /// `inside`, `outside` or `best` ([`Fit::as_str`]).
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.pad(match self {
-            Fit::Inside => "inside",
-            Fit::Outside => "outside",
-            Fit::Best => "best",
-        })
+        f.pad(self.as_str())
     }
 }
 
