@@ -148,8 +148,11 @@ pub fn sample_solid(
     max_memory: Option<u64>,
     ui: &Ui,
 ) -> Result<Sampled> {
-    let options =
-        SampleOptions { dexelize: DexelizeOptions { allow_unbalanced }, memory_limit: max_memory };
+    let options = SampleOptions {
+        dexelize: DexelizeOptions { allow_unbalanced },
+        memory_limit: max_memory,
+        ..SampleOptions::default()
+    };
     let sampled = solid.sample(frame, &options, ui.progress());
     ui.clear();
     let sampled = sampled.map_err(|e| {
@@ -164,6 +167,7 @@ pub fn phase(sampled: &Sampled) -> &'static str {
     match sampled.how {
         Sampling::Dexelized { .. } => "dexelize",
         Sampling::Resampled(_) => "resample",
+        Sampling::Evaluated(_) => "evaluate",
     }
 }
 
@@ -207,9 +211,17 @@ pub fn stats_json(
 
 /// Warns (through `ui`) about what the dexelization had to leave out or interpret.
 fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
-    let Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } = *how
-    else {
-        return;
+    let (unbalanced_rays, negative_winding_rays, clipped_triangles) = match how {
+        Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } => {
+            (*unbalanced_rays, *negative_winding_rays, *clipped_triangles)
+        }
+        Sampling::Resampled(_) => return,
+        Sampling::Evaluated(report) => {
+            for w in &report.warnings {
+                ui.warn(format!("{}: {w}", path.display()));
+            }
+            (report.unbalanced_rays, report.negative_winding_rays, 0)
+        }
     };
     let p = path.display();
     if unbalanced_rays > 0 {
@@ -277,6 +289,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             ([unbalanced_rays, clipped_triangles, negative_winding_rays], None)
         }
         Sampling::Resampled(method) => ([0; 3], Some(method.name())),
+        Sampling::Evaluated(report) => {
+            ([report.unbalanced_rays, 0, report.negative_winding_rays], None)
+        }
     };
     let frame = *grid.frame();
     for op in &ops {

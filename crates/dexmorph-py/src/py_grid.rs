@@ -54,6 +54,11 @@ impl PyDexelGrid {
             Sampling::Resampled(method) => {
                 Self { resample_method: Some(method.name()), ..Self::derived(s.grid) }
             }
+            Sampling::Evaluated(report) => Self {
+                unbalanced_rays: report.unbalanced_rays,
+                negative_winding_rays: report.negative_winding_rays,
+                ..Self::derived(s.grid)
+            },
         }
     }
 

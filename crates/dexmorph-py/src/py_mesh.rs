@@ -185,8 +185,10 @@ impl PyMesh {
         frame: &Frame,
         allow_unbalanced: bool,
     ) -> PyResult<PyDexelGrid> {
-        let options =
-            SampleOptions { dexelize: DexelizeOptions { allow_unbalanced }, memory_limit: None };
+        let options = SampleOptions {
+            dexelize: DexelizeOptions { allow_unbalanced },
+            ..SampleOptions::default()
+        };
         let sampled =
             cancellable(py, |progress| Solid::Mesh(&self.mesh).sample(frame, &options, progress))?;
         Ok(PyDexelGrid::from_sampled(sampled))

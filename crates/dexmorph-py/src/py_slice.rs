@@ -245,8 +245,10 @@ fn sampled_for(
     allow_unbalanced: bool,
 ) -> PyResult<Py<PyDexelGrid>> {
     let frame = py.detach(|| slice_frame(&solid.bbox(), options)).map_err(core_error)?;
-    let sampling =
-        SampleOptions { dexelize: DexelizeOptions { allow_unbalanced }, memory_limit: None };
+    let sampling = SampleOptions {
+        dexelize: DexelizeOptions { allow_unbalanced },
+        ..SampleOptions::default()
+    };
     let sampled = cancellable(py, |progress| solid.sample(&frame, &sampling, progress))?;
     Py::new(py, PyDexelGrid::from_sampled(sampled))
 }

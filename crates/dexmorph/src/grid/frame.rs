@@ -292,6 +292,82 @@ impl Frame {
             dot(d, self.direction),
         )
     }
+
+    /// The sub-frame of this one made of the rays whose cells meet the projection of `bbox`:
+    /// the same direction, basis, spacing and depth origin plane, so its depths are this
+    /// frame's and its rays are some of this frame's rays, found by [`Frame::lattice_offset`].
+    /// `None` when no ray's cell meets it (or the box is empty).
+    pub fn window(&self, bbox: &Aabb) -> Option<Frame> {
+        if bbox.is_empty() {
+            return None;
+        }
+        let (mut ilo, mut ihi, mut jlo, mut jhi) =
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for p in bbox.corners() {
+            let d = [p[0] - self.origin[0], p[1] - self.origin[1], p[2] - self.origin[2]];
+            let (a, b) = (dot(d, self.u) / self.delta, dot(d, self.w) / self.delta);
+            (ilo, ihi, jlo, jhi) = (ilo.min(a), ihi.max(a), jlo.min(b), jhi.max(b));
+        }
+        let i0 = ilo.floor().max(0.0);
+        let i1 = ihi.ceil().min(self.nu as f64);
+        let j0 = jlo.floor().max(0.0);
+        let j1 = jhi.ceil().min(self.nw as f64);
+        if !(i1 > i0 && j1 > j0) {
+            return None;
+        }
+        let (i0, j0) = (i0 as usize, j0 as usize);
+        let (nu, nw) = (i1 as usize - i0, j1 as usize - j0);
+        if (i0, j0, nu, nw) == (0, 0, self.nu, self.nw) {
+            return Some(*self);
+        }
+        Some(self.sub_window(i0, j0, nu, nw))
+    }
+
+    /// The window of `nu x nw` rays from ray `(i0, j0)` (within this frame).
+    pub(crate) fn sub_window(&self, i0: usize, j0: usize, nu: usize, nw: usize) -> Frame {
+        debug_assert!(i0 + nu <= self.nu && j0 + nw <= self.nw && nu > 0 && nw > 0);
+        if (i0, j0, nu, nw) == (0, 0, self.nu, self.nw) {
+            return *self;
+        }
+        Frame { origin: self.shifted_origin(i0, j0), nu, nw, ..*self }
+    }
+
+    /// The origin of ray `(i, j)`'s cell corner on the depth origin plane. Where this frame's
+    /// origin lies on the lattice of multiples of `delta` (as [`Frame::covering`] anchors it),
+    /// the new origin is computed as [`Frame::covering`] would compute it, so that an axis
+    /// frame's window is an axis frame of the same lattice bit for bit.
+    fn shifted_origin(&self, i: usize, j: usize) -> Vec3 {
+        let (u0, w0, v0) =
+            (dot(self.origin, self.u), dot(self.origin, self.w), dot(self.origin, self.direction));
+        let on_lattice = |c: f64| (c / self.delta).round() * self.delta == c;
+        if on_lattice(u0) && on_lattice(w0) {
+            let u0 = ((u0 / self.delta).round() + i as f64) * self.delta;
+            let w0 = ((w0 / self.delta).round() + j as f64) * self.delta;
+            let origin =
+                [0, 1, 2].map(|k| u0 * self.u[k] + w0 * self.w[k] + v0 * self.direction[k]);
+            if origin_matches(&origin, &self.origin, &self.u, &self.w, self.delta, i, j) {
+                return origin;
+            }
+        }
+        let (a, b) = (i as f64 * self.delta, j as f64 * self.delta);
+        [0, 1, 2].map(|k| self.origin[k] + a * self.u[k] + b * self.w[k])
+    }
+
+    /// Where ray `(0, 0)` of `other` is among this frame's rays, `(i, j)`, when the two frames
+    /// share direction, basis, spacing and depth origin plane and their origins differ by
+    /// whole ray steps (windows of one frame, [`Frame::window`]); `None` otherwise.
+    pub fn lattice_offset(&self, other: &Frame) -> Option<(i64, i64)> {
+        if (self.direction, self.u, self.w, self.delta)
+            != (other.direction, other.u, other.w, other.delta)
+        {
+            return None;
+        }
+        let d = [0, 1, 2].map(|k| other.origin[k] - self.origin[k]);
+        let (a, b) = (dot(d, self.u) / self.delta, dot(d, self.w) / self.delta);
+        let depth = dot(d, self.direction) / self.delta;
+        let whole = |x: f64| (x - x.round()).abs() <= 1e-6;
+        (whole(a) && whole(b) && depth.abs() <= 1e-6).then(|| (a.round() as i64, b.round() as i64))
+    }
 }
 
 fn unit(direction: Vec3) -> Result<Vec3> {
@@ -302,6 +378,22 @@ fn unit(direction: Vec3) -> Result<Vec3> {
         )));
     }
     Ok(direction.map(|c| c / n))
+}
+
+/// Whether `origin` is `base` moved by `(i, j)` ray steps, to a millionth of a spacing.
+fn origin_matches(
+    origin: &Vec3,
+    base: &Vec3,
+    u: &Vec3,
+    w: &Vec3,
+    delta: f64,
+    i: usize,
+    j: usize,
+) -> bool {
+    (0..3).all(|k| {
+        let expected = base[k] + (i as f64 * u[k] + j as f64 * w[k]) * delta;
+        (origin[k] - expected).abs() <= 1e-6 * delta
+    })
 }
 
 fn check_spacing(delta: f64) -> Result<()> {

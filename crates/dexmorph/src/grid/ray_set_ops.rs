@@ -8,6 +8,7 @@
 
 use crate::error::{Error, Result};
 use crate::grid::dexel_grid::{build_rays, DexelGrid};
+use crate::grid::frame::Frame;
 
 /// A boolean operation of two solids.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,6 +85,52 @@ pub fn combine(op: SetOp, a: &DexelGrid, b: &DexelGrid) -> Result<DexelGrid> {
     let (da, db) = (a.domain(), b.domain());
     let domain = [da[0].min(db[0]), da[1].max(db[1])];
     build_rays(*a.frame(), domain, |r, out| combine_rays(op, a.ray(r), b.ray(r), out))
+}
+
+/// Ray `r` of a target frame `nu` rays wide, read in grid `g` whose ray `(0, 0)` is the
+/// target's `(oi, oj)`: empty outside `g`.
+fn window_ray(g: &DexelGrid, (oi, oj): (i64, i64), nu: usize, r: usize) -> &[f32] {
+    let (i, j) = ((r % nu) as i64 - oi, (r / nu) as i64 - oj);
+    let f = g.frame();
+    if (0..f.nu() as i64).contains(&i) && (0..f.nw() as i64).contains(&j) {
+        g.ray(j as usize * f.nu() + i as usize)
+    } else {
+        &[]
+    }
+}
+
+/// `a op b` in `target`, where `a`, `b` and `target` are windows of one frame
+/// ([`Frame::window`]): the same rays and depths, only their extents differ. Rays of `target`
+/// outside a grid's window are empty in it; the parts of `a` and `b` outside `target` are left
+/// out, which is what an intersection or a difference within `a`'s window needs, and for a
+/// union a `target` covering both windows loses nothing.
+pub fn combine_windows(
+    op: SetOp,
+    a: &DexelGrid,
+    b: &DexelGrid,
+    target: &Frame,
+) -> Result<DexelGrid> {
+    let place = |g: &DexelGrid| {
+        target.lattice_offset(g.frame()).ok_or_else(|| {
+            Error::FrameMismatch(format!(
+                "{op:?} needs windows of one frame; got {:?} and {:?}",
+                target,
+                g.frame()
+            ))
+        })
+    };
+    let (pa, pb) = (place(a)?, place(b)?);
+    let (da, db) = (a.domain(), b.domain());
+    let domain = [da[0].min(db[0]), da[1].max(db[1])];
+    let nu = target.nu();
+    build_rays(*target, domain, |r, out| {
+        let (ra, rb) = (window_ray(a, pa, nu, r), window_ray(b, pb, nu, r));
+        match op {
+            SetOp::Union | SetOp::Difference if rb.is_empty() => out.extend_from_slice(ra),
+            SetOp::Union if ra.is_empty() => out.extend_from_slice(rb),
+            _ => combine_rays(op, ra, rb, out),
+        }
+    })
 }
 
 /// The complement of `grid` within its depth domain, ray by ray.

@@ -61,7 +61,8 @@ use crate::sample::dexelize_mesh::{
     dexelize, dexelize_along, AlongRays, Dexelization, DexelizeOptions,
 };
 use crate::sample::memory_estimate::{self, estimate_dexelization, MemoryEstimate};
-use crate::solid::{SampleOptions, Solid};
+use crate::solid::evaluate_scene::Operand;
+use crate::solid::{MorphologyOptions, SampleOptions, Solid};
 use crate::zonotope::{hausdorff_between, Zonotope};
 
 /// A morphological operation by the zonotope scaled to a radius.
@@ -442,7 +443,11 @@ impl Chain<'_> {
                     self.unbalanced += d.unbalanced_rays;
                     return Ok(d.grid);
                 }
-                let options = SampleOptions { dexelize, memory_limit: self.options.memory_limit() };
+                let options = SampleOptions {
+                    dexelize,
+                    memory_limit: self.options.memory_limit(),
+                    ..SampleOptions::default()
+                };
                 let sampled = self.timed(0, || Solid::Mesh(m).sample(frame, &options, progress))?;
                 self.unbalanced += sampled.unbalanced_rays();
                 Ok(sampled.grid)
@@ -505,9 +510,33 @@ pub fn offset(
             steps.extend(op.elementary().into_iter().map(|d| (d, z.clone())));
         }
     }
+    // A scene starts from its mesh (a mapped mesh leaf) or its grid.
+    let operand = match solid {
+        Solid::Scene(scene, root) => {
+            let sample = SampleOptions {
+                dexelize: options.dexelize,
+                memory_limit: options.max_memory,
+                morphology: MorphologyOptions {
+                    method: options.method,
+                    oversample: options.oversample,
+                    lattice_shortcut: options.lattice_shortcut,
+                },
+                ..SampleOptions::default()
+            };
+            let (direction, delta) = (options.direction, options.resolution);
+            Some(Operand::of(scene, root, direction, delta, &sample, progress)?)
+        }
+        _ => None,
+    };
+    let (solid, scene_report) = match &operand {
+        Some(o @ Operand::Grid(_, report)) => (o.solid(), Some(report)),
+        Some(o) => (o.solid(), None),
+        None => (solid, None),
+    };
     let (mesh, grid, start_box) = match solid {
         Solid::Mesh(m) => (Some(m), None, m.bbox()),
         Solid::Grid(g) => (None, Some(g.clone()), GridStats::of(g).bbox),
+        Solid::Scene(..) => unreachable!("a scene became its operand above"),
     };
     if start_box.is_empty() {
         return Err(Error::InvalidParameter("the solid is empty".into()));
@@ -520,7 +549,7 @@ pub fn offset(
         Frame::covering(&out_box, options.direction, options.resolution, options.resolution)?;
     let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
     let may_mesh = options.method != Method::Dexel && mesh.is_some() && leading > 0;
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = scene_report.map(|r| r.warnings.clone()).unwrap_or_default();
     let grid_size = grid.as_ref().map(|g| (g.fragments(), g.rays()));
     // The refinement of the output lattice: fixed, none when the mesh path may take the whole
     // sequence (chosen again if it declines), or chosen for the steps on dexels.
@@ -547,7 +576,7 @@ pub fn offset(
         output: refined(&coarse, k)?,
         chain: Vec::new(),
         resamplings: 0,
-        unbalanced: 0,
+        unbalanced: scene_report.map_or(0, |r| r.unbalanced_rays),
         seconds: [0.0; 4],
         probe: None,
         surface: None,

@@ -2,20 +2,29 @@
 //!
 //! Every command reaches a dexel grid through [`Solid::sample`]: a mesh is dexelized, its
 //! memory bound checked first; a grid is resampled exactly, and a frame that would clip it is
-//! an error. Callers that can use a grid as it is (a frame they accept) do not sample it.
+//! an error; a scene ([`scene`]) is evaluated ([`evaluate_scene`]), its leaves sampled through
+//! this same call. Callers that can use a grid as it is (a frame they accept) do not sample it.
 
+pub mod evaluate_scene;
+pub mod scene;
+
+use crate::offset::Method;
 use crate::sample::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
 use crate::sample::memory_estimate::check_dexelization;
 use crate::sample::resample::{resample, ResampleMethod};
 use crate::{Aabb, DexelGrid, Error, Frame, GridStats, Mesh, Progress, Result};
+use evaluate_scene::{evaluate, frame_box, SceneReport};
+use scene::{NodeId, Scene};
 
-/// A solid: a closed mesh, or a dexel grid in any frame.
+/// A solid: a closed mesh, a dexel grid in any frame, or a node of a scene.
 #[derive(Debug, Clone, Copy)]
 pub enum Solid<'a> {
     /// A closed mesh.
     Mesh(&'a Mesh),
     /// A dexel grid in any frame.
     Grid(&'a DexelGrid),
+    /// A node of a scene: CSG of meshes and grids with morphology inside.
+    Scene(&'a Scene, NodeId),
 }
 
 /// How a solid is sampled into a frame.
@@ -26,6 +35,31 @@ pub struct SampleOptions {
     /// For a mesh: the memory its dexelization may take, in bytes (`None`: the default limit,
     /// [`crate::sample::memory_estimate::default_limit`]).
     pub memory_limit: Option<u64>,
+    /// For a grid: leave out what lies outside the frame instead of failing with
+    /// [`Error::Clipped`] (a scene's windows, which cover what their parent needs).
+    pub clip: bool,
+    /// For a scene: how its morphology nodes run.
+    pub morphology: MorphologyOptions,
+}
+
+/// How the morphology nodes of a scene run ([`crate::offset::OffsetOptions`], whose spacing
+/// and direction are the frame's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MorphologyOptions {
+    /// The mesh path where it applies, or the dexel path.
+    pub method: Method,
+    /// [`crate::offset::OffsetOptions::oversample`].
+    pub oversample: Option<f64>,
+    /// [`crate::offset::OffsetOptions::lattice_shortcut`].
+    pub lattice_shortcut: bool,
+}
+
+impl Default for MorphologyOptions {
+    /// As [`crate::offset::OffsetOptions::new`]: auto method, automatic oversampling, the
+    /// lattice shortcut on.
+    fn default() -> MorphologyOptions {
+        MorphologyOptions { method: Method::Auto, oversample: None, lattice_shortcut: true }
+    }
 }
 
 /// A solid sampled in a frame, and what the sampling reported.
@@ -38,7 +72,7 @@ pub struct Sampled {
 }
 
 /// How a solid became a grid, and what that reported.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Sampling {
     /// A mesh, dexelized: what the dexelization left out or interpreted (as in
     /// [`Dexelization`]).
@@ -52,6 +86,8 @@ pub enum Sampling {
     },
     /// A grid, resampled exactly by this method.
     Resampled(ResampleMethod),
+    /// A scene, evaluated.
+    Evaluated(SceneReport),
 }
 
 impl Sampled {
@@ -69,16 +105,20 @@ impl Sampled {
         match self.how {
             Sampling::Dexelized { unbalanced_rays, .. } => unbalanced_rays,
             Sampling::Resampled(_) => 0,
+            Sampling::Evaluated(ref r) => r.unbalanced_rays,
         }
     }
 }
 
 impl Solid<'_> {
-    /// The solid's bounding box: the mesh's, or the boxes of the grid's intervals.
+    /// The solid's bounding box: the mesh's, the boxes of the grid's intervals, or the
+    /// scene node's; for a scene node that is empty (an intersection of disjoint parts), the
+    /// box of the scene's leaves, so that a frame can still be made for its empty grid.
     pub fn bbox(&self) -> Aabb {
         match self {
             Solid::Mesh(m) => m.bbox(),
             Solid::Grid(g) => GridStats::of(g).bbox,
+            Solid::Scene(s, root) => frame_box(s, *root),
         }
     }
 
@@ -86,7 +126,8 @@ impl Solid<'_> {
     ///
     /// A mesh is dexelized ([`dexelize`]) once its memory bound fits `options.memory_limit`
     /// ([`Error::OutOfMemory`] otherwise); a grid is resampled exactly ([`resample`]), and
-    /// [`Error::Clipped`] when part of it lies outside the frame's cells.
+    /// [`Error::Clipped`] when part of it lies outside the frame's cells (unless
+    /// `options.clip`); a scene is evaluated ([`evaluate_scene`]).
     pub fn sample(
         &self,
         frame: &Frame,
@@ -100,10 +141,14 @@ impl Solid<'_> {
             }
             Solid::Grid(g) => {
                 let r = resample(g, frame, progress)?;
-                if r.clipped_intervals > 0 {
+                if r.clipped_intervals > 0 && !options.clip {
                     return Err(Error::Clipped { intervals: r.clipped_intervals });
                 }
                 Ok(Sampled { grid: r.grid, how: Sampling::Resampled(r.method) })
+            }
+            Solid::Scene(scene, root) => {
+                let (grid, report) = evaluate(scene, *root, frame, options, progress)?;
+                Ok(Sampled { grid, how: Sampling::Evaluated(report) })
             }
         }
     }
