@@ -310,15 +310,26 @@ mod tests {
 
     #[test]
     fn the_default_limit_is_within_every_headroom() {
-        let headroom = process_headroom();
-        assert_eq!(default_limit(), headroom.map(|m| m / 5 * 4));
-        for known in [
-            available_memory(),
-            memory_limits::address_space_headroom(),
-            memory_limits::cgroup_headroom(),
-        ] {
-            assert!(known.is_none_or(|k| headroom.is_some_and(|h| h <= k)), "{known:?}");
+        // The readings move with what the machine runs (other tests allocate beside this one):
+        // compare readings taken while the headroom held still.
+        for _ in 0..50 {
+            let headroom = process_headroom();
+            let limit = default_limit();
+            let known = [
+                available_memory(),
+                memory_limits::address_space_headroom(),
+                memory_limits::cgroup_headroom(),
+            ];
+            if process_headroom() != headroom {
+                continue;
+            }
+            assert_eq!(limit, headroom.map(|m| m / 5 * 4));
+            for k in known {
+                assert!(k.is_none_or(|k| headroom.is_some_and(|h| h <= k)), "{k:?}");
+            }
+            return;
         }
+        panic!("the memory headroom never held still for one reading");
     }
 
     #[test]
