@@ -17,9 +17,8 @@ use dexmorph::grid::ray_set_ops::{combine, SetOp};
 use dexmorph::mesh::primitives::{cuboid, merge};
 use dexmorph::offset::{offset, OffsetOptions, Operation};
 use dexmorph::render::camera::View;
-use dexmorph::sample::resample::resample;
-use dexmorph::Solid;
-use dexmorph::{dexelize, Axis, DexelGrid, DexelizeOptions, Fit, Frame, GridStats, Mesh, Zonotope};
+use dexmorph::{SampleOptions, Solid};
+use dexmorph::{Axis, DexelGrid, Fit, Frame, GridStats, Mesh, Zonotope};
 use dexmorph_io::{DexMetadata, DexOperation, LayerFormat};
 use serde_json::{json, Map, Value};
 
@@ -71,7 +70,7 @@ fn offset_mesh(mesh: &Mesh, ops: &[Operation], ui: &Ui) -> Result<DexelGrid> {
 
 /// `mesh` dexelized in the frame of `grid` (a built-in model: closed, never unbalanced).
 fn dexelize_like(mesh: &Mesh, grid: &DexelGrid, ui: &Ui) -> Result<DexelGrid> {
-    let d = dexelize(mesh, grid.frame(), &DexelizeOptions::default(), ui.progress());
+    let d = Solid::Mesh(mesh).sample(grid.frame(), &SampleOptions::default(), ui.progress());
     ui.clear();
     Ok(d?.grid)
 }
@@ -177,7 +176,7 @@ pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
     // [`MESH_ERROR`] (3.5 million triangles at 0.05 mm become about ten thousand).
     let stl = file("shell.stl");
     let coarse = Frame::axis_covering(&s_shell.bbox, Axis::Z, 2.0 * RESOLUTION, 2.0 * RESOLUTION)?;
-    let coarse = resample(&shell, &coarse, ui.progress());
+    let coarse = Solid::Grid(&shell).sample(&coarse, &SampleOptions::default(), ui.progress());
     ui.clear();
     let coarse = coarse?.grid;
     let mesh_report = export_grid(&coarse, &stl, Some(MESH_ERROR), ui.progress(), &mut timer);
