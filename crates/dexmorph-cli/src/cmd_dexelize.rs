@@ -276,7 +276,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         Sampling::Dexelized { unbalanced_rays, clipped_triangles, negative_winding_rays } => {
             ([unbalanced_rays, clipped_triangles, negative_winding_rays], None)
         }
-        Sampling::Resampled(method) => ([0; 3], Some(method.name())),
+        Sampling::Resampled(method) => ([0; 3], Some(method.as_str())),
     };
     let frame = *grid.frame();
     for op in &ops {

@@ -52,7 +52,7 @@ impl PyDexelGrid {
                 }
             }
             Sampling::Resampled(method) => {
-                Self { resample_method: Some(method.name()), ..Self::derived(s.grid) }
+                Self { resample_method: Some(method.as_str()), ..Self::derived(s.grid) }
             }
         }
     }
@@ -207,7 +207,7 @@ impl PyDexelGrid {
         let r = cancellable(py, |progress| resample(&self.grid, &target, progress))?;
         Ok(Self {
             clipped_intervals: r.clipped_intervals,
-            resample_method: Some(r.method.name()),
+            resample_method: Some(r.method.as_str()),
             ..Self::derived(r.grid)
         })
     }

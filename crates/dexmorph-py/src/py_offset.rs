@@ -3,13 +3,14 @@
 
 use std::time::Instant;
 
-use dexmorph::offset::{offset as core_offset, Method, OffsetOptions, Operation, SegmentMethod};
+use dexmorph::offset::offset_report::OffsetReport;
+use dexmorph::offset::{offset as core_offset, Method, OffsetOptions, Operation};
 use dexmorph::zonotope::Zonotope;
-use dexmorph::{Error, Fit, Solid};
+use dexmorph::{Error, Family, Fit, Shape, Solid};
 use dexmorph_io::{DexMetadata, DexOperation};
-use pyo3::exceptions::{PyTypeError, PyUserWarning};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyUserWarning};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use serde_json::json;
 
 use crate::convert::{number_array, rows3, Direction};
@@ -20,45 +21,19 @@ use crate::py_mesh::PyMesh;
 use crate::py_zonotope::{points_array, FitArg, PyZonotope};
 use crate::work::cancellable;
 
-/// The shape names of `dexmorph offset --shape`, in the order error messages list them.
-const SHAPE_NAMES: [&str; 5] =
-    ["cube", "rhombic-dodecahedron", "truncated-octahedron", "truncated-cuboctahedron", "ball"];
-
-/// The zonotope of each radius.
-enum Shape {
-    /// A family or the ball approximation of the core, with the fit and the ball tolerance.
-    Named(&'static str, Fit, Option<f64>),
-    /// The tool at radius 1, scaled by each radius.
-    Unit(Zonotope),
+/// The zonotope of each radius: the core's shape, or what a Python factory returned.
+enum OffsetShape {
+    /// A family, the ball approximation or a tool at radius 1.
+    Core(Shape),
     /// What a Python factory returned for each radius of the sequence.
     Given(Vec<(f64, Zonotope)>),
 }
 
-impl Shape {
+impl OffsetShape {
     fn make(&self, r: f64) -> dexmorph::Result<Zonotope> {
         match self {
-            Shape::Named(name, fit, tolerance) => match *name {
-                "cube" => Zonotope::cube(r, *fit),
-                "rhombic-dodecahedron" => Zonotope::rhombic_dodecahedron(r, *fit),
-                "truncated-octahedron" => Zonotope::truncated_octahedron(r, *fit),
-                "truncated-cuboctahedron" => Zonotope::truncated_cuboctahedron(r, *fit),
-                _ => Zonotope::ball(r, tolerance.unwrap_or(r / 10.0), *fit),
-            },
-            Shape::Unit(z) => {
-                let in_range = r.is_finite()
-                    && r > 0.0
-                    && z.generators().iter().all(|g| {
-                        let l = g.iter().map(|c| (c * r) * (c * r)).sum::<f64>().sqrt();
-                        l.is_finite() && l > 0.0
-                    });
-                if !in_range {
-                    return Err(Error::InvalidParameter(format!(
-                        "radius {r} scales the tool's generators out of range"
-                    )));
-                }
-                Ok(z.scaled(r))
-            }
-            Shape::Given(list) => list
+            OffsetShape::Core(shape) => shape.zonotope(r),
+            OffsetShape::Given(list) => list
                 .iter()
                 .find(|(x, _)| x.to_bits() == r.to_bits())
                 .map(|(_, z)| z.clone())
@@ -69,9 +44,16 @@ impl Shape {
     /// The `shape` key of the report.
     fn name(&self) -> &'static str {
         match self {
-            Shape::Named(name, _, _) => name,
-            Shape::Unit(_) => "generators",
-            Shape::Given(_) => "factory",
+            OffsetShape::Core(shape) => shape.name(),
+            OffsetShape::Given(_) => "factory",
+        }
+    }
+
+    /// The tolerance of the ball approximation of radius `r` ([`Shape::ball_tolerance`]).
+    fn ball_tolerance(&self, r: f64) -> Option<f64> {
+        match self {
+            OffsetShape::Core(shape) => shape.ball_tolerance(r),
+            OffsetShape::Given(_) => None,
         }
     }
 }
@@ -84,23 +66,20 @@ fn parse_shape(
     fit: Fit,
     tolerance: Option<f64>,
     ops: &[Operation],
-) -> PyResult<Shape> {
+) -> PyResult<OffsetShape> {
     if let Ok(name) = shape.cast::<PyString>() {
         let name = name.to_cow()?;
-        if name.starts_with("g:") {
-            return Ok(Shape::Unit(Zonotope::parse_tool(&name).map_err(core_error)?));
-        }
-        return match SHAPE_NAMES.iter().find(|n| **n == name.as_ref()) {
-            Some(n) => Ok(Shape::Named(n, fit, tolerance)),
-            None => Err(core_error(Error::InvalidParameter(format!(
+        if !(name == "ball" || name.starts_with("g:") || name.parse::<Family>().is_ok()) {
+            return Err(core_error(Error::InvalidParameter(format!(
                 "unknown shape '{name}' (expected cube, rhombic-dodecahedron, \
                  truncated-octahedron, truncated-cuboctahedron, ball, g:X,Y,Z;..., a Zonotope, \
                  a callable returning one, or generators of shape (k, 3))"
-            )))),
-        };
+            ))));
+        }
+        return Ok(OffsetShape::Core(Shape::parse(&name, fit, tolerance).map_err(core_error)?));
     }
     if let Ok(z) = shape.cast::<PyZonotope>() {
-        return Ok(Shape::Unit(z.get().zonotope.clone()));
+        return Ok(OffsetShape::Core(Shape::Tool(z.get().zonotope.clone())));
     }
     if shape.is_callable() {
         let mut given: Vec<(f64, Zonotope)> = Vec::new();
@@ -117,10 +96,10 @@ fn parse_shape(
             })?;
             given.push((r, z.get().zonotope.clone()));
         }
-        return Ok(Shape::Given(given));
+        return Ok(OffsetShape::Given(given));
     }
     let generators = rows3(&number_array::<f64>(shape)?, "generators")?;
-    Ok(Shape::Unit(Zonotope::from_generators(generators).map_err(core_error)?))
+    Ok(OffsetShape::Core(Shape::tool(generators).map_err(core_error)?))
 }
 
 /// Parses `ops`: a sequence of (name, radius) pairs, each a tuple, a list or any other
@@ -157,56 +136,7 @@ fn operation(pair: &Bound<'_, PyAny>) -> PyResult<Operation> {
     let items = sequence(pair)?.ok_or_else(|| not_pairs(pair))?;
     let [name, radius] = items.as_slice() else { return Err(not_pairs(pair)) };
     let (name, r): (String, f64) = (name.extract()?, radius.extract()?);
-    let make = match name.as_str() {
-        "dilate" => Operation::Dilate,
-        "erode" => Operation::Erode,
-        "open" => Operation::Open,
-        "close" => Operation::Close,
-        other => {
-            return Err(core_error(Error::InvalidParameter(format!(
-                "operation '{other}' must be 'dilate', 'erode', 'open' or 'close'"
-            ))))
-        }
-    };
-    Ok(make(r))
-}
-
-fn op_name(op: Operation) -> &'static str {
-    match op {
-        Operation::Dilate(_) => "dilate",
-        Operation::Erode(_) => "erode",
-        Operation::Open(_) => "open",
-        Operation::Close(_) => "close",
-    }
-}
-
-fn fit_name(fit: Fit) -> &'static str {
-    match fit {
-        Fit::Inside => "inside",
-        Fit::Outside => "outside",
-        Fit::Best => "best",
-    }
-}
-
-fn method_name(m: SegmentMethod) -> &'static str {
-    match m {
-        SegmentMethod::AlongRays => "along-rays",
-        SegmentMethod::Lattice => "lattice",
-        SegmentMethod::Resampled => "resampled",
-        SegmentMethod::Mesh => "mesh",
-    }
-}
-
-/// Parses `method`: 'mesh', 'dexel' or 'auto'.
-fn parse_method(method: &str) -> PyResult<Method> {
-    match method {
-        "mesh" => Ok(Method::Mesh),
-        "dexel" => Ok(Method::Dexel),
-        "auto" => Ok(Method::Auto),
-        other => Err(core_error(Error::InvalidParameter(format!(
-            "method '{other}' must be 'mesh', 'dexel' or 'auto'"
-        )))),
-    }
+    Operation::from_name(&name, r).map_err(core_error)
 }
 
 /// Parses `max_memory`: None, a number of bytes or a string with a suffix ('512M', '8G').
@@ -277,22 +207,17 @@ pub fn offset<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let start = Instant::now();
     let ops = parse_ops(ops)?;
-    let method = parse_method(method)?;
+    let method = method.parse::<Method>().map_err(core_error)?;
     let max_memory = parse_max_memory(max_memory)?;
-    if let Some(t) = tolerance {
-        if !(t > 0.0 && t.is_finite()) {
-            return Err(core_error(Error::InvalidParameter(format!(
-                "tolerance {t} must be positive and finite"
-            ))));
-        }
-    }
+    // The default shape, built whatever the shape: it checks the tolerance.
+    let ball = Shape::parse("ball", fit.0, tolerance).map_err(core_error)?;
     let shape_text = match shape {
         Some(s) => s.extract::<String>().ok(),
         None => Some("ball".to_owned()),
     };
     let shape = match shape {
         Some(s) => parse_shape(s, fit.0, tolerance, &ops)?,
-        None => Shape::Named("ball", fit.0, tolerance),
+        None => OffsetShape::Core(ball),
     };
     let mesh = solid.cast::<PyMesh>().ok();
     let grid = solid.cast::<PyDexelGrid>().ok();
@@ -349,27 +274,25 @@ pub fn offset<'py>(
             .map_err(|e| dexmorph::sample::memory_estimate::name_limit(e, "max_memory"))?;
         Ok((zonotopes, result))
     })?;
-    let ball = matches!(shape, Shape::Named("ball", ..));
-    let bound =
-        result.error_bound(&ops, &zonotopes, &|r| ball.then(|| tolerance.unwrap_or(r / 10.0)));
-    let mut warnings = result.warnings.clone();
-    warnings.extend(bound.warning());
-    for w in &warnings {
+    let bound = result.error_bound(&ops, &zonotopes, &|r| shape.ball_tolerance(r));
+    let summary =
+        OffsetReport::new(&result, &ops, &zonotopes, shape.name(), fit.0, &options, bound);
+    for w in &summary.warnings {
         PyErr::warn(py, &py.get_type::<PyUserWarning>(), &std::ffi::CString::new(w.as_str())?, 1)?;
     }
     let total = start.elapsed().as_secs_f64();
     history.tool = this_tool();
     history.operations.extend(ops.iter().zip(&zonotopes).map(|(op, z)| DexOperation {
-        op: op_name(*op).into(),
+        op: op.as_str().into(),
         radius: op.radius(),
         generators: z.as_ref().map(|z| z.generators().to_vec()).unwrap_or_default(),
     }));
     let parameters = json!({
         "command": "offset", "input": input,
         "resolution": resolution, "direction": result.grid.frame().direction(),
-        "shape": shape_text.unwrap_or_else(|| shape.name().to_owned()), "fit": fit_name(fit.0),
+        "shape": shape_text.unwrap_or_else(|| shape.name().to_owned()), "fit": fit.0.as_str(),
         "tolerance": tolerance, "oversample": result.oversample, "lattice_shortcut": lattice_shortcut,
-        "method": method.name(),
+        "method": method.as_str(),
     });
     history.parameters = parameters.as_object().cloned().unwrap_or_default();
     let grid = PyDexelGrid::from_offset(result.grid, result.unbalanced_rays, history);
@@ -377,70 +300,7 @@ pub fn offset<'py>(
         return Ok(Bound::new(py, grid)?.into_any());
     }
 
-    let d = PyDict::new(py);
-    d.set_item("shape", shape.name())?;
-    d.set_item("fit", fit_name(fit.0))?;
-    let operations = PyList::empty(py);
-    for (op, z) in ops.iter().zip(&zonotopes) {
-        let o = PyDict::new(py);
-        o.set_item("op", op_name(*op))?;
-        o.set_item("radius", op.radius())?;
-        match z {
-            Some(z) => {
-                o.set_item("generators", points_array(py, z.generators()))?;
-                o.set_item("hausdorff_to_ball", z.hausdorff_to_ball(op.radius()))?;
-            }
-            None => {
-                o.set_item("generators", points_array(py, &[]))?;
-                o.set_item("hausdorff_to_ball", 0.0)?;
-            }
-        }
-        operations.append(o)?;
-    }
-    d.set_item("operations", operations)?;
-    let chain = PyList::empty(py);
-    for step in &result.chain {
-        let s = PyDict::new(py);
-        s.set_item("op", if step.dilate { "dilate" } else { "erode" })?;
-        s.set_item("generator", (step.generator[0], step.generator[1], step.generator[2]))?;
-        s.set_item("method", method_name(step.method))?;
-        s.set_item("rounding", step.rounding)?;
-        chain.append(s)?;
-    }
-    d.set_item("chain", chain)?;
-    d.set_item("resamplings", result.resamplings)?;
-    d.set_item("method", method.name())?;
-    let runs = PyList::empty(py);
-    for run in &result.runs {
-        let r = PyDict::new(py);
-        r.set_item("method", run.method.name())?;
-        r.set_item("segments", run.segments)?;
-        r.set_item("surface_triangles", run.surface_triangles)?;
-        runs.append(r)?;
-    }
-    d.set_item("runs", runs)?;
-    match result.memory_estimate {
-        Some(e) => {
-            let m = PyDict::new(py);
-            m.set_item("fragments", e.fragments)?;
-            m.set_item("bytes", e.bytes)?;
-            d.set_item("memory_estimate", m)?;
-        }
-        None => d.set_item("memory_estimate", py.None())?,
-    }
-    d.set_item("max_memory", options.memory_limit())?;
-    d.set_item("mesh_declined", &result.mesh_declined)?;
-    d.set_item("mesh_tool", result.mesh_tool.map(|t| t.name()))?;
-    d.set_item("oversample", result.oversample)?;
-    let e = PyDict::new(py);
-    e.set_item("tool", bound.tool)?;
-    e.set_item("shape", bound.shape)?;
-    e.set_item("total", bound.total)?;
-    e.set_item("target", bound.target)?;
-    e.set_item("sampling", bound.sampling)?;
-    d.set_item("error_bound", e)?;
-    d.set_item("warnings", &warnings)?;
-    d.set_item("unbalanced_rays", result.unbalanced_rays)?;
+    let d = report_dict(py, &summary)?;
     let seconds = PyDict::new(py);
     for (name, s) in &result.seconds {
         seconds.set_item(*name, s)?;
@@ -448,4 +308,22 @@ pub fn offset<'py>(
     seconds.set_item("total", total)?;
     d.set_item("seconds", seconds)?;
     Ok((grid, d).into_pyobject(py)?.into_any())
+}
+
+/// The report as a dict: its serialization (the keys and values of `dexmorph offset --json`),
+/// read back by Python's `json`, with the generators as arrays: (k, 3) for an operation's
+/// zonotope, a tuple for a chain step's.
+fn report_dict<'py>(py: Python<'py>, report: &OffsetReport) -> PyResult<Bound<'py, PyDict>> {
+    let text = serde_json::to_string(report)
+        .map_err(|e| PyRuntimeError::new_err(format!("the offset report: {e}")))?;
+    let d = py.import("json")?.call_method1("loads", (text,))?.cast_into::<PyDict>()?;
+    let operations = d.as_any().get_item("operations")?.cast_into::<PyList>()?;
+    for (o, op) in operations.iter().zip(&report.operations) {
+        o.set_item("generators", points_array(py, &op.generators))?;
+    }
+    let chain = d.as_any().get_item("chain")?.cast_into::<PyList>()?;
+    for (s, step) in chain.iter().zip(&report.chain) {
+        s.set_item("generator", PyTuple::new(py, step.generator)?)?;
+    }
+    Ok(d)
 }

@@ -1,7 +1,7 @@
 //! `dexmorph.Zonotope`: a Minkowski sum of centred segments, the structuring element.
 
 use dexmorph::zonotope::Zonotope;
-use dexmorph::{Error, Fit, Mesh};
+use dexmorph::{Error, Family, Fit, Mesh};
 use numpy::ndarray::{Array2, ArrayView2};
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
@@ -25,14 +25,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for FitArg {
 
     fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
         let name: String = obj.extract()?;
-        match name.as_str() {
-            "inside" => Ok(FitArg(Fit::Inside)),
-            "outside" => Ok(FitArg(Fit::Outside)),
-            "best" => Ok(FitArg(Fit::Best)),
-            other => Err(core_error(Error::InvalidParameter(format!(
-                "fit '{other}' must be 'inside', 'outside' or 'best'"
-            )))),
-        }
+        name.parse().map(FitArg).map_err(core_error)
     }
 }
 
@@ -61,15 +54,9 @@ impl PyZonotope {
         Self { zonotope, construction: Some(construction.into()) }
     }
 
-    fn family(
-        py: Python<'_>,
-        name: &str,
-        make: fn(f64, Fit) -> dexmorph::Result<Zonotope>,
-        r: f64,
-        fit: FitArg,
-    ) -> PyResult<Self> {
-        let z = detached(py, || make(r, fit.0))?;
-        Ok(Self::new(z, name))
+    fn family(py: Python<'_>, family: Family, r: f64, fit: FitArg) -> PyResult<Self> {
+        let z = detached(py, || family.zonotope(r, fit.0))?;
+        Ok(Self::new(z, family.as_str()))
     }
 
     /// A zonotope computed from this one: it has no construction name.
@@ -84,7 +71,7 @@ impl PyZonotope {
     #[staticmethod]
     #[pyo3(signature = (r, fit = FitArg::BEST), text_signature = "(r, fit='best')")]
     fn cube(py: Python<'_>, r: f64, fit: FitArg) -> PyResult<Self> {
-        Self::family(py, "cube", Zonotope::cube, r, fit)
+        Self::family(py, Family::Cube, r, fit)
     }
 
     /// The rhombic dodecahedron: 4 generators along the body diagonals, scaled to `fit` the
@@ -92,7 +79,7 @@ impl PyZonotope {
     #[staticmethod]
     #[pyo3(signature = (r, fit = FitArg::BEST), text_signature = "(r, fit='best')")]
     fn rhombic_dodecahedron(py: Python<'_>, r: f64, fit: FitArg) -> PyResult<Self> {
-        Self::family(py, "rhombic-dodecahedron", Zonotope::rhombic_dodecahedron, r, fit)
+        Self::family(py, Family::RhombicDodecahedron, r, fit)
     }
 
     /// The truncated octahedron: 6 generators along the face diagonals, scaled to `fit` the
@@ -100,7 +87,7 @@ impl PyZonotope {
     #[staticmethod]
     #[pyo3(signature = (r, fit = FitArg::BEST), text_signature = "(r, fit='best')")]
     fn truncated_octahedron(py: Python<'_>, r: f64, fit: FitArg) -> PyResult<Self> {
-        Self::family(py, "truncated-octahedron", Zonotope::truncated_octahedron, r, fit)
+        Self::family(py, Family::TruncatedOctahedron, r, fit)
     }
 
     /// The truncated cuboctahedron: 9 equal generators (the axes and the face diagonals),
@@ -108,7 +95,7 @@ impl PyZonotope {
     #[staticmethod]
     #[pyo3(signature = (r, fit = FitArg::BEST), text_signature = "(r, fit='best')")]
     fn truncated_cuboctahedron(py: Python<'_>, r: f64, fit: FitArg) -> PyResult<Self> {
-        Self::family(py, "truncated-cuboctahedron", Zonotope::truncated_cuboctahedron, r, fit)
+        Self::family(py, Family::TruncatedCuboctahedron, r, fit)
     }
 
     /// A zonotope within `tolerance` (Hausdorff distance) of the ball of radius `r`, with few

@@ -42,7 +42,10 @@
 pub(crate) mod lattice_segment;
 pub(crate) mod line_window;
 pub mod mesh_offset;
+pub mod offset_report;
 pub mod segment_morphology;
+
+use std::str::FromStr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -92,13 +95,55 @@ impl Operation {
         }
     }
 
-    /// The operation as its elementary dilations (`true`) and erosions (`false`), in order.
-    fn elementary(self) -> Vec<bool> {
+    /// The operation of kind `name` (`dilate`, `erode`, `open` or `close`) by radius `r`.
+    pub fn from_name(name: &str, r: f64) -> Result<Operation> {
+        match name {
+            "dilate" => Ok(Operation::Dilate(r)),
+            "erode" => Ok(Operation::Erode(r)),
+            "open" => Ok(Operation::Open(r)),
+            "close" => Ok(Operation::Close(r)),
+            other => Err(Error::InvalidParameter(format!(
+                "operation '{other}' must be 'dilate', 'erode', 'open' or 'close'"
+            ))),
+        }
+    }
+
+    /// The kind's name: `"dilate"`, `"erode"`, `"open"` or `"close"`.
+    pub fn as_str(self) -> &'static str {
         match self {
-            Operation::Dilate(_) => vec![true],
-            Operation::Erode(_) => vec![false],
-            Operation::Open(_) => vec![false, true],
-            Operation::Close(_) => vec![true, false],
+            Operation::Dilate(_) => "dilate",
+            Operation::Erode(_) => "erode",
+            Operation::Open(_) => "open",
+            Operation::Close(_) => "close",
+        }
+    }
+
+    /// The operation as its elementary dilations and erosions, in order.
+    pub fn elementary(self) -> Vec<Elementary> {
+        match self {
+            Operation::Dilate(_) => vec![Elementary::Dilate],
+            Operation::Erode(_) => vec![Elementary::Erode],
+            Operation::Open(_) => vec![Elementary::Erode, Elementary::Dilate],
+            Operation::Close(_) => vec![Elementary::Dilate, Elementary::Erode],
+        }
+    }
+}
+
+/// An elementary step of an offset: a dilation or an erosion by one zonotope.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Elementary {
+    /// `A (+) Z`
+    Dilate,
+    /// `A (-) Z`
+    Erode,
+}
+
+impl Elementary {
+    /// `"dilate"` or `"erode"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Elementary::Dilate => "dilate",
+            Elementary::Erode => "erode",
         }
     }
 }
@@ -116,6 +161,18 @@ pub enum SegmentMethod {
     Mesh,
 }
 
+impl SegmentMethod {
+    /// `"along-rays"`, `"lattice"`, `"resampled"` or `"mesh"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SegmentMethod::AlongRays => "along-rays",
+            SegmentMethod::Lattice => "lattice",
+            SegmentMethod::Resampled => "resampled",
+            SegmentMethod::Mesh => "mesh",
+        }
+    }
+}
+
 /// Which path offsets a mesh (module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
@@ -131,11 +188,27 @@ pub enum Method {
 
 impl Method {
     /// `"mesh"`, `"dexel"` or `"auto"`.
-    pub fn name(self) -> &'static str {
+    pub fn as_str(self) -> &'static str {
         match self {
             Method::Mesh => "mesh",
             Method::Dexel => "dexel",
             Method::Auto => "auto",
+        }
+    }
+}
+
+impl FromStr for Method {
+    type Err = Error;
+
+    /// `mesh`, `dexel` or `auto`.
+    fn from_str(s: &str) -> Result<Method> {
+        match s {
+            "mesh" => Ok(Method::Mesh),
+            "dexel" => Ok(Method::Dexel),
+            "auto" => Ok(Method::Auto),
+            other => Err(Error::InvalidParameter(format!(
+                "method '{other}' must be 'mesh', 'dexel' or 'auto'"
+            ))),
         }
     }
 }
@@ -188,10 +261,11 @@ impl OffsetOptions {
 }
 
 /// One step of the chain, for reports.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ChainStep {
-    /// Dilation (`true`) or erosion.
-    pub dilate: bool,
+    /// Dilation or erosion (reported as `op`).
+    #[serde(rename = "op")]
+    pub kind: Elementary,
     /// The generator.
     pub generator: Vec3,
     /// How it ran.
@@ -203,7 +277,7 @@ pub struct ChainStep {
 }
 
 /// A run of consecutive segment operations on one path, for reports.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Run {
     /// [`Method::Mesh`] or [`Method::Dexel`].
     pub method: Method,
@@ -251,7 +325,7 @@ pub struct Offset {
 }
 
 /// How far an offset may be from the exact one, for reports ([`Offset::error_bound`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ErrorBound {
     /// [`Offset::tool_error`]: the zonotopes that ran against the ones asked for.
     pub tool: f64,
@@ -315,7 +389,7 @@ pub enum MeshTool {
 
 impl MeshTool {
     /// `"exact"` or `"dexel-hull"`.
-    pub fn name(self) -> &'static str {
+    pub fn as_str(self) -> &'static str {
         match self {
             MeshTool::Exact => "exact",
             MeshTool::DexelHull => "dexel-hull",
@@ -454,10 +528,10 @@ impl Chain<'_> {
 
 /// A chain step for progress reports, e.g. `dilate along (1,1,0)`: the generator's direction
 /// scaled to a largest component of 1, to three decimals.
-fn step_label(dilate: bool, g: Vec3) -> String {
+fn step_label(kind: Elementary, g: Vec3) -> String {
     let largest = g.iter().fold(0.0f64, |a, c| a.max(c.abs()));
     let c = g.map(|c| (c / largest * 1000.0).round() / 1000.0 + 0.0);
-    let kind = if dilate { "dilate" } else { "erode" };
+    let kind = kind.as_str();
     format!("{kind} along ({},{},{})", c[0], c[1], c[2])
 }
 
@@ -492,7 +566,7 @@ pub fn offset(
     }
     // Every elementary step with its zonotope; an opening's or a closing's first step, with
     // how its result is held to its operand (`clamps`).
-    let mut steps: Vec<(bool, Zonotope)> = Vec::new();
+    let mut steps: Vec<(Elementary, Zonotope)> = Vec::new();
     let mut clamps: Vec<(usize, SetOp)> = Vec::new();
     for op in ops {
         if op.radius() > 0.0 {
@@ -513,8 +587,11 @@ pub fn offset(
         return Err(Error::InvalidParameter("the solid is empty".into()));
     }
     // The output frame covers the input grown by every dilation of the sequence.
-    let total: Vec<Vec3> =
-        steps.iter().filter(|s| s.0).flat_map(|s| s.1.generators().to_vec()).collect();
+    let total: Vec<Vec3> = steps
+        .iter()
+        .filter(|s| s.0 == Elementary::Dilate)
+        .flat_map(|s| s.1.generators().to_vec())
+        .collect();
     let out_box = grow(&start_box, reach(&total, options.resolution));
     let coarse =
         Frame::covering(&out_box, options.direction, options.resolution, options.resolution)?;
@@ -576,7 +653,7 @@ pub fn offset(
                 shared_tools(&chain.output, &steps[..leading], options.lattice_shortcut)
             };
             let rest: usize = steps[leading..].iter().map(|s| s.1.generators().len()).sum();
-            let kind = if steps[0].0 { "dilate" } else { "erode" };
+            let kind = steps[0].0.as_str();
             progress.begin_step(1, 1 + rest, &format!("{kind} on the mesh"));
             let tried = match tools {
                 Ok(run) => mesh_run(m, &run, &mut chain, whole).map(|r| (r, run)),
@@ -596,9 +673,9 @@ pub fn offset(
                     memory = Some(estimate);
                     surface = Some(s);
                     mesh_tool = Some(if whole { MeshTool::Exact } else { MeshTool::DexelHull });
-                    for ((dilate, z), (_, ran)) in steps[..leading].iter().zip(&run) {
+                    for ((kind, z), (_, ran)) in steps[..leading].iter().zip(&run) {
                         tool_error += hausdorff_between(ran.generators(), z.generators());
-                        for g in ran.generators().iter().filter(|_| *dilate) {
+                        for g in ran.generators().iter().filter(|_| *kind == Elementary::Dilate) {
                             bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
                         }
                     }
@@ -626,7 +703,7 @@ pub fn offset(
     let step_count = step + steps[first..].iter().map(|s| s.1.generators().len()).sum::<usize>();
     // The operand of the opening or closing under way, when one of its steps resamples.
     let mut operand: Option<(DexelGrid, SetOp)> = None;
-    for (s, (dilate, z)) in steps.iter().enumerate().skip(first) {
+    for (s, &(kind, ref z)) in steps.iter().enumerate().skip(first) {
         if let Some(&(_, op)) = clamps.iter().find(|c| c.0 == s) {
             let output = chain.output;
             let resamples = z
@@ -646,8 +723,11 @@ pub fn offset(
             }
         }
         // What the rest of the sequence can still add: this step's and later dilations.
-        let later: Vec<Vec3> =
-            steps[s..].iter().filter(|t| t.0).flat_map(|t| t.1.generators().to_vec()).collect();
+        let later: Vec<Vec3> = steps[s..]
+            .iter()
+            .filter(|t| t.0 == Elementary::Dilate)
+            .flat_map(|t| t.1.generators().to_vec())
+            .collect();
         let pad = reach(&later, options.resolution);
         // Generators off the output lattice first (chained frame to frame), lattice ones last.
         let mut order: Vec<(Vec3, Option<LatticeStep>)> =
@@ -657,7 +737,7 @@ pub fn offset(
         let mut ran: Vec<Vec3> = Vec::new();
         for (g, lattice) in order {
             step += 1;
-            progress.begin_step(step, step_count, &step_label(*dilate, g));
+            progress.begin_step(step, step_count, &step_label(kind, g));
             let length = norm(g);
             let v = g.map(|c| c / length);
             let along_output = along_rays(&chain.output, g);
@@ -672,19 +752,16 @@ pub fn offset(
             let mut rounding = 0.0;
             let (method, next) = match lattice {
                 Some(step) if !along_output => {
-                    let r = chain.timed(2, || segment_lattice(&grid, &step, *dilate))?;
+                    let r = chain.timed(2, || segment_lattice(&grid, &step, kind))?;
                     rounding = step.rounding();
                     ran.extend(step.hull_generators(grid.frame()));
                     (SegmentMethod::Lattice, r)
                 }
                 _ => {
                     let d = dot(g, grid.frame().direction()).abs();
-                    let r = chain.timed(2, || {
-                        if *dilate {
-                            dilate_along(&grid, d)
-                        } else {
-                            erode_along(&grid, d)
-                        }
+                    let r = chain.timed(2, || match kind {
+                        Elementary::Dilate => dilate_along(&grid, d),
+                        Elementary::Erode => erode_along(&grid, d),
                     })?;
                     let m = if grid.frame() == &chain.output {
                         SegmentMethod::AlongRays
@@ -695,8 +772,8 @@ pub fn offset(
                     (m, r)
                 }
             };
-            chain.chain.push(ChainStep { dilate: *dilate, generator: g, method, rounding });
-            if *dilate {
+            chain.chain.push(ChainStep { kind, generator: g, method, rounding });
+            if kind == Elementary::Dilate {
                 bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
             }
             current = Some(next);
@@ -801,11 +878,11 @@ fn dexel_tool(frame: &Frame, g: Vec3, lattice_shortcut: bool) -> Option<Vec<Vec3
 /// dexel half then moves samples by cells of other frames, which no hull of one frame holds.
 fn shared_tools(
     frame: &Frame,
-    run: &[(bool, Zonotope)],
+    run: &[(Elementary, Zonotope)],
     lattice_shortcut: bool,
-) -> Result<Vec<(bool, Zonotope)>> {
+) -> Result<Vec<(Elementary, Zonotope)>> {
     run.iter()
-        .map(|(dilate, z)| {
+        .map(|&(kind, ref z)| {
             let mut gens = Vec::new();
             for &g in z.generators() {
                 gens.extend(dexel_tool(frame, g, lattice_shortcut).ok_or_else(|| {
@@ -816,7 +893,7 @@ fn shared_tools(
                     ))
                 })?);
             }
-            Ok((*dilate, Zonotope::from_generators(gens)?))
+            Ok((kind, Zonotope::from_generators(gens)?))
         })
         .collect()
 }
@@ -828,7 +905,7 @@ fn shared_tools(
 /// second value is a warning when the limit stopped it short.
 fn auto_refinement(
     coarse: &Frame,
-    steps: &[(bool, Zonotope)],
+    steps: &[(Elementary, Zonotope)],
     options: &OffsetOptions,
     mesh: Option<&Mesh>,
     grid: Option<(usize, usize)>,
@@ -921,11 +998,11 @@ fn coarse_box(frame: &Frame) -> Aabb {
 /// after the surface's, as [`SegmentMethod::AlongRays`].
 fn mesh_run(
     mesh: &Mesh,
-    run: &[(bool, Zonotope)],
+    run: &[(Elementary, Zonotope)],
     chain: &mut Chain<'_>,
     whole: bool,
 ) -> Result<(Mesh, MemoryEstimate)> {
-    let dilate = run[0].0;
+    let kind = run[0].0;
     let (output, progress) = (chain.output, chain.progress);
     let (along, generators): (Vec<Vec3>, Vec<Vec3>) = run
         .iter()
@@ -941,8 +1018,10 @@ fn mesh_run(
     // next generator: its surface, then partial, is dropped unused.
     let declined = AtomicBool::new(false);
     let build = || -> Result<(OffsetSurface, Vec<Vec3>)> {
-        let mut surface =
-            if dilate { OffsetSurface::new(mesh)? } else { OffsetSurface::complement(mesh)? };
+        let mut surface = match kind {
+            Elementary::Dilate => OffsetSurface::new(mesh)?,
+            Elementary::Erode => OffsetSurface::complement(mesh)?,
+        };
         let order = surface_order(&surface, &output, &generators);
         for &g in &order {
             progress.check()?;
@@ -957,7 +1036,7 @@ fn mesh_run(
         let t = Instant::now();
         let options = DexelizeOptions { allow_unbalanced: true };
         let d = dexelize(mesh, &output, &options, progress)?;
-        let verdict = mesh_requirements(&d, dilate);
+        let verdict = mesh_requirements(&d, kind);
         declined.store(verdict.is_err(), Ordering::Relaxed);
         Ok((d, verdict, t.elapsed().as_secs_f64()))
     };
@@ -976,7 +1055,10 @@ fn mesh_run(
     // so that the phases add up to the wall-clock time.
     chain.seconds[3] += (together - seconds).max(0.0);
     let t = Instant::now();
-    let result = if dilate { surface.into_mesh()? } else { surface.into_eroded_mesh()? };
+    let result = match kind {
+        Elementary::Dilate => surface.into_mesh()?,
+        Elementary::Erode => surface.into_eroded_mesh()?,
+    };
     chain.seconds[3] += t.elapsed().as_secs_f64();
     let estimate = estimate_dexelization(&result, &output);
     memory_estimate::check(
@@ -988,15 +1070,15 @@ fn mesh_run(
     // the input, is of no more use.
     chain.probe = None;
     let half_lengths = along.iter().map(|&g| dot(g, output.direction()).abs() as f32).collect();
-    chain.surface = Some(AlongRays { dilate, half_lengths });
+    chain.surface = Some(AlongRays { dilate: kind == Elementary::Dilate, half_lengths });
     chain.chain.extend(generators.iter().map(|&g| ChainStep {
-        dilate,
+        kind,
         generator: g,
         method: SegmentMethod::Mesh,
         rounding: 0.0,
     }));
     chain.chain.extend(along.iter().map(|&g| ChainStep {
-        dilate,
+        kind,
         generator: g,
         method: SegmentMethod::AlongRays,
         rounding: 0.0,
@@ -1006,7 +1088,7 @@ fn mesh_run(
 
 /// The mesh path's requirements on the winding numbers of the input, read from its
 /// dexelization in the output frame (module documentation).
-fn mesh_requirements(probe: &Dexelization, dilate: bool) -> Result<()> {
+fn mesh_requirements(probe: &Dexelization, kind: Elementary) -> Result<()> {
     if probe.negative_winding_rays > 0 {
         return Err(Error::InvalidMesh(format!(
             "the mesh path needs a winding number >= 0 everywhere, but {} rays of the output \
@@ -1014,7 +1096,7 @@ fn mesh_requirements(probe: &Dexelization, dilate: bool) -> Result<()> {
             probe.negative_winding_rays
         )));
     }
-    if !dilate && probe.overlapping_rays > 0 {
+    if kind == Elementary::Erode && probe.overlapping_rays > 0 {
         return Err(Error::InvalidMesh(format!(
             "the mesh path erodes only meshes whose shells do not overlap, but {} rays of the \
              output frame cross overlapping shells",
@@ -1078,11 +1160,10 @@ fn coarse_centres(fine: &DexelGrid, coarse: &Frame, k: usize) -> Result<DexelGri
 }
 
 /// One segment operation on the output lattice.
-fn segment_lattice(grid: &DexelGrid, step: &LatticeStep, dilate: bool) -> Result<DexelGrid> {
-    if dilate {
-        dilate_lattice(grid, step)
-    } else {
-        erode_lattice(grid, step)
+fn segment_lattice(grid: &DexelGrid, step: &LatticeStep, kind: Elementary) -> Result<DexelGrid> {
+    match kind {
+        Elementary::Dilate => dilate_lattice(grid, step),
+        Elementary::Erode => erode_lattice(grid, step),
     }
 }
 
@@ -1154,8 +1235,8 @@ mod tests {
         assert!(steps[0].starts_with("[1/6] dilate along ("), "{steps:?}");
         assert!(steps[5].starts_with("[6/6] erode along ("), "{steps:?}");
         assert!(steps.iter().any(|s| s.ends_with("along (0,0,1)")), "{steps:?}");
-        assert_eq!(step_label(true, [0.0, -0.2, 0.2]), "dilate along (0,-1,1)");
-        assert_eq!(step_label(false, [0.5, 0.25, 0.0]), "erode along (1,0.5,0)");
+        assert_eq!(step_label(Elementary::Dilate, [0.0, -0.2, 0.2]), "dilate along (0,-1,1)");
+        assert_eq!(step_label(Elementary::Erode, [0.5, 0.25, 0.0]), "erode along (1,0.5,0)");
     }
 
     #[test]
@@ -1325,7 +1406,7 @@ mod tests {
             for s in &d.chain {
                 let along = generator_group(d.grid.frame(), s.generator) == 2;
                 let method = if along { SegmentMethod::AlongRays } else { SegmentMethod::Mesh };
-                assert_eq!((s.method, s.dilate), (method, true), "{z:?}");
+                assert_eq!((s.method, s.kind), (method, Elementary::Dilate), "{z:?}");
             }
             let mut gens = z.generators().to_vec();
             gens.extend([0, 1, 2].map(|k| {
@@ -1481,7 +1562,11 @@ mod tests {
         let kinds: Vec<Method> = meshed.runs.iter().map(|r| r.method).collect();
         assert_eq!(kinds, [Method::Mesh, Method::Dexel]);
         assert_eq!(meshed.mesh_tool, Some(MeshTool::DexelHull));
-        let tools = shared_tools(&refined_output(&meshed), &[(true, shape(0.2).unwrap())], true);
+        let tools = shared_tools(
+            &refined_output(&meshed),
+            &[(Elementary::Dilate, shape(0.2).unwrap())],
+            true,
+        );
         let hull = tools.unwrap()[0].1.generators().len();
         assert_eq!((meshed.runs[0].segments, meshed.runs[1].segments), (hull, 6));
         // So the closing contains the solid on every ray, up to the f32 rounding of the moved

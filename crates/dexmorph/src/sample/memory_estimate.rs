@@ -30,7 +30,7 @@ use crate::sample::dexelize_mesh::band_rows;
 use crate::sample::memory_limits;
 
 /// An upper bound of what dexelizing a mesh in a frame takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct MemoryEstimate {
     /// Fragments the triangles can produce (before the winding rule resolves them).
     pub fragments: u64,

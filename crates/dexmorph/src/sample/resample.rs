@@ -46,7 +46,7 @@ pub enum ResampleMethod {
 
 impl ResampleMethod {
     /// A short lower-case name (`"axis"`, `"oblique"`) for reports.
-    pub fn name(self) -> &'static str {
+    pub fn as_str(self) -> &'static str {
         match self {
             ResampleMethod::Axis => "axis",
             ResampleMethod::Oblique => "oblique",
@@ -1107,7 +1107,7 @@ mod tests {
             }
             println!(
                 "{d:?} ({}): outside {:.3} delta, inside {:.3} delta, along non-grazing rays {:.3} delta",
-                r.method.name(),
+                r.method.as_str(),
                 o / delta,
                 i / delta,
                 along / delta
