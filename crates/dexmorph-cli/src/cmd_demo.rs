@@ -18,8 +18,8 @@ use dexmorph::mesh::primitives::{cuboid, merge};
 use dexmorph::offset::{offset, OffsetOptions, Operation};
 use dexmorph::render::camera::View;
 use dexmorph::sample::resample::resample;
-use dexmorph::Solid;
-use dexmorph::{dexelize, Axis, DexelGrid, DexelizeOptions, Fit, Frame, GridStats, Mesh, Zonotope};
+use dexmorph::{dexelize, Axis, DexelGrid, DexelizeOptions, Frame, GridStats, Mesh};
+use dexmorph::{Shape, Solid};
 use dexmorph_io::{DexMetadata, DexOperation, LayerFormat};
 use serde_json::{json, Map, Value};
 
@@ -57,13 +57,10 @@ fn slotted_block() -> Result<Mesh> {
     Ok(Mesh::new(merge(&parts))?)
 }
 
-/// The ball approximation of radius `r` the demo offsets with (tolerance `r / 10`).
-fn ball(r: f64) -> dexmorph::Result<Zonotope> {
-    Zonotope::ball(r, r / 10.0, Fit::Best)
-}
-
 /// `ops` on `mesh` at the demo's resolution, z up.
 fn offset_mesh(mesh: &Mesh, ops: &[Operation], ui: &Ui) -> Result<DexelGrid> {
+    // The default shape: the ball approximation within a tenth of each radius.
+    let ball = |r| Shape::default().zonotope(r);
     let r = offset(Solid::Mesh(mesh), ops, &ball, &OffsetOptions::new(RESOLUTION), ui.progress());
     ui.clear();
     Ok(r?.grid)
@@ -86,15 +83,15 @@ fn cut_open(grid: &DexelGrid, y0: f64, ui: &Ui) -> Result<DexelGrid> {
 }
 
 /// The history a `.dex` file of the demo records; `result` says what the grid is.
-fn metadata(source: &str, ops: &[(&str, f64)], result: &str) -> Result<DexMetadata> {
+fn metadata(source: &str, ops: &[Operation], result: &str) -> Result<DexMetadata> {
     let mut operations = Vec::new();
-    for &(op, radius) in ops {
-        let generators = ball(radius)?.generators().to_vec();
-        operations.push(DexOperation { op: op.into(), radius, generators });
+    for op in ops {
+        let generators = Shape::default().zonotope(op.radius())?.generators().to_vec();
+        operations.push(DexOperation { op: op.as_str().into(), radius: op.radius(), generators });
     }
     let mut parameters = Map::new();
     parameters.insert("resolution".into(), json!(RESOLUTION));
-    parameters.insert("shape".into(), json!("ball"));
+    parameters.insert("shape".into(), json!(Shape::default().to_string()));
     parameters.insert("result".into(), json!(result));
     Ok(DexMetadata {
         tool: format!("dexmorph {}", env!("CARGO_PKG_VERSION")),
@@ -157,7 +154,7 @@ pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
     )?;
     record(&picture);
     let shell_dex = file("shell.dex");
-    let meta = metadata("20mm-xyz-cube.stl", &[("erode", WALL)], "source - erosion")?;
+    let meta = metadata("20mm-xyz-cube.stl", &[Operation::Erode(WALL)], "source - erosion")?;
     SolidOutput::new(&shell_dex)?.write(&shell, &meta, ui, &mut timer)?;
     record(&shell_dex);
     let slices = file("shell-slices.zip");
@@ -208,7 +205,7 @@ pub fn run(dir: &Path, json_out: bool, ui: &Ui) -> Result<()> {
     )?;
     record(&picture);
     let closed_dex = file("closed.dex");
-    let meta = metadata("slotted block", &[("close", GAP_RADIUS)], "closing")?;
+    let meta = metadata("slotted block", &[Operation::Close(GAP_RADIUS)], "closing")?;
     SolidOutput::new(&closed_dex)?.write(&closed, &meta, ui, &mut timer)?;
     record(&closed_dex);
     timer.lap("closing outputs");
