@@ -288,7 +288,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         Sampling::Dexelized { unbalanced_rays, clipped_triangles, negative_winding_rays } => {
             ([unbalanced_rays, clipped_triangles, negative_winding_rays], None)
         }
-        Sampling::Resampled(method) => ([0; 3], Some(method.name())),
+        Sampling::Resampled(method) => ([0; 3], Some(method.as_str())),
         Sampling::Evaluated(report) => {
             ([report.unbalanced_rays, 0, report.negative_winding_rays], None)
         }
