@@ -166,7 +166,7 @@ pub fn sample_solid(
 pub fn phase(sampled: &Sampled) -> &'static str {
     match sampled.how {
         Sampling::Dexelized { .. } => "dexelize",
-        Sampling::Resampled(_) => "resample",
+        Sampling::Resampled { .. } => "resample",
         Sampling::Evaluated(_) => "evaluate",
     }
 }
@@ -215,7 +215,7 @@ fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
         Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } => {
             (*unbalanced_rays, *negative_winding_rays, *clipped_triangles)
         }
-        Sampling::Resampled(_) => return,
+        Sampling::Resampled { .. } => return,
         Sampling::Evaluated(report) => {
             for w in &report.warnings {
                 ui.warn(format!("{}: {w}", path.display()));
@@ -288,7 +288,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         Sampling::Dexelized { unbalanced_rays, clipped_triangles, negative_winding_rays } => {
             ([unbalanced_rays, clipped_triangles, negative_winding_rays], None)
         }
-        Sampling::Resampled(method) => ([0; 3], Some(method.as_str())),
+        Sampling::Resampled { method, .. } => ([0; 3], Some(method.as_str())),
         Sampling::Evaluated(report) => {
             ([report.unbalanced_rays, 0, report.negative_winding_rays], None)
         }

@@ -2,10 +2,9 @@
 
 use dexmorph::grid::ray_set_ops::{combine, complement, SetOp};
 use dexmorph::offset::segment_morphology::{dilate_along, erode_along};
-use dexmorph::sample::resample::resample;
 use std::path::PathBuf;
 
-use dexmorph::{DexelGrid, GridStats, Sampled, Sampling};
+use dexmorph::{DexelGrid, GridStats, SampleOptions, Sampled, Sampling, Solid};
 use dexmorph_io::DexMetadata;
 use numpy::ndarray::ArrayView1;
 use numpy::PyArray1;
@@ -51,9 +50,11 @@ impl PyDexelGrid {
                     ..Self::derived(s.grid)
                 }
             }
-            Sampling::Resampled(method) => {
-                Self { resample_method: Some(method.as_str()), ..Self::derived(s.grid) }
-            }
+            Sampling::Resampled { method, clipped_intervals } => Self {
+                resample_method: Some(method.as_str()),
+                clipped_intervals,
+                ..Self::derived(s.grid)
+            },
             Sampling::Evaluated(report) => Self {
                 unbalanced_rays: report.unbalanced_rays,
                 negative_winding_rays: report.negative_winding_rays,
@@ -209,12 +210,10 @@ impl PyDexelGrid {
     /// Runs without the GIL; Ctrl-C cancels it.
     fn resample(&self, py: Python<'_>, frame: &PyFrame) -> PyResult<Self> {
         let target = frame.frame;
-        let r = cancellable(py, |progress| resample(&self.grid, &target, progress))?;
-        Ok(Self {
-            clipped_intervals: r.clipped_intervals,
-            resample_method: Some(r.method.as_str()),
-            ..Self::derived(r.grid)
-        })
+        let options = SampleOptions { clip: true, ..SampleOptions::default() };
+        let solid = Solid::Grid(&self.grid);
+        let r = cancellable(py, |progress| solid.sample(&target, &options, progress))?;
+        Ok(Self::from_sampled(r))
     }
 
     /// For a grid read by `dexmorph.load`, the file's metadata, and for a result of

@@ -84,8 +84,14 @@ pub enum Sampling {
         /// Triangles reaching outside the frame's cells.
         clipped_triangles: u64,
     },
-    /// A grid, resampled exactly by this method.
-    Resampled(ResampleMethod),
+    /// A grid, resampled exactly.
+    Resampled {
+        /// The method that ran.
+        method: ResampleMethod,
+        /// Source intervals reaching outside the frame's cells, left out (only with
+        /// [`SampleOptions::clip`]; an error otherwise).
+        clipped_intervals: u64,
+    },
     /// A scene, evaluated.
     Evaluated(SceneReport),
 }
@@ -104,7 +110,7 @@ impl Sampled {
     pub fn unbalanced_rays(&self) -> u64 {
         match self.how {
             Sampling::Dexelized { unbalanced_rays, .. } => unbalanced_rays,
-            Sampling::Resampled(_) => 0,
+            Sampling::Resampled { .. } => 0,
             Sampling::Evaluated(ref r) => r.unbalanced_rays,
         }
     }
@@ -144,7 +150,11 @@ impl Solid<'_> {
                 if r.clipped_intervals > 0 && !options.clip {
                     return Err(Error::Clipped { intervals: r.clipped_intervals });
                 }
-                Ok(Sampled { grid: r.grid, how: Sampling::Resampled(r.method) })
+                let how = Sampling::Resampled {
+                    method: r.method,
+                    clipped_intervals: r.clipped_intervals,
+                };
+                Ok(Sampled { grid: r.grid, how })
             }
             Solid::Scene(scene, root) => {
                 let (grid, report) = evaluate(scene, *root, frame, options, progress)?;
@@ -173,7 +183,8 @@ mod tests {
         let wide = Frame::covering(&mesh.bbox(), [0.0, 0.0, 1.0], 0.125, 0.5).unwrap();
         let from_mesh = Solid::Mesh(&mesh).sample(&wide, &options, &p).unwrap();
         let from_grid = Solid::Grid(&grid).sample(&wide, &options, &p).unwrap();
-        assert_eq!(from_grid.how, Sampling::Resampled(ResampleMethod::Axis));
+        let axis = Sampling::Resampled { method: ResampleMethod::Axis, clipped_intervals: 0 };
+        assert_eq!(from_grid.how, axis);
         // The same intervals on the same rays (the depth domains differ: a dexelization's is
         // its vertices' range, a resampling keeps the source's).
         assert_eq!(from_mesh.grid.frame(), from_grid.grid.frame());
@@ -195,5 +206,58 @@ mod tests {
         let tight = SampleOptions { memory_limit: Some(1024), ..SampleOptions::default() };
         let over = Solid::Mesh(&mesh).sample(&frame, &tight, &p);
         assert!(matches!(over, Err(Error::OutOfMemory(_))));
+    }
+
+    /// Anything becomes a grid in a frame through `Solid::sample`: the production calls of
+    /// the dexelizer and the resampler outside this module and `sample/` (where they are
+    /// defined) are these, each for a reason of its own.
+    #[test]
+    fn the_one_sampling_call_is_the_only_way_in() {
+        let allowed: &[(&str, &str)] = &[
+            // The mesh path's probe needs the winding counts `Sampled` does not carry, and its
+            // surface's dexelization takes the generators along the rays (`dexelize_along`).
+            ("dexmorph/src/offset/mod.rs", "dexelize("),
+            ("dexmorph/src/offset/mod.rs", "dexelize_along("),
+        ];
+        let crates = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let mut found = Vec::new();
+        let mut stack = vec![crates.to_path_buf()];
+        while let Some(dir) = stack.pop() {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                let name = path.strip_prefix(crates).unwrap().to_string_lossy().replace('\\', "/");
+                if path.is_dir() {
+                    // Sources only: benchmarks and tests call the algorithms they measure.
+                    if !["target", "benches", "tests"].iter().any(|d| name.ends_with(d)) {
+                        stack.push(path);
+                    }
+                    continue;
+                }
+                let skip = ["dexmorph/src/solid/", "dexmorph/src/sample/"];
+                if !name.ends_with(".rs") || skip.iter().any(|s| name.starts_with(s)) {
+                    continue;
+                }
+                let text = std::fs::read_to_string(&path).unwrap();
+                let production = text.split("#[cfg(test)]").next().unwrap();
+                for line in production.lines().map(str::trim) {
+                    if line.starts_with("//")
+                        || line.starts_with("pub fn")
+                        || line.starts_with("fn ")
+                    {
+                        continue;
+                    }
+                    for call in ["dexelize(", "dexelize_along(", "resample("] {
+                        let hit = line.match_indices(call).any(|(at, _)| {
+                            let before = line[..at].chars().last();
+                            !before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '.')
+                        });
+                        if hit && !allowed.contains(&(name.as_str(), call)) {
+                            found.push(format!("{name}: {line}"));
+                        }
+                    }
+                }
+            }
+        }
+        assert!(found.is_empty(), "sample through Solid::sample instead:\n{}", found.join("\n"));
     }
 }
