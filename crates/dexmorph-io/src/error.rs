@@ -107,6 +107,18 @@ pub enum IoError {
     /// elements than the format can count).
     #[error("cannot write mesh: {0}")]
     MeshSize(String),
+    /// A scene file (or document) that cannot be read as a scene: its JSON syntax, or a node
+    /// named by its path (`/difference/1/transform`) and what is wrong there, including a leaf
+    /// whose file cannot be read.
+    #[error("{}", scene_message(file.as_deref(), node, message))]
+    Scene {
+        /// The scene file, when the document was read from one.
+        file: Option<PathBuf>,
+        /// The path of the node in the document, empty for an error of JSON syntax.
+        node: String,
+        /// What is wrong there.
+        message: String,
+    },
     /// A mesh writer's output failed.
     #[error("cannot write {format}: {source}")]
     WriteMesh {
@@ -115,6 +127,15 @@ pub enum IoError {
         /// What the output said.
         source: std::io::Error,
     },
+}
+
+fn scene_message(file: Option<&std::path::Path>, node: &str, message: &str) -> String {
+    let mut parts: Vec<String> = file.map(|f| f.display().to_string()).into_iter().collect();
+    if !node.is_empty() {
+        parts.push(node.to_owned());
+    }
+    parts.push(message.to_owned());
+    parts.join(": ")
 }
 
 fn describe_extension(extension: &str) -> String {

@@ -3,7 +3,8 @@
 //! File formats at the edge of [`dexmorph`]: triangle meshes in (STL, OBJ, PLY, 3MF) as a plain
 //! [`MeshBuffer`], triangle meshes out in the same four formats ([`write_mesh`]), 8-bit PNG
 //! images out (depth maps, renders), and dexel grids in and out as `.dex` files
-//! ([`write_dex`], [`read_dex`]).
+//! ([`write_dex`], [`read_dex`]). Scene files, JSON documents of CSG and morphology nodes over
+//! meshes and grids, are read into a [`dexmorph::Scene`] ([`read_scene`], [`parse_scene`]).
 //!
 //! Slice stacks for printers go out as PNG or SVG layers with a JSON manifest, in a zip archive
 //! or a folder ([`SliceArchive`], [`SliceFolder`], [`write_layer_svg`]).
@@ -26,6 +27,7 @@ mod error;
 mod read_3mf;
 mod read_obj;
 mod read_ply;
+mod read_scene;
 mod read_stl;
 mod write_3mf;
 mod write_mesh;
@@ -41,6 +43,7 @@ pub use dex_format::{
 };
 pub use dex_metadata::{DexMetadata, DexOperation};
 pub use error::IoError;
+pub use read_scene::{is_scene, parse_scene, read_scene, ParsedScene, SceneLeaf};
 pub use write_3mf::write_3mf;
 pub use write_mesh::{output_format, write_mesh};
 pub use write_obj::write_obj;
