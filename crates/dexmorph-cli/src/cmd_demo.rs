@@ -17,8 +17,8 @@ use dexmorph::grid::ray_set_ops::{combine, SetOp};
 use dexmorph::mesh::primitives::{cuboid, merge};
 use dexmorph::offset::{offset, OffsetOptions, Operation};
 use dexmorph::render::camera::View;
-use dexmorph::{SampleOptions, Solid};
 use dexmorph::{Axis, DexelGrid, Fit, Frame, GridStats, Mesh, Zonotope};
+use dexmorph::{SampleOptions, Solid};
 use dexmorph_io::{DexMetadata, DexOperation, LayerFormat};
 use serde_json::{json, Map, Value};
 
@@ -99,6 +99,7 @@ fn metadata(source: &str, ops: &[(&str, f64)], result: &str) -> Result<DexMetada
         tool: format!("dexmorph {}", env!("CARGO_PKG_VERSION")),
         source: Some(source.into()),
         units: Some("millimeter".into()),
+        scene: None,
         operations,
         parameters,
     })

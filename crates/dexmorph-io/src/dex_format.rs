@@ -534,6 +534,7 @@ mod tests {
             tool: "dexmorph test".into(),
             source: Some("cube.stl".into()),
             units: None,
+            scene: None,
             operations: vec![DexOperation {
                 op: "segment-dilate".into(),
                 radius: 0.25,

@@ -1,9 +1,10 @@
 //! The metadata block of a `.dex` file: where the grid came from and how it was made.
 //!
-//! Stored as one UTF-8 JSON object with the keys `tool`, `source`, `units`, `operations` and
-//! `parameters` (see `docs/dex-format.md`). Writers always store every key; readers accept a
-//! missing key as its default and refuse keys they do not know, values of the wrong type and
-//! numbers that are not finite.
+//! Stored as one UTF-8 JSON object with the keys `tool`, `source`, `units`, `scene`,
+//! `operations` and `parameters` (see `docs/dex-format.md`). Writers store every key but
+//! `scene`, which only a grid sampled from a scene has (so that other files stay readable by
+//! readers older than the key); readers accept a missing key as its default and refuse keys
+//! they do not know, values of the wrong type and numbers that are not finite.
 
 use serde_json::{json, Map, Value};
 
@@ -12,11 +13,14 @@ use serde_json::{json, Map, Value};
 pub struct DexMetadata {
     /// The program and version that wrote the file, e.g. `"dexmorph 0.1.0"`.
     pub tool: String,
-    /// The name of the file the solid was first sampled from (a mesh), if known.
+    /// The name of the file the solid was first sampled from (a mesh or a scene), if known.
     pub source: Option<String>,
     /// The unit of every length (`"millimeter"` for 3MF input); `None` when the lengths are in
     /// the source file's own, unnamed unit.
     pub units: Option<String>,
+    /// The scene document the solid was sampled from, when it was (compact JSON text, as
+    /// [`crate::ParsedScene::text`]): the first step of its history.
+    pub scene: Option<String>,
     /// The operations applied since the solid was sampled, in the order they ran.
     pub operations: Vec<DexOperation>,
     /// The creation parameters (resolution, direction, shape, ...) and anything else the writer
@@ -36,12 +40,13 @@ pub struct DexOperation {
     pub generators: Vec<[f64; 3]>,
 }
 
-const KEYS: [&str; 5] = ["tool", "source", "units", "operations", "parameters"];
+const KEYS: [&str; 6] = ["tool", "source", "units", "scene", "operations", "parameters"];
 const OPERATION_KEYS: [&str; 3] = ["op", "radius", "generators"];
 
 impl DexMetadata {
-    /// The metadata as the JSON object a `.dex` file stores, every key present. Fails on a
-    /// number that is not finite (JSON cannot hold it), naming where it is.
+    /// The metadata as the JSON object a `.dex` file stores, every key present but `scene`,
+    /// which is there when the grid was sampled from a scene. Fails on a number that is not
+    /// finite (JSON cannot hold it), naming where it is.
     pub fn to_json(&self) -> Result<Value, String> {
         let mut operations = Vec::with_capacity(self.operations.len());
         for (k, op) in self.operations.iter().enumerate() {
@@ -52,13 +57,17 @@ impl DexMetadata {
             }
             operations.push(json!({"op": op.op, "radius": op.radius, "generators": op.generators}));
         }
-        Ok(json!({
+        let mut object = json!({
             "tool": self.tool,
             "source": self.source,
             "units": self.units,
             "operations": operations,
             "parameters": self.parameters,
-        }))
+        });
+        if let (Some(scene), Some(map)) = (&self.scene, object.as_object_mut()) {
+            map.insert("scene".into(), json!(scene));
+        }
+        Ok(object)
     }
 
     /// Metadata from a JSON object: missing keys take their defaults; unknown keys, values of
@@ -77,6 +86,7 @@ impl DexMetadata {
         };
         let source = optional_string(object, "source")?;
         let units = optional_string(object, "units")?;
+        let scene = optional_string(object, "scene")?;
         let operations = match object.get("operations") {
             None | Some(Value::Null) => Vec::new(),
             Some(Value::Array(list)) => {
@@ -89,7 +99,7 @@ impl DexMetadata {
             Some(Value::Object(m)) => m.clone(),
             Some(_) => return Err("metadata 'parameters' must be an object".into()),
         };
-        Ok(DexMetadata { tool, source, units, operations, parameters })
+        Ok(DexMetadata { tool, source, units, scene, operations, parameters })
     }
 }
 
@@ -150,6 +160,7 @@ mod tests {
             tool: "dexmorph 0.1.0".into(),
             source: Some("part.stl".into()),
             units: Some("millimeter".into()),
+            scene: Some(r#"{"dilate":{"mesh":"part.stl"},"radius":0.5}"#.into()),
             operations: vec![
                 DexOperation {
                     op: "dilate".into(),
@@ -172,12 +183,25 @@ mod tests {
     }
 
     #[test]
+    fn only_a_grid_from_a_scene_stores_the_scene_key() {
+        let mut m = sample();
+        assert!(m.to_json().unwrap()["scene"].is_string());
+        m.scene = None;
+        let stored = m.to_json().unwrap();
+        let keys: Vec<&String> = stored.as_object().unwrap().keys().collect();
+        assert_eq!(keys, ["operations", "parameters", "source", "tool", "units"]);
+        let back = DexMetadata::from_json(&json!({"scene": null})).unwrap();
+        assert_eq!(back.scene, None);
+    }
+
+    #[test]
     fn bad_metadata_is_named() {
         let cases = [
             (json!([1]), "must be a JSON object"),
             (json!({"author": "me"}), "unknown metadata key 'author'"),
             (json!({"tool": 3}), "'tool' must be a string"),
             (json!({"units": [1]}), "'units' must be a string or null"),
+            (json!({"scene": {"mesh": "a.stl"}}), "'scene' must be a string or null"),
             (json!({"operations": {}}), "'operations' must be a list"),
             (json!({"operations": [{"op": "dilate"}]}), "operation 0 needs a finite 'radius'"),
             (json!({"operations": [{"radius": 1}]}), "operation 0 needs an 'op' string"),
