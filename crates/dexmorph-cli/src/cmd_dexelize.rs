@@ -1,5 +1,5 @@
 //! `dexmorph dexelize`: sample a mesh along parallel rays (or resample a `.dex` grid into
-//! them), then dilate or erode along them.
+//! them, or evaluate a scene along them), then dilate or erode along them.
 
 use std::path::{Path, PathBuf};
 
@@ -18,7 +18,8 @@ use crate::output::{fixed, unsigned_zero, write_atomically, SolidOutput, Timer, 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf), or a dexel grid (.dex), resampled.
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex), resampled, or a
+    /// scene (.json), evaluated.
     pub model: PathBuf,
     /// Ray spacing, in the model's units.
     #[arg(long, short)]
@@ -137,9 +138,10 @@ pub fn check_length(name: &str, value: f64, positive: bool) -> Result<()> {
 
 /// `solid`, read from `path`, sampled along the rays of `frame`: the one call every command
 /// makes to turn a file into a grid ([`dexmorph::Solid::sample`]). Its warnings (what a
-/// mesh's dexelization left out) go to `ui`; its errors name the file and the way out: an
-/// unbalanced mesh unless `allow_unbalanced`, a memory bound over `max_memory` (`None`: the
-/// default limit), a frame that would clip a grid.
+/// mesh's dexelization left out, a scene's offsets' warnings, a scene that is empty) go to
+/// `ui`; its errors name the file and the way out: an unbalanced mesh unless
+/// `allow_unbalanced`, a memory bound over `max_memory` (`None`: the default limit), a frame
+/// that would clip a grid.
 pub fn sample_solid(
     path: &Path,
     solid: dexmorph::Solid<'_>,
@@ -159,7 +161,18 @@ pub fn sample_solid(
         explain(path, dexmorph::sample::memory_estimate::name_limit(e, "--max-memory"))
     })?;
     warn_about(ui, path, &sampled.how);
+    if matches!(solid, dexmorph::Solid::Scene(..)) {
+        warn_if_empty(ui, path, &sampled.grid);
+    }
     Ok(sampled)
+}
+
+/// Warns (through `ui`) when `grid`, the result of the scene at `path`, holds no interval:
+/// an empty result (disjoint parts intersected, a part eroded away) is no error.
+pub fn warn_if_empty(ui: &Ui, path: &Path, grid: &DexelGrid) {
+    if grid.fragments() == 0 {
+        ui.warn(format!("{}: the scene is empty: no ray of the grid crosses it", path.display()));
+    }
 }
 
 /// The name of the phase a sampling ran, for the `seconds` report.
@@ -209,7 +222,17 @@ pub fn stats_json(
     m
 }
 
-/// Warns (through `ui`) about what the dexelization had to leave out or interpret.
+/// The `scene` key of a report: the scene's nodes and leaves, and what its evaluation did.
+pub fn scene_json(parsed: &dexmorph_io::ParsedScene, report: &dexmorph::SceneReport) -> Value {
+    json!({
+        "nodes": parsed.scene.len(), "leaves": parsed.scene.leaves(),
+        "evaluated": report.evaluated, "reused": report.reused, "offsets": report.offsets,
+        "trimmed_intervals": report.trimmed_intervals,
+    })
+}
+
+/// Warns (through `ui`) about what the dexelization (or a scene's dexelizations and offsets)
+/// had to leave out or interpret.
 fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
     let (unbalanced_rays, negative_winding_rays, clipped_triangles) = match how {
         Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } => {
@@ -284,9 +307,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
         sample(&args.model, &solid, direction, args.resolution, margin, &args.common, ui)?;
     timer.lap(phase(&sampled));
     let Sampled { mut grid, how } = sampled;
-    let (counts, resample_method) = match how {
+    let (counts, resample_method) = match &how {
         Sampling::Dexelized { unbalanced_rays, clipped_triangles, negative_winding_rays } => {
-            ([unbalanced_rays, clipped_triangles, negative_winding_rays], None)
+            ([*unbalanced_rays, *clipped_triangles, *negative_winding_rays], None)
         }
         Sampling::Resampled(method) => ([0; 3], Some(method.name())),
         Sampling::Evaluated(report) => {
@@ -319,10 +342,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
 
     let s = GridStats::of(&grid);
     let [unbalanced, clipped, negative] = counts;
-    let dropped = match &solid {
-        Solid::Mesh(model) => model.mesh.dropped_triangles(),
-        Solid::Grid(_) => 0,
-    };
+    let dropped = solid.dropped_triangles();
     let mut out = stats_json(&grid, &s, unbalanced);
     out.insert("model".into(), json!(args.model.display().to_string()));
     out.insert("clipped_triangles".into(), json!(clipped));
@@ -330,6 +350,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     out.insert("dropped_triangles".into(), json!(dropped));
     if let Some(method) = resample_method {
         out.insert("resample_method".into(), json!(method));
+    }
+    if let (Solid::Scene(parsed), Sampling::Evaluated(report)) = (&solid, &how) {
+        out.insert("scene".into(), scene_json(parsed, report));
     }
     out.insert("operations".into(), Value::Array(ops.iter().map(|o| o.to_json()).collect()));
     if let Some(path) = &args.common.output {

@@ -17,8 +17,8 @@ use crate::output::{fixed, write_atomically, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf), dexelized along z at --resolution, or a
-    /// dexel grid (.dex).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf) or a scene (.json), sampled along z at
+    /// --resolution, or a dexel grid (.dex).
     pub solid: PathBuf,
     /// The mesh to write: .stl (binary), .obj, .ply (binary) or .3mf, by extension.
     #[arg(short, long, value_name = "OUT")]
@@ -53,7 +53,11 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
         (file, _) => file,
     };
     let resolution = args.resolution.with_context(|| {
-        format!("{}: --resolution is needed to dexelize a mesh", args.solid.display())
+        let what = match &file {
+            model::Solid::Scene(_) => "evaluate a scene",
+            _ => "dexelize a mesh",
+        };
+        format!("{}: --resolution is needed to {what}", args.solid.display())
     })?;
     file.warn_about_units(ui, &args.solid, Some([resolution; 3]));
     let solid = file.core();

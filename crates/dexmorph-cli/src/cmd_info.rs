@@ -1,10 +1,10 @@
-//! `dexmorph info`: what a mesh file or a `.dex` file holds.
+//! `dexmorph info`: what a mesh file, a `.dex` file or a scene file holds.
 
 use std::path::Path;
 
 use anyhow::Result;
 use dexmorph::{GridStats, MeshInfo};
-use dexmorph_io::DexFile;
+use dexmorph_io::{DexFile, ParsedScene};
 use serde_json::{json, Value};
 
 use crate::cmd_dexelize::stats_json;
@@ -17,10 +17,11 @@ pub fn run(path: &Path, json: bool, scale: Scale, ui: &Ui) -> Result<()> {
     timer.lap("load");
     match contents {
         Contents::Solid(Solid::Mesh(model)) => {
-            model::warn_about_units(ui, path, &model.mesh, None);
+            model::warn_about_units(ui, path, &model.mesh.bbox(), None, model::Rescale::Option);
             describe_mesh(path, &model, timer, json, ui);
         }
         Contents::Solid(Solid::Grid(file)) => describe_grid(path, &file, timer, json, ui),
+        Contents::Solid(Solid::Scene(parsed)) => describe_scene(path, &parsed, timer, json, ui),
         Contents::NoTriangles(loaded) => describe_empty(path, &loaded, timer, json, ui),
     }
     Ok(())
@@ -46,6 +47,38 @@ fn describe_empty(path: &Path, loaded: &LoadedMeta, timer: Timer, json: bool, ui
     } else {
         println!("{}: {} mesh", path.display(), loaded.format);
         println!("  triangles   0 (the file holds no triangles: there is no solid to offset)");
+    }
+}
+
+/// How much of a grid's scene the human text shows.
+const SCENE_SHOWN: usize = 200;
+
+/// A scene: its distinct nodes, its leaves (meshes and grids, each file once) and the
+/// bounding box of its solid (`null` when the scene is empty by its boxes alone, an
+/// intersection of disjoint parts).
+fn describe_scene(path: &Path, parsed: &ParsedScene, timer: Timer, json: bool, ui: &Ui) {
+    let bbox = parsed.scene.bbox(parsed.root);
+    let (nodes, leaves) = (parsed.scene.len(), parsed.scene.leaves());
+    if json {
+        let v = json!({
+            "model": path.display().to_string(),
+            "format": "scene",
+            "nodes": nodes,
+            "leaves": leaves,
+            "bbox": if bbox.is_empty() { Value::Null } else { json!(bbox.to_array()) },
+            "seconds": timer.to_json(),
+        });
+        ui.print_json(v.as_object().cloned().unwrap_or_default());
+        return;
+    }
+    println!("{}: scene", path.display());
+    let plural = if leaves == 1 { "leaf" } else { "leaves" };
+    println!("  nodes       {nodes} ({leaves} {plural}: meshes and grids)");
+    if bbox.is_empty() {
+        println!("  bbox        - (empty: its parts' boxes do not meet)");
+    } else {
+        let [lo, hi] = bbox.to_array();
+        println!("  bbox        {} .. {}", fixed3(lo, 6), fixed3(hi, 6));
     }
 }
 
@@ -92,6 +125,13 @@ fn describe_grid(path: &Path, file: &DexFile, mut timer: Timer, json: bool, ui: 
     match &meta.units {
         Some(units) => println!("  source      {source} (lengths in {units})"),
         None => println!("  source      {source}"),
+    }
+    if let Some(scene) = &meta.scene {
+        let shown: String = scene.chars().take(SCENE_SHOWN).collect();
+        match scene.chars().count() {
+            n if n > SCENE_SHOWN => println!("  scene       {shown}... ({n} characters)"),
+            _ => println!("  scene       {scene}"),
+        }
     }
     for op in &meta.operations {
         println!("  operation   {} {} ({} generators)", op.op, op.radius, op.generators.len());

@@ -16,7 +16,7 @@ use crate::output::{fixed, SolidOutput, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf) or a dexel grid (.dex).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex) or a scene (.json).
     pub model: PathBuf,
     /// Ray spacing of the result, in the model's units.
     #[arg(long, short)]
@@ -232,6 +232,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     warnings.extend(bound.warning());
     for w in warnings {
         ui.warn(w);
+    }
+    if let model::Solid::Scene(_) = input {
+        crate::cmd_dexelize::warn_if_empty(ui, &args.model, &result.grid);
     }
     let Offset {
         grid,

@@ -19,7 +19,8 @@ use crate::output::{write_atomically, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf) or a dexel grid (.dex).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex) or a scene (.json,
+    /// drawn through dexels: it needs --resolution).
     pub model: PathBuf,
     /// The output picture.
     #[arg(short, long, value_name = "FILE.png")]
@@ -135,24 +136,29 @@ impl Loaded {
     }
 }
 
-/// Reads the solid at `path` (a mesh or a `.dex` file): a mesh itself, or with a resolution
-/// the grid of its z-up dexelization at that spacing (one cell of margin); a grid as it is,
-/// with the operations its file records. The one place that turns a file into a solid.
+/// Reads the solid at `path` (a mesh, a `.dex` file or a scene): a mesh itself, or with a
+/// resolution the grid of its z-up dexelization at that spacing (one cell of margin); a grid
+/// as it is, with the operations its file records; a scene evaluated into such a grid (it
+/// needs the resolution). The one place that turns a file into a solid.
 fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)> {
-    let model = match model::load_solid(path, args.scale)? {
+    let solid = match model::load_solid(path, args.scale)? {
         model::Solid::Grid(file) => {
             let history = file.metadata.operations.iter().map(describe_operation).collect();
             return Ok((Loaded::Grid(file.grid), history));
         }
-        model::Solid::Mesh(model) => model,
+        model::Solid::Mesh(model) if args.resolution.is_none() => {
+            model::warn_about_units(ui, path, &model.mesh.bbox(), None, model::Rescale::Option);
+            return Ok((Loaded::Mesh(model.mesh), Vec::new()));
+        }
+        solid => solid,
     };
-    model::warn_about_units(ui, path, &model.mesh, args.resolution.map(|r| [r; 3]));
-    let Some(delta) = args.resolution else {
-        return Ok((Loaded::Mesh(model.mesh), Vec::new()));
-    };
-    let frame = Frame::axis_covering(&model.mesh.bbox(), Axis::Z, delta, delta)?;
-    let solid = Solid::Mesh(&model.mesh);
-    let sampled = sample_solid(path, solid, &frame, args.allow_unbalanced, None, ui)?;
+    let delta = args.resolution.with_context(|| {
+        format!("{}: a scene is drawn through dexels: pass --resolution", path.display())
+    })?;
+    solid.warn_about_units(ui, path, Some([delta; 3]));
+    let core = solid.core();
+    let frame = Frame::axis_covering(&core.bbox(), Axis::Z, delta, delta)?;
+    let sampled = sample_solid(path, core, &frame, args.allow_unbalanced, None, ui)?;
     Ok((Loaded::Grid(sampled.grid), Vec::new()))
 }
 

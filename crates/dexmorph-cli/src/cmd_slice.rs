@@ -22,7 +22,7 @@ use crate::output::{fixed, write_file_atomically, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf) or a dexel grid (.dex).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex) or a scene (.json).
     pub model: PathBuf,
     /// Layer height, in the model's units (millimetres for printers).
     #[arg(long, value_name = "H")]
@@ -67,7 +67,7 @@ fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOp
     timer.lap("load");
     let pixel = args.pixel.unwrap_or(match &file {
         model::Solid::Grid(f) => f.grid.frame().delta(),
-        model::Solid::Mesh(_) => DEFAULT_PIXEL,
+        model::Solid::Mesh(_) | model::Solid::Scene(_) => DEFAULT_PIXEL,
     });
     check_length("pixel", pixel, true)?;
     let options =

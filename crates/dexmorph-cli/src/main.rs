@@ -34,10 +34,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Describe a mesh (size, bounding box, closedness, orientation, volume) or a dexel grid
-    /// (frame, intervals, volume, bounding box, metadata).
+    /// Describe a mesh (size, bounding box, closedness, orientation, volume), a dexel grid
+    /// (frame, intervals, volume, bounding box, metadata) or a scene (nodes, leaves, bounding
+    /// box).
     Info {
-        /// The mesh (.stl, .obj, .ply or .3mf) or dexel grid (.dex).
+        /// The mesh (.stl, .obj, .ply or .3mf), dexel grid (.dex) or scene (.json).
         model: PathBuf,
         /// Print one JSON object.
         #[arg(long)]

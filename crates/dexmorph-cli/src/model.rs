@@ -1,10 +1,11 @@
-//! Reading a solid named on the command line: a mesh, or a dexel grid from a `.dex` file.
+//! Reading a solid named on the command line: a mesh, a dexel grid from a `.dex` file, or a
+//! scene from a `.json` file.
 
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use dexmorph::Mesh;
-use dexmorph_io::{DexFile, DexMetadata, DexOperation, Format, LoadedMesh};
+use dexmorph::{Aabb, Mesh};
+use dexmorph_io::{DexFile, DexMetadata, DexOperation, Format, LoadedMesh, ParsedScene};
 
 use crate::output::Ui;
 
@@ -85,12 +86,14 @@ pub fn from_bytes(bytes: &[u8], format: dexmorph_io::Format) -> Result<Mesh> {
     Ok(Mesh::new(loaded.buffer)?)
 }
 
-/// A solid named on the command line: a mesh, or a dexel grid from a `.dex` file.
+/// A solid named on the command line: a mesh, a dexel grid from a `.dex` file, or a scene.
 pub enum Solid {
     /// A mesh file, read and validated.
     Mesh(Model),
     /// A `.dex` file: the grid and its metadata.
     Grid(DexFile),
+    /// A scene file (`.json`), its leaves read.
+    Scene(ParsedScene),
 }
 
 impl Solid {
@@ -99,21 +102,48 @@ impl Solid {
         match self {
             Solid::Mesh(model) => dexmorph::Solid::Mesh(&model.mesh),
             Solid::Grid(file) => dexmorph::Solid::Grid(&file.grid),
+            Solid::Scene(parsed) => dexmorph::Solid::Scene(&parsed.scene, parsed.root),
         }
     }
 
-    /// [`warn_about_units`] for a mesh; a grid keeps the lengths it was sampled in.
+    /// [`warn_about_units`] for a mesh or a scene (its bounding box); a grid keeps the lengths
+    /// it was sampled in.
     pub fn warn_about_units(&self, ui: &Ui, path: &Path, spacing: Option<[f64; 3]>) {
-        if let Solid::Mesh(model) = self {
-            warn_about_units(ui, path, &model.mesh, spacing);
+        match self {
+            Solid::Mesh(model) => {
+                warn_about_units(ui, path, &model.mesh.bbox(), spacing, Rescale::Option)
+            }
+            Solid::Scene(parsed) => {
+                let bbox = parsed.scene.bbox(parsed.root);
+                warn_about_units(ui, path, &bbox, spacing, Rescale::SceneNode)
+            }
+            Solid::Grid(_) => {}
+        }
+    }
+
+    /// The triangles a mesh's validation dropped as degenerate (0 for a grid or a scene).
+    pub fn dropped_triangles(&self) -> usize {
+        match self {
+            Solid::Mesh(model) => model.mesh.dropped_triangles(),
+            Solid::Grid(_) | Solid::Scene(_) => 0,
         }
     }
 }
 
-/// Reads the file at `path`: a `.dex` grid by its extension (in any case) or, when the
-/// extension is no mesh format, by its signature; otherwise a mesh, its coordinates multiplied
-/// by `scale` (which a grid refuses), or a mesh file without triangles. Errors name the file.
+/// Reads the file at `path`: a scene by its extension `.json` (in any case); a `.dex` grid by
+/// its extension or, when the extension is no mesh format, by its signature; otherwise a mesh,
+/// its coordinates multiplied by `scale` (which a grid and a scene refuse), or a mesh file
+/// without triangles. Errors name the file (and a scene's node).
 pub fn read(path: &Path, scale: Scale) -> Result<Contents> {
+    if dexmorph_io::is_scene(path) {
+        if scale.scale.is_some() {
+            bail!(
+                "{}: --scale applies to meshes; scale the parts of a scene with a transform                  node",
+                path.display()
+            );
+        }
+        return Ok(Contents::Solid(Solid::Scene(dexmorph_io::read_scene(path)?)));
+    }
     if !is_dex(path)? {
         return read_mesh_file(path, scale);
     }
@@ -148,7 +178,8 @@ fn is_dex(path: &Path) -> Result<bool> {
         _ => {
             if !starts_with_dex_signature(path)? {
                 bail!(
-                    "{}: unknown format {} (expected .stl, .obj, .ply, .3mf or .dex)",
+                    "{}: unknown format {} (expected .stl, .obj, .ply, .3mf, .dex or a .json \
+                     scene)",
                     path.display(),
                     extension.map_or("(no extension)".into(), |e| format!("'.{e}'"))
                 );
@@ -173,8 +204,8 @@ pub fn file_name(path: &Path) -> String {
 }
 
 /// The metadata a grid made from `solid` (read from `path`, scaled by `scale`) starts with:
-/// this tool, the source and units of the input, the scaling, and for a grid the operations
-/// it had already been through.
+/// this tool, the source and units of the input, the scaling, for a scene its document, and
+/// for a grid the scene and the operations it had already been through.
 pub fn metadata_of(path: &Path, solid: &Solid, scale: Scale) -> DexMetadata {
     let tool = format!("dexmorph {}", env!("CARGO_PKG_VERSION"));
     match solid {
@@ -190,8 +221,15 @@ pub fn metadata_of(path: &Path, solid: &Solid, scale: Scale) -> DexMetadata {
             tool,
             source: file.metadata.source.clone().or_else(|| Some(file_name(path))),
             units: file.metadata.units.clone(),
+            scene: file.metadata.scene.clone(),
             operations: file.metadata.operations.clone(),
             parameters: serde_json::Map::new(),
+        },
+        Solid::Scene(parsed) => DexMetadata {
+            tool,
+            source: Some(file_name(path)),
+            scene: Some(parsed.text.clone()),
+            ..DexMetadata::default()
         },
     }
 }
@@ -202,11 +240,29 @@ const FEW_SAMPLES: f64 = 8.0;
 /// The largest extent believable of a part in millimetres (5 m).
 const LARGEST_EXTENT: f64 = 5000.0;
 
-/// Warns (through `ui`) when the size of `mesh` suggests that its units are not millimetres:
-/// fewer than 8 samples across it at `spacing` (the sample spacing along x, y and z, when the
-/// command samples it), or more than 5 m across.
-pub fn warn_about_units(ui: &Ui, path: &Path, mesh: &Mesh, spacing: Option<[f64; 3]>) {
-    let bbox = mesh.bbox();
+/// How a model's units are changed: `--scale` for a mesh file, a transform node in a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rescale {
+    /// `--scale FACTOR` on the command line.
+    Option,
+    /// A transform node with a `scale` in the scene.
+    SceneNode,
+}
+
+/// Warns (through `ui`) when the size of a model (its bounding box `bbox`) suggests that its
+/// units are not millimetres: fewer than 8 samples across it at `spacing` (the sample spacing
+/// along x, y and z, when the command samples it), or more than 5 m across; the warning says
+/// how to rescale it.
+pub fn warn_about_units(
+    ui: &Ui,
+    path: &Path,
+    bbox: &Aabb,
+    spacing: Option<[f64; 3]>,
+    rescale: Rescale,
+) {
+    if bbox.is_empty() {
+        return;
+    }
     let extent = [0, 1, 2].map(|k| bbox.max[k] - bbox.min[k]);
     let largest = extent.iter().fold(0.0f64, |a, &e| a.max(e));
     let samples = spacing.map(|s| (0..3).map(|k| extent[k] / s[k]).fold(0.0f64, f64::max));
@@ -217,16 +273,25 @@ pub fn warn_about_units(ui: &Ui, path: &Path, mesh: &Mesh, spacing: Option<[f64;
         short(extent[1]),
         short(extent[2])
     );
+    let (up, down) = match rescale {
+        Rescale::Option => (
+            "pass --scale 1000 (metres) or --scale 25.4 (inches)",
+            "pass --scale with their size in millimetres (--scale 0.001 for micrometres)",
+        ),
+        Rescale::SceneNode => (
+            "put the scene in a transform node with \"scale\": 1000 (metres) or 25.4 (inches)",
+            "put the scene in a transform node with their size in millimetres as \"scale\" \
+             (0.001 for micrometres)",
+        ),
+    };
     if let Some(samples) = samples.filter(|&n| n < FEW_SAMPLES) {
         ui.warn(format!(
-            "{size}, {} samples at most: if its units are not millimetres, pass --scale 1000 \
-             (metres) or --scale 25.4 (inches)",
+            "{size}, {} samples at most: if its units are not millimetres, {up}",
             short(samples)
         ));
     } else if largest > LARGEST_EXTENT {
         ui.warn(format!(
-            "{size}, more than 5 m if they are millimetres: if they are smaller, pass --scale \
-             with their size in millimetres (--scale 0.001 for micrometres)"
+            "{size}, more than 5 m if they are millimetres: if they are smaller, {down}"
         ));
     }
 }
