@@ -8,5 +8,6 @@ mod mesh_path;
 mod models;
 mod open_close;
 mod render;
+mod scene;
 mod slice;
 mod support;
