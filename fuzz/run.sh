@@ -12,7 +12,7 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
     cargo install --locked cargo-fuzz
 fi
 
-for target in stl obj ply threemf dex; do
+for target in stl obj ply threemf dex scene; do
     mkdir -p "corpus/$target"
     echo "== fuzzing $target for ${seconds}s"
     cargo +nightly fuzz run "$target" "corpus/$target" "seeds/$target" -- \
