@@ -96,6 +96,7 @@ fn metadata(source: &str, ops: &[Operation], result: &str) -> Result<DexMetadata
         tool: format!("dexmorph {}", env!("CARGO_PKG_VERSION")),
         source: Some(source.into()),
         units: Some("millimeter".into()),
+        scene: None,
         operations,
         parameters,
     })

@@ -18,7 +18,7 @@ use crate::output::{fixed, SolidOutput, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf) or a dexel grid (.dex).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex) or a scene (.json).
     pub model: PathBuf,
     /// Ray spacing of the result, in the model's units.
     #[arg(long, short)]
@@ -147,6 +147,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let report = OffsetReport::new(&result, &ops, &zonotopes, shape.name(), fit, &options, bound);
     for w in &report.warnings {
         ui.warn(w.clone());
+    }
+    if let model::Solid::Scene(_) = input {
+        crate::cmd_dexelize::warn_if_empty(ui, &args.model, &result.grid);
     }
     let grid = result.grid;
     timer.lap_parts("offset", &result.seconds);
