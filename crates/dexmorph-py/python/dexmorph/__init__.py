@@ -17,6 +17,10 @@ chain of segment operations of Martinez et al. (2015), and says how each step ra
 exactly on the mesh (the paper's section 5), where that is exact, before the dexel path takes
 over; ``method="dexel"`` runs every step on dexels.
 
+:mod:`dexmorph.scene` builds CSG trees of meshes and grids with transforms and morphology
+inside (``a | b``, ``a - b.transform(rotate=(0, 0, 30))``, ``a.dilate(1.0)``), writes and reads
+them as scene files (JSON).
+
 :func:`slice` cuts a solid into printer layers, bottom-up, as numpy images (binary, or gray
 coverage with ``antialias``); :func:`layer_contours` and :func:`layer_svg` turn a layer image
 into nested polygons and the SVG document ``dexmorph slice --format svg`` writes.
@@ -47,6 +51,7 @@ Example::
 
 from __future__ import annotations
 
+from dexmorph import scene
 from dexmorph._dexmorph import (
     DexelGrid,
     DexmorphError,
@@ -124,5 +129,6 @@ __all__ = [
     "load",
     "load_mesh",
     "offset",
+    "scene",
     "slice",
 ]
