@@ -22,6 +22,7 @@ mod py_frame;
 mod py_grid;
 mod py_mesh;
 mod py_offset;
+mod py_scene;
 mod py_slice;
 mod py_zonotope;
 mod work;
@@ -117,6 +118,7 @@ fn _dexmorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<py_frame::PyFrame>()?;
     m.add_class::<py_grid::PyDexelGrid>()?;
     m.add_class::<py_zonotope::PyZonotope>()?;
+    m.add_class::<py_scene::PyScene>()?;
     m.add_function(wrap_pyfunction!(py_mesh::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(py_offset::offset, m)?)?;
     m.add_function(wrap_pyfunction!(py_dex_file::load, m)?)?;

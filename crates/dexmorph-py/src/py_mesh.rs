@@ -1,6 +1,7 @@
 //! `dexmorph.Mesh` and `dexmorph.load_mesh`.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use dexmorph::{DexelizeOptions, Error, Frame, Mesh, MeshBuffer, MeshInfo, SampleOptions, Solid};
 use numpy::ndarray::ArrayView2;
@@ -23,7 +24,8 @@ use crate::work::{cancellable, detached};
 /// corners at one position; failures raise DexmorphError with the core's message.
 #[pyclass(name = "Mesh", module = "dexmorph._dexmorph", frozen)]
 pub struct PyMesh {
-    pub(crate) mesh: Mesh,
+    /// Shared with the scenes holding it as a leaf.
+    pub(crate) mesh: Arc<Mesh>,
     /// The name of the file it was read from (the history of a grid made from it).
     pub(crate) source: Option<String>,
     /// The unit of its lengths when the file names one (3MF: millimetres).
@@ -33,7 +35,7 @@ pub struct PyMesh {
 impl PyMesh {
     /// Wraps a validated core mesh.
     pub(crate) fn from_mesh(mesh: Mesh) -> Self {
-        Self { mesh, source: None, units: None }
+        Self { mesh: Arc::new(mesh), source: None, units: None }
     }
 }
 
@@ -209,5 +211,5 @@ pub fn load_mesh(py: Python<'_>, path: PathBuf) -> PyResult<PyMesh> {
     let source = path.file_name().unwrap_or(path.as_os_str()).to_string_lossy().into_owned();
     // 3MF coordinates are converted to millimetres; other formats name no unit.
     let units = loaded.unit.map(|_| "millimeter".to_owned());
-    Ok(PyMesh { mesh, source: Some(source), units })
+    Ok(PyMesh { mesh: Arc::new(mesh), source: Some(source), units })
 }

@@ -17,6 +17,7 @@ use crate::core_error;
 use crate::py_dex_file::this_tool;
 use crate::py_grid::PyDexelGrid;
 use crate::py_mesh::PyMesh;
+use crate::py_scene::PyScene;
 use crate::py_zonotope::{points_array, FitArg, PyZonotope};
 use crate::work::cancellable;
 
@@ -198,7 +199,7 @@ fn method_name(m: SegmentMethod) -> &'static str {
 }
 
 /// Parses `method`: 'mesh', 'dexel' or 'auto'.
-fn parse_method(method: &str) -> PyResult<Method> {
+pub(crate) fn parse_method(method: &str) -> PyResult<Method> {
     match method {
         "mesh" => Ok(Method::Mesh),
         "dexel" => Ok(Method::Dexel),
@@ -210,7 +211,7 @@ fn parse_method(method: &str) -> PyResult<Method> {
 }
 
 /// Parses `max_memory`: None, a number of bytes or a string with a suffix ('512M', '8G').
-fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
+pub(crate) fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
     let Some(m) = max_memory else { return Ok(None) };
     if m.is_none() {
         return Ok(None);
@@ -232,7 +233,7 @@ fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u6
 }
 
 /// Applies `ops` (name, radius) pairs (tuples or lists; one pair alone is one operation) in
-/// order to `solid` (a Mesh or a DexelGrid) by the zonotope `shape` (a name, a tool
+/// order to `solid` (a Mesh, a DexelGrid or a Scene) by the zonotope `shape` (a name, a tool
 /// `g:X,Y,Z;...`, a Zonotope, a callable or generators) scaled to each radius; the result is a
 /// DexelGrid whose rays along `direction` ('z', '-z', ..., 'X,Y,Z' or three numbers) are
 /// `resolution` apart, covering the input grown by every dilation. With `report`, also returns
@@ -296,9 +297,10 @@ pub fn offset<'py>(
     };
     let mesh = solid.cast::<PyMesh>().ok();
     let grid = solid.cast::<PyDexelGrid>().ok();
+    let scene = solid.cast::<PyScene>().ok();
     // The history starts with the input's, as the command line's does (see `history`).
-    let (solid, mut history, input) = match (&mesh, &grid) {
-        (Some(m), _) => {
+    let (solid, mut history, input) = match (&mesh, &grid, &scene) {
+        (Some(m), _, _) => {
             let m = m.get();
             let start = DexMetadata {
                 source: m.source.clone(),
@@ -307,7 +309,7 @@ pub fn offset<'py>(
             };
             (Solid::Mesh(&m.mesh), start, m.source.clone())
         }
-        (None, Some(g)) => {
+        (None, Some(g), _) => {
             let g = g.get();
             let own = g.metadata.clone().unwrap_or_default();
             let start = DexMetadata {
@@ -318,9 +320,10 @@ pub fn offset<'py>(
             };
             (Solid::Grid(&g.grid), start, g.file.clone())
         }
-        (None, None) => {
+        (None, None, Some(s)) => (s.get().solid(), DexMetadata::default(), None),
+        (None, None, None) => {
             return Err(PyTypeError::new_err(format!(
-                "solid must be a Mesh or a DexelGrid, got {}",
+                "solid must be a Mesh, a DexelGrid or a scene, got {}",
                 solid.get_type().name()?
             )))
         }

@@ -16,6 +16,7 @@ use pyo3::prelude::*;
 use crate::core_error;
 use crate::py_grid::PyDexelGrid;
 use crate::py_mesh::PyMesh;
+use crate::py_scene::PyScene;
 use crate::work::cancellable;
 
 /// The layers of a solid, bottom-up: iterating yields (z, image) per layer, z the bottom of
@@ -188,10 +189,10 @@ impl PySliceLayerIterator {
     }
 }
 
-/// The layers of `solid` (a Mesh or a DexelGrid) for a printer: layers of `layer_height`
+/// The layers of `solid` (a Mesh, a DexelGrid or a Scene) for a printer: layers of `layer_height`
 /// from the solid's lowest point up, pixels of side `pixel` (default: 0.05 for a mesh, the
 /// grid's spacing for a grid), binary, or gray coverage from `antialias` x `antialias` rays
-/// per pixel. A mesh is dexelized into the z-up frame of the stack; a grid is resampled
+/// per pixel. A mesh or a scene is sampled into the z-up frame of the stack; a grid is resampled
 /// into it unless it already is one. Unbalanced rays of a mesh as in `Mesh.dexelize`.
 ///
 /// Runs without the GIL; Ctrl-C cancels it.
@@ -214,6 +215,10 @@ pub fn slice_solid(
         let options = SliceOptions { layer_height, pixel, antialias };
         let solid = Solid::Mesh(&mesh.get().mesh);
         (sampled_for(py, solid, &options, allow_unbalanced)?, options)
+    } else if let Ok(scene) = solid.cast::<PyScene>() {
+        let pixel = pixel.unwrap_or(DEFAULT_PIXEL);
+        let options = SliceOptions { layer_height, pixel, antialias };
+        (sampled_for(py, scene.get().solid(), &options, allow_unbalanced)?, options)
     } else if let Ok(grid) = solid.cast::<PyDexelGrid>() {
         let own = grid.get().grid.frame();
         let options = SliceOptions { layer_height, pixel: pixel.unwrap_or(own.delta()), antialias };
@@ -226,7 +231,7 @@ pub fn slice_solid(
         }
     } else {
         return Err(PyTypeError::new_err(format!(
-            "solid must be a Mesh or a DexelGrid, got {}",
+            "solid must be a Mesh, a DexelGrid or a scene, got {}",
             solid.get_type().name()?
         )));
     };

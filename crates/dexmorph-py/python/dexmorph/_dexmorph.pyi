@@ -35,6 +35,7 @@ __all__ = [
     "InvalidParameterError",
     "Mesh",
     "ResourceLimitError",
+    "Scene",
     "SliceLayers",
     "UnbalancedRaysError",
     "Zonotope",
@@ -356,9 +357,49 @@ class Zonotope:
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
 
+@final
+class Scene:
+    """A parsed scene: its tree (identical subtrees shared), ready to be sampled in any frame.
+
+    Built from a scene document's JSON text, the folder its relative paths start from, and the
+    meshes and grids its leaves ``"<memory 0>"``, ``"<memory 1>"``, ... refer to. Files are read
+    once, when it is built. :mod:`dexmorph.scene` builds it from a tree.
+    """
+
+    def __new__(
+        cls,
+        text: str,
+        base: str | os.PathLike[str],
+        memory: Sequence[Mesh | DexelGrid] = ...,
+    ) -> Scene:
+        """Parse the document; errors name the node by its path in the scene."""
+    @property
+    def bbox(self) -> _BBox:
+        """Bounding box of the scene, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""
+    @property
+    def text(self) -> str:
+        """The document as parsed, compact."""
+    def evaluate(
+        self,
+        resolution: float,
+        direction: _Direction = "z",
+        *,
+        method: MethodName = "auto",
+        max_memory: int | str | None = None,
+    ) -> DexelGrid:
+        """Sample the scene on the frame covering its bounding box plus one resolution."""
+    def evaluate_in(
+        self,
+        frame: Frame,
+        *,
+        method: MethodName = "auto",
+        max_memory: int | str | None = None,
+    ) -> DexelGrid:
+        """Sample the scene along the rays of `frame`."""
+
 @overload
 def offset(
-    solid: Mesh | DexelGrid,
+    solid: Mesh | DexelGrid | Scene,
     ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
@@ -374,7 +415,7 @@ def offset(
 ) -> DexelGrid: ...
 @overload
 def offset(
-    solid: Mesh | DexelGrid,
+    solid: Mesh | DexelGrid | Scene,
     ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
@@ -391,7 +432,7 @@ def offset(
 ) -> tuple[DexelGrid, OffsetReport]: ...
 @overload
 def offset(
-    solid: Mesh | DexelGrid,
+    solid: Mesh | DexelGrid | Scene,
     ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
@@ -451,7 +492,7 @@ class SliceLayers:
         """Return the slab (bottom, top) of layer k (negative k from the top), or IndexError."""
 
 def slice(
-    solid: Mesh | DexelGrid,
+    solid: Mesh | DexelGrid | Scene,
     layer_height: float,
     pixel: float | None = None,
     antialias: int | None = None,

@@ -1,0 +1,154 @@
+//! `dexmorph._dexmorph.Scene`: a scene document (the JSON text `dexmorph.scene` writes) read by
+//! the I/O crate's one scene parser, with the meshes and grids held in memory as its
+//! `<memory k>` leaves, and sampled into frames through [`Solid::sample`].
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use dexmorph::{Frame, SampleOptions, Solid};
+use dexmorph_io::{parse_scene, IoError, ParsedScene, SceneLeaf};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+
+use crate::convert::Direction;
+use crate::py_frame::PyFrame;
+use crate::py_grid::PyDexelGrid;
+use crate::py_mesh::PyMesh;
+use crate::py_offset::{parse_max_memory, parse_method};
+use crate::work::cancellable;
+use crate::{core_error, DexmorphError};
+
+/// A parsed scene: its tree (identical subtrees shared), ready to be sampled in any frame.
+///
+/// Built from a scene document's JSON text, the folder its relative paths start from, and the
+/// meshes and grids its leaves `"<memory 0>"`, `"<memory 1>"`, ... refer to. Files are read
+/// once, when it is built. `dexmorph.scene` builds it from a tree; `offset` and `slice` take it
+/// as a solid.
+#[pyclass(name = "Scene", module = "dexmorph._dexmorph", frozen)]
+pub struct PyScene {
+    pub(crate) parsed: ParsedScene,
+}
+
+impl PyScene {
+    /// The scene as a core solid.
+    pub(crate) fn solid(&self) -> Solid<'_> {
+        Solid::Scene(&self.parsed.scene, self.parsed.root)
+    }
+
+    fn sample(
+        &self,
+        py: Python<'_>,
+        frame: &Frame,
+        method: &str,
+        max_memory: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyDexelGrid> {
+        let mut options = SampleOptions::default();
+        options.morphology.method = parse_method(method)?;
+        options.memory_limit = parse_max_memory(max_memory)?;
+        let solid = self.solid();
+        let sampled = cancellable(py, |progress| {
+            solid
+                .sample(frame, &options, progress)
+                .map_err(|e| dexmorph::sample::memory_estimate::name_limit(e, "max_memory"))
+        })?;
+        Ok(PyDexelGrid::from_sampled(sampled))
+    }
+}
+
+/// A scene that cannot be parsed: `DexmorphError` with the parser's one line (the node's path
+/// in the scene and what is wrong there).
+fn scene_error(error: IoError) -> PyErr {
+    DexmorphError::new_err(error.to_string())
+}
+
+/// The leaf a `<memory k>` reference names.
+fn memory_leaf(memory: &[SceneLeaf], reference: &str) -> Option<SceneLeaf> {
+    let k = reference.strip_prefix("<memory ")?.strip_suffix('>')?.parse::<usize>().ok()?;
+    memory.get(k).cloned()
+}
+
+#[pymethods]
+impl PyScene {
+    /// Parses the scene document `text`, reading its files relative to `base` and taking the
+    /// leaves `"<memory k>"` from `memory[k]` (Meshes and DexelGrids). Errors name the node by
+    /// its path in the scene. Runs without the GIL.
+    #[new]
+    #[pyo3(signature = (text, base, memory = Vec::new()))]
+    fn new(
+        py: Python<'_>,
+        text: &str,
+        base: PathBuf,
+        memory: Vec<Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let memory = memory
+            .iter()
+            .enumerate()
+            .map(|(k, leaf)| {
+                if let Ok(mesh) = leaf.cast::<PyMesh>() {
+                    Ok(SceneLeaf::Mesh(Arc::clone(&mesh.get().mesh)))
+                } else if let Ok(grid) = leaf.cast::<PyDexelGrid>() {
+                    Ok(SceneLeaf::Grid(Arc::new(grid.get().grid.clone())))
+                } else {
+                    Err(PyTypeError::new_err(format!(
+                        "memory[{k}] must be a Mesh or a DexelGrid, got {}",
+                        leaf.get_type().name()?
+                    )))
+                }
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let given = |reference: &str| memory_leaf(&memory, reference);
+        let parsed = py.detach(|| parse_scene(text, &base, &given)).map_err(scene_error)?;
+        Ok(Self { parsed })
+    }
+
+    /// Bounding box of the scene, [[xmin, ymin, zmin], [xmax, ymax, zmax]].
+    #[getter]
+    fn bbox(&self) -> [[f64; 3]; 2] {
+        self.solid().bbox().to_array()
+    }
+
+    /// The document as parsed, compact.
+    #[getter]
+    fn text(&self) -> &str {
+        &self.parsed.text
+    }
+
+    /// Samples the scene along rays of spacing `resolution` in `direction`, on the frame
+    /// covering its bounding box grown by one resolution (as `Mesh.dexelize`). `method` is that
+    /// of the morphology nodes ('auto', 'mesh' or 'dexel'); `max_memory` bounds a
+    /// dexelization (bytes or '8G'). Runs without the GIL; Ctrl-C cancels it.
+    #[pyo3(
+        signature = (resolution, direction = Direction::Z, *, method = "auto", max_memory = None),
+        text_signature = "($self, resolution, direction='z', *, method='auto', max_memory=None)"
+    )]
+    fn evaluate(
+        &self,
+        py: Python<'_>,
+        resolution: f64,
+        direction: Direction,
+        method: &str,
+        max_memory: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyDexelGrid> {
+        let bbox = self.solid().bbox();
+        let frame =
+            Frame::covering(&bbox, direction.0, resolution, resolution).map_err(core_error)?;
+        self.sample(py, &frame, method, max_memory)
+    }
+
+    /// Samples the scene along the rays of `frame`; `method` and `max_memory` as in
+    /// `evaluate`. Runs without the GIL; Ctrl-C cancels it.
+    #[pyo3(signature = (frame, *, method = "auto", max_memory = None))]
+    fn evaluate_in(
+        &self,
+        py: Python<'_>,
+        frame: &PyFrame,
+        method: &str,
+        max_memory: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyDexelGrid> {
+        self.sample(py, &frame.frame, method, max_memory)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scene({})", self.parsed.text)
+    }
+}
