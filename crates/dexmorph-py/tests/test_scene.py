@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import _thread
 import json
 import os
 import re
+import subprocess
 import tempfile
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +19,8 @@ from hypothesis import strategies as st
 
 import dexmorph
 from dexmorph import scene
+
+import shapes
 
 _finite = st.floats(-1e3, 1e3, allow_nan=False).map(lambda x: round(x, 3))
 _positive = st.floats(0.01, 10.0, allow_nan=False).map(lambda x: round(x, 3) or 0.5)
@@ -63,7 +69,7 @@ def _extend(children: st.SearchStrategy[scene.Node]) -> st.SearchStrategy[scene.
         many.map(lambda c: scene.intersection(*c)),
         many.map(lambda c: scene.difference(*c)),
         st.tuples(children, _vec3, _vec3).map(
-            lambda t: t[0].complement([np.minimum(t[1], t[2]), np.maximum(t[1], t[2])])
+            lambda t: t[0].complement([np.minimum(t[1], t[2]), np.maximum(t[1], t[2]) + 1])
         ),
         children.flatmap(_transforms),
         children.flatmap(_by_shape),
@@ -87,6 +93,21 @@ def test_json_round_trip(tree: scene.Node) -> None:
     assert scene.from_dict(json.loads(json.dumps(tree.to_dict()))) == tree
     assert eval(repr(tree), {"scene": scene}) == tree
     assert hash(scene.from_json(text)) == hash(tree)
+
+
+#: Two meshes held in memory, the leaves of trees the extension's parser reads.
+_HELD = (dexmorph.Mesh(*shapes.box((0, 0, 0), (2, 2, 2))), dexmorph.Mesh(*shapes.tetrahedron()))
+
+
+@given(st.recursive(st.sampled_from(_HELD).map(scene.mesh), _extend, max_leaves=8))
+@settings(max_examples=150, deadline=None)
+def test_the_parser_reads_what_python_writes(tree: scene.Node) -> None:
+    """The one scene parser (the extension's) accepts every tree's document as written."""
+    memory: list[dexmorph.Mesh | dexmorph.DexelGrid] = []
+    document = tree._document(scene._Writer(None, memory))
+    parsed = dexmorph._dexmorph.Scene(json.dumps(document), ".", memory)
+    assert parsed.text == json.dumps(document, separators=(",", ":"))
+    assert {id(m) for m in memory} <= {id(m) for m in _HELD}
 
 
 @given(trees)
@@ -228,20 +249,24 @@ def test_in_memory_leaves() -> None:
         (lambda a: a.dilate(1, shape="g:1,0"), ValueError, "generator '1,0' of tool 'g:1,0'"),
         (lambda a: a.dilate(1, shape=[[1, 0]]), ValueError, r"generators must have shape \(k, 3\)"),
         (lambda a: a.dilate(1, shape=[[0, 0, 0]]), ValueError, "zero"),
-        (lambda a: a.dilate(1, fit="loose"), ValueError, "fit 'loose' must be"),
+        (
+            lambda a: a.dilate(1, fit="loose"),
+            ValueError,
+            r"unknown fit 'loose' \(expected inside, outside or best\)",
+        ),
         (
             lambda a: a.dilate(1, shape="g:1,0,0", fit="best"),
             ValueError,
-            "fit applies to a shape name",
+            r"fit does not apply to a tool \(generators\)",
         ),
         (
             lambda a: a.dilate(1, shape="cube", tolerance=0.1),
             ValueError,
-            "tolerance applies to the ball",
+            "tolerance applies to the ball only, not cube",
         ),
         (lambda a: a.dilate(1, tolerance=0), ValueError, "tolerance 0.0 must be positive"),
         (lambda a: a.complement([[0, 0, 0]]), ValueError, "box needs 2 corners, got 1"),
-        (lambda a: a.complement([[0, 0, 1], [1, 1, 0]]), ValueError, "box corner .* is above"),
+        (lambda a: a.complement([[0, 0, 1], [1, 1, 1]]), ValueError, "box needs min < max"),
         (lambda a: scene.union(), ValueError, "union needs at least one node"),
         (lambda a: scene.union(a, "b.stl"), TypeError, "union takes scene nodes, got str"),
         (lambda a: scene.mesh(3), TypeError, "scene.mesh takes a path, a Mesh or a trimesh"),
@@ -313,3 +338,221 @@ def test_bad_files(tmp_path: Path) -> None:
         scene.load(path)
     with pytest.raises(FileNotFoundError):
         scene.load(tmp_path / "missing.json")
+
+
+# -- evaluation -----------------------------------------------------------------------------
+
+#: The command line as `make test` builds it (the Rust tests run first), or DEXMORPH_BIN.
+CLI = Path(
+    os.environ.get("DEXMORPH_BIN")
+    or Path(__file__).resolve().parents[3] / "target" / "debug" / "dexmorph"
+)
+
+#: Ray spacing of the evaluation tests: the boxes' faces sit on the lattice of cell edges.
+R = 0.25
+
+
+def same(a: dexmorph.DexelGrid, b: dexmorph.DexelGrid) -> bool:
+    """Identical frames, offsets and depths, bit for bit."""
+    return (
+        a.frame == b.frame
+        and np.array_equal(a.offsets, b.offsets)
+        and np.array_equal(a.depths, b.depths)
+    )
+
+
+@pytest.fixture
+def boxes(tmp_path: Path) -> tuple[Path, Path]:
+    """Two STL boxes, [0, 2]^3 and [1, 3]^3, overlapping in a unit cube."""
+    trimesh = pytest.importorskip("trimesh")
+    paths = (tmp_path / "a.stl", tmp_path / "b.stl")
+    for path, lo in zip(paths, (0.0, 1.0)):
+        trimesh.creation.box(bounds=[[lo] * 3, [lo + 2.0] * 3]).export(path)
+    return paths
+
+
+@pytest.mark.parametrize(
+    ("build", "volume"),
+    [
+        (lambda a, b: a | b, 15.0),
+        (lambda a, b: a & b, 1.0),
+        (lambda a, b: a - b, 7.0),
+        (lambda a, b: b - a, 7.0),
+        (lambda a, b: scene.difference(a | b, a & b), 14.0),
+        (lambda a, b: a.complement([[-1, -1, -1], [4, 4, 4]]), 125.0 - 8.0),
+        (lambda a, b: (a | b).complement([[0, 0, 0], [3, 3, 3]]), 27.0 - 15.0),
+        (lambda a, b: a.transform(scale=0.5) & b, 0.0),
+        (lambda a, b: a.transform(translate=(1, 1, 1)) - b, 0.0),
+    ],
+)
+def test_set_operations_of_two_boxes(
+    boxes: tuple[Path, Path], build: object, volume: float
+) -> None:
+    """Unions, intersections, differences and complements of boxes have their exact volumes."""
+    a, b = (scene.mesh(p) for p in boxes)
+    grid = build(a, b).evaluate(R)  # type: ignore[operator]
+    assert grid.stats()["volume"] == pytest.approx(volume, rel=1e-6, abs=1e-9)
+
+
+def test_leaves_in_memory_and_on_file_give_one_grid(boxes: tuple[Path, Path]) -> None:
+    """A trimesh, a Mesh and a grid held in memory evaluate as their files do."""
+    trimesh = pytest.importorskip("trimesh")
+    a, b = (scene.mesh(p) for p in boxes)
+    expected = (a - b).evaluate(R)
+    in_memory = scene.mesh(trimesh.load(boxes[0])) - scene.mesh(dexmorph.load_mesh(boxes[1]))
+    assert same(in_memory.evaluate(R), expected)
+    assert same(scene.grid(expected).evaluate_in(expected.frame), expected)
+    frame = expected.frame
+    assert same((a - b).evaluate_in(frame), expected)
+
+
+def test_python_tree_json_file_and_command_line_agree(
+    boxes: tuple[Path, Path], tmp_path: Path
+) -> None:
+    """One scene built in Python, read from its file, and run by the CLI: one grid."""
+    a, b = (scene.mesh(p) for p in boxes)
+    tree = (a - b.transform(rotate=(0, 0, 30), translate=(0.5, 0, 0))).close(
+        0.5, shape="cube"
+    ) | a.shell(0.25, shape="truncated-octahedron").transform(translate=(4, 0, 0))
+    path = tmp_path / "scenes" / "scene.json"
+    path.parent.mkdir()
+    tree.to_json(path)
+    assert json.loads(path.read_text())["union"][0]["close"]["difference"][0] == {
+        "mesh": "../a.stl"
+    }
+    expected = tree.evaluate(R)
+    assert expected.stats()["volume"] > 0
+    assert same(scene.load(path).evaluate(R), expected)
+    if not CLI.is_file():
+        pytest.skip(f"no dexmorph binary at {CLI} (cargo build, or set DEXMORPH_BIN)")
+    out = tmp_path / "out.dex"
+    subprocess.run(
+        [str(CLI), "dexelize", str(path), "-r", str(R), "-o", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    assert same(dexmorph.load(out), expected)
+
+
+_BOX_TREES = st.recursive(
+    st.sampled_from(["a.stl", "b.stl"]).map(scene.mesh),
+    lambda children: st.one_of(
+        st.lists(children, min_size=1, max_size=3).map(lambda c: scene.union(*c)),
+        st.lists(children, min_size=1, max_size=3).map(lambda c: scene.intersection(*c)),
+        st.lists(children, min_size=1, max_size=3).map(lambda c: scene.difference(*c)),
+        st.tuples(children, st.integers(-4, 4)).map(
+            lambda t: t[0].transform(translate=(t[1] * R, 0, -t[1] * R))
+        ),
+        st.tuples(children, st.sampled_from(["cube", "truncated-octahedron"])).map(
+            lambda t: t[0].dilate(R, shape=t[1])
+        ),
+    ),
+    max_leaves=4,
+)
+
+
+@given(_BOX_TREES)
+@settings(max_examples=15, deadline=None)
+def test_round_trip_gives_the_same_grid(tree: scene.Node) -> None:
+    """from_json(to_json(t)) evaluates to t's grid, bit for bit, through the file too."""
+    pytest.importorskip("trimesh")
+    with tempfile.TemporaryDirectory() as folder:
+        cwd = os.getcwd()
+        os.chdir(folder)
+        try:
+            for path, lo in ((Path("a.stl"), 0.0), (Path("b.stl"), 1.0)):
+                if not path.exists():
+                    _write_box(path, lo)
+            expected = tree.evaluate(R)
+            assert same(scene.from_json(tree.to_json()).evaluate(R), expected)
+            Path("sub").mkdir()
+            tree.to_json("sub/scene.json")
+            assert same(scene.load("sub/scene.json").evaluate_in(expected.frame), expected)
+        finally:
+            os.chdir(cwd)
+
+
+def _write_box(path: Path, lo: float) -> None:
+    import trimesh  # noqa: PLC0415
+
+    trimesh.creation.box(bounds=[[lo] * 3, [lo + 2.0] * 3]).export(path)
+
+
+def test_transform_is_the_mesh_transformed_before() -> None:
+    """A transformed leaf is the mesh transformed by trimesh, dexelized in the same frame."""
+    trimesh = pytest.importorskip("trimesh")
+    box = trimesh.creation.box(bounds=[[0, 0, 0], [1, 2, 1.5]])
+    shift = (2 * R, -3 * R, R)
+    grid = scene.mesh(box).transform(translate=shift).evaluate(R)
+    moved = box.copy()
+    moved.apply_translation(shift)
+    assert same(grid, dexmorph.Mesh(moved.vertices, moved.faces).dexelize_in(grid.frame))
+    assert grid.frame == dexmorph.Mesh(moved.vertices, moved.faces).dexelize(R).frame
+
+    node = scene.mesh(box).transform(scale=(1, 0.5, 2), rotate=(10, 20, 30), translate=(1, 2, 3))
+    grid = node.evaluate(R)
+    turned = box.copy()
+    turned.apply_scale((1, 0.5, 2))
+    for axis, degrees in zip(np.eye(3), (10, 20, 30)):
+        turned.apply_transform(trimesh.transformations.rotation_matrix(np.radians(degrees), axis))
+    turned.apply_translation((1, 2, 3))
+    reference = dexmorph.Mesh(turned.vertices, turned.faces).dexelize_in(grid.frame)
+    assert grid.stats()["volume"] == pytest.approx(3.0, rel=0.05)
+    # The vertices differ by roundings of the rotation: the same rays are inside, and their
+    # endpoints agree to far below a ray spacing.
+    assert np.array_equal(grid.offsets, reference.offsets)
+    assert np.allclose(grid.depths, reference.depths, atol=1e-5)
+
+    spun = scene.mesh(box).transform(axis=(0, 0, 1), angle=30)
+    assert same(spun.evaluate(R), scene.mesh(box).transform(rotate=(0, 0, 30)).evaluate(R))
+
+
+def test_offset_and_slice_take_scenes(boxes: tuple[Path, Path]) -> None:
+    """Offsets and slices of a scene are those of its mesh."""
+    leaf = scene.mesh(boxes[0])
+    mesh = dexmorph.load_mesh(boxes[0])
+    ops = [("dilate", 0.5)]
+    assert same(dexmorph.offset(leaf, ops, R, "cube"), dexmorph.offset(mesh, ops, R, "cube"))
+    # The closing of a box by a cube is the box, in the scene and step by step alike.
+    closed = dexmorph.offset(leaf.dilate(0.5, shape="cube"), [("erode", 0.5)], R, "cube")
+    assert closed.stats()["volume"] == pytest.approx(8.0, rel=1e-6)
+    # A translation by whole ray spacings moves the offset and keeps its volume.
+    dilated = dexmorph.offset(mesh, ops, R, "cube").stats()
+    moved = dexmorph.offset(leaf.transform(translate=(1, 0, 0)), ops, R, "cube").stats()
+    assert moved["volume"] == pytest.approx(dilated["volume"], rel=1e-9)
+    assert moved["bbox"] == pytest.approx(np.add(dilated["bbox"], [[1, 0, 0], [1, 0, 0]]))
+    layers = dexmorph.slice(leaf, 0.5, pixel=R)
+    assert same(layers.grid, dexmorph.slice(mesh, 0.5, pixel=R).grid)
+
+
+def test_evaluation_errors(boxes: tuple[Path, Path], tmp_path: Path) -> None:
+    """A missing leaf file names the node; an unevenly scaled grid is refused; bad arguments."""
+    a = scene.mesh(boxes[0])
+    missing = a | scene.mesh(tmp_path / "missing.stl")
+    with pytest.raises((OSError, ValueError), match=r"/union/1/mesh: .*missing\.stl"):
+        missing.evaluate(R)
+    grid = a.evaluate(R)
+    with pytest.raises(ValueError, match="not sheared or scaled unevenly"):
+        scene.grid(grid).transform(scale=(1, 2, 1)).evaluate(R)
+    with pytest.raises(ValueError, match="ray spacing -1 must be positive"):
+        a.evaluate(-1.0)
+    with pytest.raises(ValueError, match="method"):
+        a.evaluate(R, method="fast")  # type: ignore[arg-type]
+
+
+def test_ctrl_c_cancels_an_evaluation() -> None:
+    """A KeyboardInterrupt stops a scene's evaluation well before it would finish."""
+    big = scene.mesh(dexmorph.Mesh(*shapes.torus(2.0, 0.5, 800, 200)))
+    tree = big - big.transform(translate=(0.5, 0, 0))
+    start = time.perf_counter()
+    tree.evaluate(0.002)
+    full = time.perf_counter() - start
+    assert full > 0.2, "the work is too short to tell"
+    timer = threading.Timer(0.02, _thread.interrupt_main)
+    start = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        tree.evaluate(0.002)
+    stopped = time.perf_counter() - start
+    timer.join()
+    assert stopped < 0.6 * full, f"took {stopped:.3f} s to stop a {full:.3f} s call"

@@ -9,17 +9,18 @@ grids of the same frame (``|``, ``&``, ``-``, ``~``) and resample exactly into a
 bit, with metadata; :func:`load` reads it back. :meth:`DexelGrid.to_mesh` turns a grid back
 into a closed, oriented triangle mesh, decimated under a bounded error if asked.
 
-:func:`offset` dilates, erodes, opens and closes a mesh or a grid by a :class:`Zonotope` (a
-Minkowski sum of segments: the cube, rhombic dodecahedron, truncated octahedron and truncated
-cuboctahedron families, a ball approximation within a tolerance, or any generators), as the
-chain of segment operations of Martinez et al. (2015), and says how each step ran; by default
-(``method="auto"``) the leading run of dilations or erosions of a closed mesh is computed
-exactly on the mesh (the paper's section 5), where that is exact, before the dexel path takes
-over; ``method="dexel"`` runs every step on dexels.
+:func:`offset` dilates, erodes, opens and closes a mesh, a grid or a scene by a
+:class:`Zonotope` (a Minkowski sum of segments: the cube, rhombic dodecahedron, truncated
+octahedron and truncated cuboctahedron families, a ball approximation within a tolerance, or
+any generators), as the chain of segment operations of Martinez et al. (2015), and says how
+each step ran; by default (``method="auto"``) the leading run of dilations or erosions of a
+closed mesh is computed exactly on the mesh (the paper's section 5), where that is exact, before
+the dexel path takes over; ``method="dexel"`` runs every step on dexels.
 
 :mod:`dexmorph.scene` builds CSG trees of meshes and grids with transforms and morphology
 inside (``a | b``, ``a - b.transform(rotate=(0, 0, 30))``, ``a.dilate(1.0)``), writes and reads
-them as scene files (JSON).
+them as scene files (JSON) and evaluates them into grids (:meth:`scene.Node.evaluate`);
+:func:`offset` and :func:`slice` take them as solids.
 
 :func:`slice` cuts a solid into printer layers, bottom-up, as numpy images (binary, or gray
 coverage with ``antialias``); :func:`layer_contours` and :func:`layer_svg` turn a layer image
@@ -70,9 +71,8 @@ from dexmorph._dexmorph import (
     layer_svg,
     load,
     load_mesh,
-    offset,
-    slice,
 )
+from dexmorph._solids import Solid, offset, slice
 from dexmorph._types import (
     ChainStep,
     Direction,
@@ -121,6 +121,7 @@ __all__ = [
     "SegmentMethod",
     "ShapeName",
     "SliceLayers",
+    "Solid",
     "UnbalancedRaysError",
     "Zonotope",
     "__version__",

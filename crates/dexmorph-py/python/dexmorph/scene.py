@@ -25,6 +25,7 @@ Example::
 
 from __future__ import annotations
 
+import abc
 import json
 import math
 import os
@@ -36,8 +37,8 @@ from typing import Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from dexmorph._dexmorph import DexelGrid, Mesh, Zonotope
-from dexmorph._types import Fit
+from dexmorph._dexmorph import DexelGrid, Frame, Mesh, Scene, Zonotope
+from dexmorph._types import Direction, Fit, MethodName
 
 #: Three coordinates.
 Vec3 = tuple[float, float, float]
@@ -143,11 +144,11 @@ def _tool_generators(spec: str) -> None:
 def _fit_value(fit: object, shape: ShapeValue, default: Fit) -> Fit | None:
     """The fit a node keeps: the given or default one for a name, None for a tool."""
     if fit is not None and fit not in _FITS:
-        raise ValueError(f"fit '{fit}' must be 'best', 'inside' or 'outside'")
+        raise ValueError(f"unknown fit '{fit}' (expected inside, outside or best)")
     if isinstance(shape, str) and not shape.startswith("g:"):
         return typing.cast(Fit, default if fit is None else fit)
     if fit is not None:
-        raise ValueError("fit applies to a shape name, not to a tool's generators")
+        raise ValueError("fit does not apply to a tool (generators)")
     return None
 
 
@@ -156,7 +157,8 @@ def _tolerance_value(tolerance: object, shape: ShapeValue) -> float | None:
         return None
     t = _number(tolerance, "tolerance")
     if shape != "ball":
-        raise ValueError("tolerance applies to the ball only")
+        name = shape if isinstance(shape, str) and not shape.startswith("g:") else "generators"
+        raise ValueError(f"tolerance applies to the ball only, not {name}")
     if t <= 0.0:
         raise ValueError(f"tolerance {t} must be positive")
     return t
@@ -206,7 +208,7 @@ class _Writer:
         return f"<memory {len(self.memory) - 1}>"
 
 
-class Node:
+class Node(abc.ABC):
     """A node of a scene: a leaf or an operation on other nodes. Immutable.
 
     Nodes are equal when their trees are (leaves by path, or by the very object held in
@@ -354,11 +356,57 @@ class Node:
                 f.write(text)
         return text
 
-    def _document(self, writer: _Writer) -> Document:
-        raise NotImplementedError
+    def evaluate(
+        self,
+        resolution: float,
+        direction: Direction = "z",
+        *,
+        method: MethodName = "auto",
+        max_memory: int | str | None = None,
+    ) -> DexelGrid:
+        """Sample the scene along rays of spacing `resolution` in `direction`.
 
+        The frame covers the scene's bounding box grown by one resolution, as
+        :meth:`dexmorph.Mesh.dexelize` builds it and ``dexmorph dexelize`` does for a scene
+        file. Leaves are sampled in the frames their parents need and combined ray by ray.
+
+        Args:
+            resolution: The ray spacing.
+            direction: An axis name (``"z"``, ``"-x"``), ``"X,Y,Z"`` or three numbers.
+            method: How the morphology nodes run: ``"auto"``, ``"mesh"`` or ``"dexel"``.
+            max_memory: A bound of a dexelization's memory, bytes or ``"8G"``.
+
+        Files are read when it is called; runs without the GIL; Ctrl-C cancels it.
+        """
+        return self._parsed().evaluate(resolution, direction, method=method, max_memory=max_memory)
+
+    def evaluate_in(
+        self,
+        frame: Frame,
+        *,
+        method: MethodName = "auto",
+        max_memory: int | str | None = None,
+    ) -> DexelGrid:
+        """Sample the scene along the rays of `frame`; arguments as :meth:`evaluate`."""
+        return self._parsed().evaluate_in(frame, method=method, max_memory=max_memory)
+
+    def bbox(self) -> list[list[float]]:
+        """Return the scene's bounding box, ``[[x0, y0, z0], [x1, y1, z1]]`` (files are read)."""
+        return self._parsed().bbox
+
+    def _parsed(self) -> Scene:
+        """The tree parsed by the extension, the leaves held in memory passed along."""
+        memory: list[Mesh | DexelGrid] = []
+        text = json.dumps(self._document(_Writer(None, memory)))
+        return Scene(text, os.getcwd(), memory)
+
+    @abc.abstractmethod
+    def _document(self, writer: _Writer) -> Document:
+        """The document of the tree, leaves named by `writer`."""
+
+    @abc.abstractmethod
     def _expression(self) -> str:
-        raise NotImplementedError
+        """The Python expression that builds the tree."""
 
     def __repr__(self) -> str:
         """Return the Python expression that builds the tree."""
@@ -480,7 +528,7 @@ class Complement(Node):
     box: Box
 
     def __post_init__(self) -> None:
-        """Checks the child and the box (2 corners, min <= max)."""
+        """Checks the child and the box (2 corners, min < max)."""
         _check_child(self.kind, self.child)
         corners = self.box
         if isinstance(corners, (str, bytes)) or not isinstance(corners, (Sequence, np.ndarray)):
@@ -488,8 +536,8 @@ class Complement(Node):
         if len(corners) != 2:
             raise ValueError(f"box needs 2 corners, got {len(corners)}")
         lo, hi = _vec3(corners[0], "box corner"), _vec3(corners[1], "box corner")
-        if any(a > b for a, b in zip(lo, hi)):
-            raise ValueError(f"box corner {list(lo)} is above corner {list(hi)}")
+        if any(a >= b for a, b in zip(lo, hi)):
+            raise ValueError(f"box needs min < max on every axis, got {list(lo)} to {list(hi)}")
         object.__setattr__(self, "box", (lo, hi))
 
     def _document(self, writer: _Writer) -> Document:
