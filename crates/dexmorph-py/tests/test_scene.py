@@ -268,7 +268,7 @@ def test_in_memory_leaves() -> None:
         (lambda a: a.complement([[0, 0, 0]]), ValueError, "box needs 2 corners, got 1"),
         (lambda a: a.complement([[0, 0, 1], [1, 1, 1]]), ValueError, "box needs min < max"),
         (lambda a: scene.union(), ValueError, "union needs at least one node"),
-        (lambda a: scene.union(a, "b.stl"), TypeError, "union takes scene nodes, got str"),
+        (lambda a: scene.union(a, "b.stl"), TypeError, "union takes scene nodes, got str"),  # type: ignore[arg-type]
         (lambda a: scene.mesh(3), TypeError, "scene.mesh takes a path, a Mesh or a trimesh"),
         (scene.grid, TypeError, "scene.grid takes a path or a DexelGrid"),
     ],
@@ -421,7 +421,7 @@ def test_python_tree_json_file_and_command_line_agree(
         "mesh": "../a.stl"
     }
     expected = tree.evaluate(R)
-    assert expected.stats()["volume"] > 0
+    assert float(expected.stats()["volume"]) > 0  # type: ignore[arg-type]
     assert same(scene.load(path).evaluate(R), expected)
     if not CLI.is_file():
         pytest.skip(f"no dexmorph binary at {CLI} (cargo build, or set DEXMORPH_BIN)")
@@ -511,16 +511,18 @@ def test_offset_and_slice_take_scenes(boxes: tuple[Path, Path]) -> None:
     """Offsets and slices of a scene are those of its mesh."""
     leaf = scene.mesh(boxes[0])
     mesh = dexmorph.load_mesh(boxes[0])
-    ops = [("dilate", 0.5)]
+    ops: list[dexmorph.OperationPair] = [("dilate", 0.5)]
     assert same(dexmorph.offset(leaf, ops, R, "cube"), dexmorph.offset(mesh, ops, R, "cube"))
     # The closing of a box by a cube is the box, in the scene and step by step alike.
-    closed = dexmorph.offset(leaf.dilate(0.5, shape="cube"), [("erode", 0.5)], R, "cube")
+    erode: list[dexmorph.OperationPair] = [("erode", 0.5)]
+    closed = dexmorph.offset(leaf.dilate(0.5, shape="cube"), erode, R, "cube")
     assert closed.stats()["volume"] == pytest.approx(8.0, rel=1e-6)
     # A translation by whole ray spacings moves the offset and keeps its volume.
     dilated = dexmorph.offset(mesh, ops, R, "cube").stats()
     moved = dexmorph.offset(leaf.transform(translate=(1, 0, 0)), ops, R, "cube").stats()
     assert moved["volume"] == pytest.approx(dilated["volume"], rel=1e-9)
-    assert moved["bbox"] == pytest.approx(np.add(dilated["bbox"], [[1, 0, 0], [1, 0, 0]]))
+    shifted = np.add(dilated["bbox"], [[1, 0, 0], [1, 0, 0]])  # type: ignore[call-overload]
+    assert moved["bbox"] == pytest.approx(shifted)
     layers = dexmorph.slice(leaf, 0.5, pixel=R)
     assert same(layers.grid, dexmorph.slice(mesh, 0.5, pixel=R).grid)
 

@@ -30,7 +30,7 @@ import json
 import math
 import os
 import typing
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -238,7 +238,7 @@ class Node(abc.ABC):
 
     def complement(self, box: npt.ArrayLike) -> Complement:
         """Return the box ``[[x0, y0, z0], [x1, y1, z1]]`` minus this node."""
-        return Complement(self, box)
+        return _make(Complement, self, box)
 
     def transform(
         self,
@@ -260,7 +260,7 @@ class Node(abc.ABC):
             translate: 3 numbers.
             matrix: A row-major 4x4 matrix, last row 0 0 0 1, alone.
         """
-        return Transform(self, scale, rotate, axis, angle, translate, matrix)
+        return _make(Transform, self, scale, rotate, axis, angle, translate, matrix)
 
     def dilate(
         self,
@@ -277,7 +277,7 @@ class Node(abc.ABC):
             fit: ``"best"`` (the default), ``"inside"`` or ``"outside"``; names only.
             tolerance: The ball's Hausdorff tolerance (default: radius / 10); ball only.
         """
-        return Dilate(self, radius, shape, fit, tolerance)
+        return _make(Dilate, self, radius, shape, fit, tolerance)
 
     def erode(
         self,
@@ -287,7 +287,7 @@ class Node(abc.ABC):
         tolerance: float | None = None,
     ) -> Erode:
         """Return the erosion by `shape` at `radius`; arguments as :meth:`dilate`."""
-        return Erode(self, radius, shape, fit, tolerance)
+        return _make(Erode, self, radius, shape, fit, tolerance)
 
     def open(
         self,
@@ -297,7 +297,7 @@ class Node(abc.ABC):
         tolerance: float | None = None,
     ) -> Open:
         """Return the opening by `shape` at `radius`; arguments as :meth:`dilate`."""
-        return Open(self, radius, shape, fit, tolerance)
+        return _make(Open, self, radius, shape, fit, tolerance)
 
     def close(
         self,
@@ -307,7 +307,7 @@ class Node(abc.ABC):
         tolerance: float | None = None,
     ) -> Close:
         """Return the closing by `shape` at `radius`; arguments as :meth:`dilate`."""
-        return Close(self, radius, shape, fit, tolerance)
+        return _make(Close, self, radius, shape, fit, tolerance)
 
     def shell(
         self,
@@ -320,7 +320,7 @@ class Node(abc.ABC):
 
         Shape, fit (default ``"best"``) and tolerance as :meth:`dilate`.
         """
-        return Shell(self, thickness, shape, fit, tolerance)
+        return _make(Shell, self, thickness, shape, fit, tolerance)
 
     def sheet(
         self,
@@ -334,7 +334,7 @@ class Node(abc.ABC):
         Shape and tolerance as :meth:`dilate`; fit defaults to ``"outside"``, so that the
         wall is never thinner than `thickness`.
         """
-        return Sheet(self, thickness, shape, fit, tolerance)
+        return _make(Sheet, self, thickness, shape, fit, tolerance)
 
     def to_dict(self) -> Document:
         """Return the scene document of this tree, as ``json.loads`` would read it.
@@ -411,6 +411,14 @@ class Node(abc.ABC):
     def __repr__(self) -> str:
         """Return the Python expression that builds the tree."""
         return self._expression()
+
+
+_N = typing.TypeVar("_N", bound=Node)
+
+
+def _make(cls: type[_N], *arguments: object) -> _N:
+    """A node built from arguments of any type: its class checks and normalizes them."""
+    return typing.cast(Callable[..., _N], cls)(*arguments)
 
 
 def _flat(kind: type[SetOperation], node: Node) -> tuple[Node, ...]:
@@ -746,16 +754,14 @@ def mesh(source: str | os.PathLike[str] | Mesh | object) -> MeshLeaf:
 
     A trimesh (anything with ``vertices`` and ``faces`` arrays) becomes a Mesh held in memory.
     """
-    if isinstance(source, (str, os.PathLike, Mesh)):
-        return MeshLeaf(source)
-    if hasattr(source, "vertices") and hasattr(source, "faces"):
-        return MeshLeaf(Mesh(np.asarray(source.vertices), np.asarray(source.faces)))
-    return MeshLeaf(source)
+    if hasattr(source, "vertices") and hasattr(source, "faces") and not isinstance(source, Mesh):
+        source = Mesh(np.asarray(source.vertices), np.asarray(source.faces))
+    return _make(MeshLeaf, source)
 
 
 def grid(source: str | os.PathLike[str] | DexelGrid) -> GridLeaf:
     """Return a grid leaf: a ``.dex`` file's path or a :class:`dexmorph.DexelGrid`."""
-    return GridLeaf(source)
+    return _make(GridLeaf, source)
 
 
 def union(*nodes: Node) -> Union:
