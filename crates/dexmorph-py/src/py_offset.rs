@@ -320,7 +320,12 @@ pub fn offset<'py>(
             };
             (Solid::Grid(&g.grid), start, g.file.clone())
         }
-        (None, None, Some(s)) => (s.get().solid(), DexMetadata::default(), None),
+        (None, None, Some(s)) => {
+            let s = s.get();
+            let start =
+                DexMetadata { scene: Some(s.parsed.text.clone()), ..DexMetadata::default() };
+            (s.solid(), start, None)
+        }
         (None, None, None) => {
             return Err(PyTypeError::new_err(format!(
                 "solid must be a Mesh, a DexelGrid or a scene, got {}",

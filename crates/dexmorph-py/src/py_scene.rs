@@ -6,11 +6,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use dexmorph::{Frame, SampleOptions, Solid};
-use dexmorph_io::{parse_scene, IoError, ParsedScene, SceneLeaf};
+use dexmorph_io::{parse_scene, DexMetadata, IoError, ParsedScene, SceneLeaf};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
+use serde_json::json;
 
 use crate::convert::Direction;
+use crate::py_dex_file::this_tool;
 use crate::py_frame::PyFrame;
 use crate::py_grid::PyDexelGrid;
 use crate::py_mesh::PyMesh;
@@ -35,12 +37,14 @@ impl PyScene {
         Solid::Scene(&self.parsed.scene, self.parsed.root)
     }
 
+    /// The scene sampled in `frame`, its history the scene document and `parameters`.
     fn sample(
         &self,
         py: Python<'_>,
         frame: &Frame,
         method: &str,
         max_memory: Option<&Bound<'_, PyAny>>,
+        parameters: serde_json::Value,
     ) -> PyResult<PyDexelGrid> {
         let mut options = SampleOptions::default();
         options.morphology.method = parse_method(method)?;
@@ -51,7 +55,14 @@ impl PyScene {
                 .sample(frame, &options, progress)
                 .map_err(|e| dexmorph::sample::memory_estimate::name_limit(e, "max_memory"))
         })?;
-        Ok(PyDexelGrid::from_sampled(sampled))
+        let mut grid = PyDexelGrid::from_sampled(sampled);
+        grid.metadata = Some(DexMetadata {
+            tool: this_tool(),
+            scene: Some(self.parsed.text.clone()),
+            parameters: parameters.as_object().cloned().unwrap_or_default(),
+            ..DexMetadata::default()
+        });
+        Ok(grid)
     }
 }
 
@@ -116,7 +127,9 @@ impl PyScene {
     /// Samples the scene along rays of spacing `resolution` in `direction`, on the frame
     /// covering its bounding box grown by one resolution (as `Mesh.dexelize`). `method` is that
     /// of the morphology nodes ('auto', 'mesh' or 'dexel'); `max_memory` bounds a
-    /// dexelization (bytes or '8G'). Runs without the GIL; Ctrl-C cancels it.
+    /// dexelization (bytes or '8G'). The grid's `metadata` holds the scene document (`scene`)
+    /// and these parameters, which `DexelGrid.save` writes. Runs without the GIL; Ctrl-C
+    /// cancels it.
     #[pyo3(
         signature = (resolution, direction = Direction::Z, *, method = "auto", max_memory = None),
         text_signature = "($self, resolution, direction='z', *, method='auto', max_memory=None)"
@@ -132,7 +145,11 @@ impl PyScene {
         let bbox = self.solid().bbox();
         let frame =
             Frame::covering(&bbox, direction.0, resolution, resolution).map_err(core_error)?;
-        self.sample(py, &frame, method, max_memory)
+        let parameters = json!({
+            "command": "evaluate", "resolution": resolution, "direction": frame.direction(),
+            "margin": resolution, "method": method,
+        });
+        self.sample(py, &frame, method, max_memory, parameters)
     }
 
     /// Samples the scene along the rays of `frame`; `method` and `max_memory` as in
@@ -145,7 +162,8 @@ impl PyScene {
         method: &str,
         max_memory: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyDexelGrid> {
-        self.sample(py, &frame.frame, method, max_memory)
+        let parameters = json!({ "command": "evaluate_in", "method": method });
+        self.sample(py, &frame.frame, method, max_memory, parameters)
     }
 
     fn __repr__(&self) -> String {

@@ -507,6 +507,25 @@ def test_transform_is_the_mesh_transformed_before() -> None:
     assert same(spun.evaluate(R), scene.mesh(box).transform(rotate=(0, 0, 30)).evaluate(R))
 
 
+def test_grids_of_scenes_keep_the_scene(boxes: tuple[Path, Path], tmp_path: Path) -> None:
+    """An evaluated or offset scene's metadata holds its document, which save() writes."""
+    a, b = (scene.mesh(p) for p in boxes)
+    tree = a - b.transform(translate=(0.5, 0, 0))
+    compact = json.dumps(tree.to_dict(), separators=(",", ":"))
+    grid = tree.evaluate(R, "x")
+    assert grid.metadata is not None
+    assert grid.metadata["scene"] == compact
+    assert grid.metadata["parameters"]["command"] == "evaluate"
+    assert grid.metadata["parameters"]["direction"] == [1.0, 0.0, 0.0]
+    grid.save(tmp_path / "cut.dex")
+    assert dexmorph.load(tmp_path / "cut.dex").metadata == grid.metadata
+    ops: list[dexmorph.OperationPair] = [("erode", 0.25)]
+    offset = dexmorph.offset(tree, ops, R, "cube")
+    assert offset.metadata is not None
+    assert offset.metadata["scene"] == compact
+    assert [op["op"] for op in offset.metadata["operations"]] == ["erode"]
+
+
 def test_offset_and_slice_take_scenes(boxes: tuple[Path, Path]) -> None:
     """Offsets and slices of a scene are those of its mesh."""
     leaf = scene.mesh(boxes[0])

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import Literal, TypedDict, Union
+from typing import TYPE_CHECKING, Literal, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from typing_extensions import NotRequired
 
 #: A ray direction as the API takes it: an axis name, optionally signed (``"-z"``, ``"+x"``, any
 #: case), ``"X,Y,Z"`` text as ``dexmorph --direction`` takes it, or three numbers (normalized by
@@ -162,6 +165,8 @@ class GridMetadata(TypedDict):
     source: str | None
     #: The unit of every length ('millimeter' for 3MF input), None for the source's own.
     units: str | None
+    #: The scene document the solid was sampled from (compact JSON), only when it was.
+    scene: NotRequired[str]
     #: The operations since the solid was sampled, in order.
     operations: list[OperationRecord]
     #: Creation parameters and anything else kept; an offset's are command ('offset'), input
