@@ -12,6 +12,11 @@ one raises ValueError or TypeError with a one-line message.
 A tree is the document of a scene file (``docs/scene-format.md``): :meth:`Node.to_dict`,
 :meth:`Node.to_json` (which writes the file, with paths relative to its folder) and
 :func:`from_json` / :func:`load` read back the same tree, ``from_json(n.to_json()) == n``.
+:meth:`Node.evaluate` samples a tree into a :class:`dexmorph.DexelGrid` through the
+extension's scene parser (the command line's), so a tree and its file give the same grid bit
+for bit; :func:`dexmorph.offset` and :func:`dexmorph.slice` take trees as solids. Trees are
+walked recursively on the Python side: wide trees (a union of 10,000 nodes) are fine, chains
+deeper than Python's recursion limit (about 1,000 nested nodes) raise RecursionError.
 
 Example::
 
@@ -186,6 +191,8 @@ class _Writer:
     def __init__(self, folder: str | None, memory: list[Mesh | DexelGrid] | None) -> None:
         self.folder = folder
         self.memory = memory
+        #: The index in `memory` of each object held there, by identity.
+        self.index: dict[int, int] = {}
 
     def path(self, path: str) -> str:
         if self.folder is None:
@@ -201,11 +208,10 @@ class _Writer:
                 f"scene.{kind}({type(obj).__name__}) is held in memory and has no path: save "
                 f"it to a file and use scene.{kind}(path) to write the scene"
             )
-        for k, held in enumerate(self.memory):
-            if held is obj:
-                return f"<memory {k}>"
-        self.memory.append(obj)
-        return f"<memory {len(self.memory) - 1}>"
+        k = self.index.setdefault(id(obj), len(self.memory))
+        if k == len(self.memory):
+            self.memory.append(obj)
+        return f"<memory {k}>"
 
 
 class Node(abc.ABC):
