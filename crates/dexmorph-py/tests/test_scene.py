@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from jsonschema import Draft202012Validator
 
 import dexmorph
 from dexmorph import scene
@@ -83,11 +84,18 @@ _leaves = st.one_of(
 trees = st.recursive(_leaves, _extend, max_leaves=8)
 
 
+#: The scene file's JSON Schema.
+SCHEMA = Draft202012Validator(
+    json.loads((Path(__file__).resolve().parents[3] / "docs" / "scene.schema.json").read_text())
+)
+
+
 @given(trees)
 @settings(max_examples=150, deadline=None)
 def test_json_round_trip(tree: scene.Node) -> None:
-    """from_json(to_json(t)) == t, the dict is plain JSON, repr rebuilds the tree."""
+    """from_json(to_json(t)) == t, the schema validates it, repr rebuilds the tree."""
     text = tree.to_json()
+    assert [e.message for e in SCHEMA.iter_errors(json.loads(text))] == []
     assert scene.from_json(text) == tree
     assert json.loads(text) == tree.to_dict()
     assert scene.from_dict(json.loads(json.dumps(tree.to_dict()))) == tree
