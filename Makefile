@@ -91,6 +91,7 @@ bench: setup build develop
 	$(PY) bench/slice_throughput.py
 	$(PY) bench/export_bench.py
 	$(PY) bench/mesh_path_vs_peers.py
+	$(PY) bench/scene_vs_parts.py
 
 # The slow accuracy sweeps (all models, all families) against the exact oracles. The mesh
 # path's manifold3d results are kept in bench-out/oracle-cache: a stopped run resumes quickly.
