@@ -5,6 +5,12 @@
 //! and the difference `[0, 2] - [1, 3]` is `[0, 1]`. A sweep visits the distinct endpoint
 //! depths of both rays in order and emits an endpoint wherever the operation's truth value on
 //! the open stretch before a depth differs from the one after it.
+//!
+//! Between grids ([`combine`], [`combine_windows`]) the result is also rid of what is below
+//! the depth precision: an interval or a gap no longer than [`depth_precision`] is rounding,
+//! not geometry (an opening's faces come back a few `f32` units off the operand's, so
+//! `M \ open(M)` would otherwise keep a skin 1e-7 thick on every face the opening restores),
+//! so such intervals are dropped and such gaps closed.
 
 use crate::error::{Error, Result};
 use crate::grid::dexel_grid::{build_rays, DexelGrid};
@@ -73,7 +79,46 @@ pub fn complement_ray(ray: &[f32], [lo, hi]: [f32; 2], out: &mut Vec<f32>) {
     }
 }
 
-/// `op(a, b)` ray by ray; both grids must have the same frame. The domain is the hull of both.
+/// The shortest length a set operation between grids of spacing `delta` keeps, at depths up
+/// to `depth` in magnitude: `1e-4 delta` or 16 units in the last place of an `f32` there,
+/// whichever is larger (16 units cover the rounding of a chain of a few dozen steps).
+pub fn depth_precision(delta: f64, depth: f32) -> f32 {
+    let ulps = 16.0 * f32::EPSILON * depth.abs();
+    ((1e-4 * delta) as f32).max(ulps)
+}
+
+/// Drops the intervals of `out[from..]` no longer than the depth precision and closes the
+/// gaps between them no longer than it (the gaps first, so that two nearly touching
+/// intervals become one before their lengths are judged).
+fn drop_below_precision(out: &mut Vec<f32>, from: usize, delta: f64) {
+    let close = |a: f32, b: f32| b - a <= depth_precision(delta, a.abs().max(b.abs()));
+    // In place: the gaps closed first, then the short intervals dropped.
+    let (mut w, mut r) = (from, from);
+    while r + 1 < out.len() {
+        let (a, b) = (out[r], out[r + 1]);
+        r += 2;
+        if w > from && close(out[w - 1], a) {
+            out[w - 1] = b;
+        } else {
+            out[w] = a;
+            out[w + 1] = b;
+            w += 2;
+        }
+    }
+    let (mut kept, mut k) = (from, from);
+    while k < w {
+        if !close(out[k], out[k + 1]) {
+            out[kept] = out[k];
+            out[kept + 1] = out[k + 1];
+            kept += 2;
+        }
+        k += 2;
+    }
+    out.truncate(kept);
+}
+
+/// `op(a, b)` ray by ray; both grids must have the same frame. The domain is the hull of
+/// both; intervals and gaps below the depth precision are dropped ([`depth_precision`]).
 pub fn combine(op: SetOp, a: &DexelGrid, b: &DexelGrid) -> Result<DexelGrid> {
     if a.frame() != b.frame() {
         return Err(Error::FrameMismatch(format!(
@@ -84,7 +129,12 @@ pub fn combine(op: SetOp, a: &DexelGrid, b: &DexelGrid) -> Result<DexelGrid> {
     }
     let (da, db) = (a.domain(), b.domain());
     let domain = [da[0].min(db[0]), da[1].max(db[1])];
-    build_rays(*a.frame(), domain, |r, out| combine_rays(op, a.ray(r), b.ray(r), out))
+    let delta = a.frame().delta();
+    build_rays(*a.frame(), domain, |r, out| {
+        let from = out.len();
+        combine_rays(op, a.ray(r), b.ray(r), out);
+        drop_below_precision(out, from, delta);
+    })
 }
 
 /// Ray `r` of a target frame `nu` rays wide, read in grid `g` whose ray `(0, 0)` is the
@@ -123,12 +173,17 @@ pub fn combine_windows(
     let (da, db) = (a.domain(), b.domain());
     let domain = [da[0].min(db[0]), da[1].max(db[1])];
     let nu = target.nu();
+    let delta = target.delta();
     build_rays(*target, domain, |r, out| {
         let (ra, rb) = (window_ray(a, pa, nu, r), window_ray(b, pb, nu, r));
         match op {
             SetOp::Union | SetOp::Difference if rb.is_empty() => out.extend_from_slice(ra),
             SetOp::Union if ra.is_empty() => out.extend_from_slice(rb),
-            _ => combine_rays(op, ra, rb, out),
+            _ => {
+                let from = out.len();
+                combine_rays(op, ra, rb, out);
+                drop_below_precision(out, from, delta);
+            }
         }
     })
 }
@@ -205,5 +260,26 @@ mod tests {
         out.clear();
         complement_ray(&[0.0, 1.0], [0.0, 1.0], &mut out);
         assert!(out.is_empty());
+    }
+
+    #[test]
+    fn grids_lose_what_is_below_the_depth_precision_and_keep_the_rest() {
+        use crate::grid::frame::Frame;
+        let frame =
+            Frame::new([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0; 3], 0.1, 1, 1)
+                .unwrap();
+        let grid = |d: &[f32]| {
+            DexelGrid::from_parts(frame, [0.0, 4.0], vec![0, d.len() as u32], d.to_vec()).unwrap()
+        };
+        let ulp = |x: f32| f32::from_bits(x.to_bits() + 1);
+        // An opening's face come back one unit off: no skin is left, no slit either.
+        let skin = combine(SetOp::Difference, &grid(&[0.0, 2.0]), &grid(&[0.0, ulp(2.0) - 4e-7]));
+        assert_eq!(skin.unwrap().depths(), &[] as &[f32]);
+        let slit = combine(SetOp::Union, &grid(&[0.0, 1.0]), &grid(&[ulp(1.0), 2.0])).unwrap();
+        assert_eq!(slit.depths(), &[0.0, 2.0]);
+        // A thousandth of the spacing is geometry.
+        let thin = combine(SetOp::Difference, &grid(&[0.0, 2.0]), &grid(&[0.0, 1.9999])).unwrap();
+        assert_eq!(thin.depths(), &[1.9999, 2.0]);
+        assert!(depth_precision(0.1, 2.0) < 1e-4 * 0.1 + 1e-12);
     }
 }
