@@ -320,16 +320,7 @@ impl Frame {
         if (i0, j0, nu, nw) == (0, 0, self.nu, self.nw) {
             return Some(*self);
         }
-        Some(self.sub_window(i0, j0, nu, nw))
-    }
-
-    /// The window of `nu x nw` rays from ray `(i0, j0)` (within this frame).
-    pub(crate) fn sub_window(&self, i0: usize, j0: usize, nu: usize, nw: usize) -> Frame {
-        debug_assert!(i0 + nu <= self.nu && j0 + nw <= self.nw && nu > 0 && nw > 0);
-        if (i0, j0, nu, nw) == (0, 0, self.nu, self.nw) {
-            return *self;
-        }
-        Frame { origin: self.shifted_origin(i0, j0), nu, nw, ..*self }
+        Some(Frame { origin: self.shifted_origin(i0, j0), nu, nw, ..*self })
     }
 
     /// The origin of ray `(i, j)`'s cell corner on the depth origin plane. Where this frame's

@@ -13,8 +13,11 @@
 //! so such intervals are dropped and such gaps closed.
 
 use crate::error::{Error, Result};
-use crate::grid::dexel_grid::{build_rays, DexelGrid};
+use rayon::prelude::*;
+
+use crate::grid::dexel_grid::{assemble, build_rays, DexelGrid};
 use crate::grid::frame::Frame;
+use crate::sample::memory_estimate::try_reserve_exact;
 
 /// A boolean operation of two solids.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -186,6 +189,106 @@ pub fn combine_windows(
             }
         }
     })
+}
+
+/// The union of many windows of one frame ([`Frame::window`]) in `target` (a window covering
+/// them all), in one pass over its rows: each row sweeps the parts that cover it in the order
+/// of their first column, so a ray costs what the parts on it hold, and the rays no part
+/// covers cost a zero. Intervals and gaps below the depth precision are dropped where parts
+/// meet ([`depth_precision`]).
+pub fn union_windows(parts: &[DexelGrid], target: &Frame) -> Result<DexelGrid> {
+    let (nu, nw) = (target.nu(), target.nw());
+    // (first column, end column, first row, part) of each part, bucketed by row.
+    let mut rows: Vec<Vec<(usize, usize, usize, usize)>> = vec![Vec::new(); nw];
+    let mut domain = [f32::INFINITY, f32::NEG_INFINITY];
+    for (p, g) in parts.iter().enumerate() {
+        let (i0, j0) = target.lattice_offset(g.frame()).ok_or_else(|| {
+            Error::FrameMismatch(format!(
+                "a union needs windows of one frame; got {:?} and {:?}",
+                target,
+                g.frame()
+            ))
+        })?;
+        let f = g.frame();
+        let inside = i0 >= 0 && j0 >= 0 && i0 as usize + f.nu() <= nu && j0 as usize + f.nw() <= nw;
+        if !inside {
+            return Err(Error::FrameMismatch("a union's target must cover its parts".into()));
+        }
+        let (i0, j0) = (i0 as usize, j0 as usize);
+        for row in &mut rows[j0..j0 + f.nw()] {
+            row.push((i0, i0 + f.nu(), j0, p));
+        }
+        domain = [domain[0].min(g.domain()[0]), domain[1].max(g.domain()[1])];
+    }
+    if parts.is_empty() {
+        domain = [0.0, 0.0];
+    }
+    let delta = target.delta();
+    let chunks: Vec<(Vec<u32>, Vec<f32>)> = rows
+        .into_par_iter()
+        .enumerate()
+        .map(|(j, list)| {
+            // The row's columns cut where a part starts or ends: between two cuts the parts
+            // on the rays are the same, so a stretch one part covers is copied whole.
+            let mut cuts: Vec<usize> = list.iter().flat_map(|w| [w.0, w.1]).collect();
+            cuts.extend([0, nu]);
+            cuts.sort_unstable();
+            cuts.dedup();
+            let row_of = |&(i0, _, j0, p): &(usize, usize, usize, usize), i: usize| {
+                let g = &parts[p];
+                (g, (j - j0) * g.frame().nu() + (i - i0))
+            };
+            let held: usize = list
+                .iter()
+                .map(|w| {
+                    let (g, first) = row_of(w, w.0);
+                    let off = g.offsets();
+                    (off[first + (w.1 - w.0)] - off[first]) as usize
+                })
+                .sum();
+            let mut counts = Vec::new();
+            try_reserve_exact(&mut counts, nu, "a row of rays' counts")?;
+            let mut out = Vec::new();
+            try_reserve_exact(&mut out, held, "a row of rays' endpoints")?;
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            for span in cuts.windows(2) {
+                let (start, end) = (span[0], span[1]);
+                let on: Vec<_> = list.iter().filter(|w| w.0 <= start && start < w.1).collect();
+                match on.as_slice() {
+                    [] => counts.resize(counts.len() + (end - start), 0),
+                    [only] => {
+                        let (g, first) = row_of(only, start);
+                        let off = &g.offsets()[first..=first + (end - start)];
+                        out.extend_from_slice(
+                            &g.depths()[off[0] as usize..off[end - start] as usize],
+                        );
+                        counts.extend(off.windows(2).map(|w| w[1] - w[0]));
+                    }
+                    [first, rest @ ..] => {
+                        for i in start..end {
+                            let ray = |w: &(usize, usize, usize, usize)| {
+                                let (g, r) = row_of(w, i);
+                                g.ray(r)
+                            };
+                            let before = out.len();
+                            a.clear();
+                            a.extend_from_slice(ray(first));
+                            for w in rest {
+                                b.clear();
+                                combine_rays(SetOp::Union, &a, ray(w), &mut b);
+                                std::mem::swap(&mut a, &mut b);
+                            }
+                            out.extend_from_slice(&a);
+                            drop_below_precision(&mut out, before, delta);
+                            counts.push((out.len() - before) as u32);
+                        }
+                    }
+                }
+            }
+            Ok((counts, out))
+        })
+        .collect::<Result<_>>()?;
+    assemble(*target, domain, chunks)
 }
 
 /// The complement of `grid` within its depth domain, ray by ray.

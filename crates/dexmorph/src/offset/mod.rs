@@ -612,8 +612,25 @@ pub fn offset(
         Solid::Grid(g) => (None, Some(g.clone()), GridStats::of(g).bbox),
         Solid::Scene(..) => unreachable!("a scene became its operand above"),
     };
+    let mut warnings: Vec<String> = scene_report.map(|r| r.warnings.clone()).unwrap_or_default();
     if start_box.is_empty() {
-        return Err(Error::InvalidParameter("the solid is empty".into()));
+        // Only a grid is ever empty: its offset is empty too, in its own frame.
+        let frame = *grid.as_ref().expect("a mesh has a triangle").frame();
+        warnings.push("the solid is empty, and so is its offset".into());
+        return Ok(Offset {
+            grid: DexelGrid::empty(frame, [0.0, 0.0]),
+            chain: Vec::new(),
+            resamplings: 0,
+            unbalanced_rays: scene_report.map_or(0, |r| r.unbalanced_rays),
+            seconds: ["surface", "dexelize", "resample", "morphology"].map(|p| (p, 0.0)).to_vec(),
+            runs: Vec::new(),
+            memory_estimate: None,
+            mesh_declined: None,
+            mesh_tool: None,
+            oversample: 1,
+            tool_error: 0.0,
+            warnings,
+        });
     }
     // The output frame covers the input grown by every dilation of the sequence.
     let total: Vec<Vec3> = steps
@@ -626,7 +643,6 @@ pub fn offset(
         Frame::covering(&out_box, options.direction, options.resolution, options.resolution)?;
     let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
     let may_mesh = options.method != Method::Dexel && mesh.is_some() && leading > 0;
-    let mut warnings: Vec<String> = scene_report.map(|r| r.warnings.clone()).unwrap_or_default();
     let grid_size = grid.as_ref().map(|g| (g.fragments(), g.rays()));
     // The refinement of the output lattice: fixed, none when the mesh path may take the whole
     // sequence (chosen again if it declines), or chosen for the steps on dexels.

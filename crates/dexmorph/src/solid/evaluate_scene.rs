@@ -4,8 +4,8 @@
 //! Every node is evaluated in a frame its parent gives:
 //! - a set operation evaluates each child in the window of its own frame that covers the
 //!   child ([`Frame::window`]: the same rays and depths, fewer of them) and combines the
-//!   windows ray by ray ([`combine_windows`]), a union pairwise in a balanced tree, so a union
-//!   of many small parts costs what the parts cost. The rays are the frame's own: a CSG of
+//!   windows ray by ray ([`combine_windows`]; a union of any number of parts in one pass over
+//!   the rows, [`union_windows`]), so a union of many small parts costs what the parts cost. The rays are the frame's own: a CSG of
 //!   meshes is exact at the ray centres, with no resampling;
 //! - a transform passes its map down: a mesh leaf is mapped before it is dexelized, a grid
 //!   leaf's frame is moved (a similarity), a box of a complement is mapped as a mesh, and a
@@ -28,7 +28,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Aabb;
 use crate::grid::dexel_grid::DexelGrid;
 use crate::grid::frame::Frame;
-use crate::grid::ray_set_ops::{combine_windows, SetOp};
+use crate::grid::ray_set_ops::{combine_windows, union_windows, SetOp};
 use crate::mesh::primitives::cuboid;
 use crate::mesh::{Mesh, MeshBuffer};
 use crate::offset::{offset, OffsetOptions};
@@ -209,27 +209,9 @@ impl Evaluator<'_> {
                         parts.push(g);
                     }
                 }
-                // Pairwise, in a balanced tree: each level costs the windows' rays.
-                while parts.len() > 1 {
-                    self.progress.check()?;
-                    let mut next = Vec::with_capacity(parts.len().div_ceil(2));
-                    let mut it = parts.into_iter();
-                    while let Some(x) = it.next() {
-                        match it.next() {
-                            Some(y) => {
-                                let hull = hull_window(frame, x.frame(), y.frame());
-                                next.push(combine_windows(SetOp::Union, &x, &y, &hull)?);
-                            }
-                            None => next.push(x),
-                        }
-                    }
-                    parts = next;
-                }
-                match parts.pop() {
-                    Some(g) if g.frame() == frame => Ok(g),
-                    Some(g) => combine_windows(SetOp::Union, &g, &empty(), frame),
-                    None => Ok(empty()),
-                }
+                // In one pass over the frame's rows ([`union_windows`]).
+                self.progress.check()?;
+                union_windows(&parts, frame)
             }
             SetKind::Intersection | SetKind::Difference => {
                 let op = if kind == SetKind::Intersection {
@@ -359,11 +341,8 @@ impl Operand {
         if let (Some(m), a) = mesh_below(scene, root, &Affine::identity()) {
             return Ok(Operand::Mesh(if a.is_identity() { m } else { Arc::new(mapped(&m, &a)?) }));
         }
-        let b = scene.bbox(root);
-        if b.is_empty() {
-            return Err(Error::InvalidParameter("the solid is empty".into()));
-        }
-        let frame = Frame::covering(&b, direction, delta, delta)?;
+        // An empty node (disjoint parts intersected) is an empty grid in a frame over its leaves.
+        let frame = Frame::covering(&frame_box(scene, root), direction, delta, delta)?;
         let (grid, report) = evaluate(scene, root, &frame, options, progress)?;
         Ok(Operand::Grid(grid, Box::new(report)))
     }
@@ -380,16 +359,6 @@ impl Operand {
 /// The window of `frame` over `bbox` grown by one spacing (the cells its boundary touches).
 fn window(frame: &Frame, bbox: &Aabb) -> Option<Frame> {
     frame.window(&grow(bbox, [frame.delta(); 3]))
-}
-
-/// The window of `frame` covering two of its windows.
-fn hull_window(frame: &Frame, a: &Frame, b: &Frame) -> Frame {
-    let (ia, ja) = frame.lattice_offset(a).expect("a window of the frame");
-    let (ib, jb) = frame.lattice_offset(b).expect("a window of the frame");
-    let (i0, j0) = (ia.min(ib), ja.min(jb));
-    let i1 = (ia + a.nu() as i64).max(ib + b.nu() as i64);
-    let j1 = (ja + a.nw() as i64).max(jb + b.nw() as i64);
-    frame.sub_window(i0 as usize, j0 as usize, (i1 - i0) as usize, (j1 - j0) as usize)
 }
 
 /// A mesh's vertices mapped by `a`, its triangles turned over by a mirror so the solid stays
@@ -661,6 +630,13 @@ mod tests {
         let b = Solid::Scene(&s, none).bbox();
         let (g, _) = eval(&s, none, &frame_of(&b));
         assert_eq!(g.fragments(), 0);
+        let z = |r: f64| axes().zonotope(r);
+        let p = Progress::default();
+        let options = OffsetOptions::new(DELTA);
+        let grown = offset(Solid::Scene(&s, none), &[Operation::Dilate(1.0)], &z, &options, &p);
+        let grown = grown.unwrap();
+        assert_eq!(grown.grid.fragments(), 0);
+        assert_eq!(grown.warnings, ["the solid is empty, and so is its offset"]);
         assert!(s.set(SetKind::Union, vec![]).is_err());
         assert!(s.morphology(n, Operation::Dilate(-1.0), Shape::default()).is_err());
         assert!(s.complement(n, Aabb { min: [0.0; 3], max: [1.0, 0.0, 1.0] }).is_err());
