@@ -211,16 +211,36 @@ pub(crate) fn assemble(
             "{total} fragments exceed the 2^32 a grid can index"
         )));
     }
+    let counted: usize = chunks.iter().map(|c| c.0.len()).sum();
+    if counted != frame.rays() {
+        return Err(Error::InvalidGrid(format!(
+            "{counted} ray counts for a frame of {} rays",
+            frame.rays()
+        )));
+    }
     let mut offsets = Vec::new();
     try_reserve_exact(&mut offsets, frame.rays() + 1, "the grid's offsets")?;
     offsets.push(0u32);
-    let mut at = 0u32;
-    for (counts, _) in &chunks {
-        for &n in counts {
-            at += n;
-            offsets.push(at);
-        }
+    // Each chunk's running sums, from the endpoints before it, in parallel into the reserved
+    // room (the counts sum to the chunk's endpoints, so `total` bounds every sum).
+    let mut parts = Vec::with_capacity(chunks.len());
+    let (mut rest, mut base) = (&mut offsets.spare_capacity_mut()[..frame.rays()], 0u32);
+    for (counts, d) in &chunks {
+        let (head, tail) = rest.split_at_mut(counts.len());
+        parts.push((head, counts, base));
+        base += d.len() as u32;
+        rest = tail;
     }
+    parts.into_par_iter().for_each(|(dst, counts, base)| {
+        let mut at = base;
+        for (x, &n) in dst.iter_mut().zip(counts) {
+            at += n;
+            x.write(at);
+        }
+    });
+    // SAFETY: the chunks' counts cover the frame's rays, one each, so the slices above cover
+    // the `rays` elements after the first, and each was written from its chunk.
+    unsafe { offsets.set_len(frame.rays() + 1) };
     // The copy runs in parallel into the reserved, not yet written room: the fresh pages of
     // the result are touched by every thread.
     let mut depths = Vec::new();

@@ -15,7 +15,7 @@
 use crate::error::{Error, Result};
 use rayon::prelude::*;
 
-use crate::grid::dexel_grid::{assemble, build_rays, DexelGrid};
+use crate::grid::dexel_grid::{build_rays, DexelGrid};
 use crate::grid::frame::Frame;
 use crate::sample::memory_estimate::try_reserve_exact;
 
@@ -224,71 +224,140 @@ pub fn union_windows(parts: &[DexelGrid], target: &Frame) -> Result<DexelGrid> {
         domain = [0.0, 0.0];
     }
     let delta = target.delta();
-    let chunks: Vec<(Vec<u32>, Vec<f32>)> = rows
+    // Each row planned, then written once into the result: the stretches one part covers are
+    // copied from it directly, only the rays several parts share are merged into a buffer.
+    let plans: Vec<RowPlan> = rows
         .into_par_iter()
         .enumerate()
-        .map(|(j, list)| {
-            // The row's columns cut where a part starts or ends: between two cuts the parts
-            // on the rays are the same, so a stretch one part covers is copied whole.
-            let mut cuts: Vec<usize> = list.iter().flat_map(|w| [w.0, w.1]).collect();
-            cuts.extend([0, nu]);
-            cuts.sort_unstable();
-            cuts.dedup();
-            let row_of = |&(i0, _, j0, p): &(usize, usize, usize, usize), i: usize| {
-                let g = &parts[p];
-                (g, (j - j0) * g.frame().nu() + (i - i0))
-            };
-            let held: usize = list
-                .iter()
-                .map(|w| {
-                    let (g, first) = row_of(w, w.0);
-                    let off = g.offsets();
-                    (off[first + (w.1 - w.0)] - off[first]) as usize
-                })
-                .sum();
-            let mut counts = Vec::new();
-            try_reserve_exact(&mut counts, nu, "a row of rays' counts")?;
-            let mut out = Vec::new();
-            try_reserve_exact(&mut out, held, "a row of rays' endpoints")?;
-            let (mut a, mut b) = (Vec::new(), Vec::new());
-            for span in cuts.windows(2) {
-                let (start, end) = (span[0], span[1]);
-                let on: Vec<_> = list.iter().filter(|w| w.0 <= start && start < w.1).collect();
-                match on.as_slice() {
-                    [] => counts.resize(counts.len() + (end - start), 0),
-                    [only] => {
-                        let (g, first) = row_of(only, start);
-                        let off = &g.offsets()[first..=first + (end - start)];
-                        out.extend_from_slice(
-                            &g.depths()[off[0] as usize..off[end - start] as usize],
-                        );
-                        counts.extend(off.windows(2).map(|w| w[1] - w[0]));
-                    }
-                    [first, rest @ ..] => {
-                        for i in start..end {
-                            let ray = |w: &(usize, usize, usize, usize)| {
-                                let (g, r) = row_of(w, i);
-                                g.ray(r)
-                            };
-                            let before = out.len();
-                            a.clear();
-                            a.extend_from_slice(ray(first));
-                            for w in rest {
-                                b.clear();
-                                combine_rays(SetOp::Union, &a, ray(w), &mut b);
-                                std::mem::swap(&mut a, &mut b);
-                            }
-                            out.extend_from_slice(&a);
-                            drop_below_precision(&mut out, before, delta);
-                            counts.push((out.len() - before) as u32);
-                        }
-                    }
-                }
-            }
-            Ok((counts, out))
-        })
+        .map(|(j, list)| plan_row(parts, &list, j, nu, delta))
         .collect::<Result<_>>()?;
-    assemble(*target, domain, chunks)
+    let total: usize = plans.iter().map(|p| p.len).sum();
+    if u32::try_from(total).is_err() {
+        return Err(Error::ResourceLimit(format!(
+            "{total} fragments exceed the 2^32 a grid can index"
+        )));
+    }
+    let mut offsets = Vec::new();
+    try_reserve_exact(&mut offsets, target.rays() + 1, "the grid's offsets")?;
+    let mut depths = Vec::new();
+    try_reserve_exact(&mut depths, total, "the grid's endpoints")?;
+    offsets.push(0u32);
+    let mut jobs = Vec::with_capacity(plans.len());
+    let mut rest_offsets = &mut offsets.spare_capacity_mut()[..target.rays()];
+    let mut rest_depths = &mut depths.spare_capacity_mut()[..total];
+    let mut base = 0u32;
+    for plan in &plans {
+        let (o, ot) = rest_offsets.split_at_mut(plan.counts.len());
+        let (d, dt) = rest_depths.split_at_mut(plan.len);
+        jobs.push((o, d, plan, base));
+        base += plan.len as u32;
+        (rest_offsets, rest_depths) = (ot, dt);
+    }
+    jobs.into_par_iter().for_each(|(o, d, plan, base)| {
+        let mut at = base;
+        for (x, &n) in o.iter_mut().zip(&plan.counts) {
+            at += n;
+            x.write(at);
+        }
+        let mut k = 0;
+        for piece in &plan.pieces {
+            let src = match *piece {
+                Piece::Part { part, lo, hi } => &parts[part].depths()[lo..hi],
+                Piece::Merged { lo, hi } => &plan.merged[lo..hi],
+            };
+            for (x, &v) in d[k..k + src.len()].iter_mut().zip(src) {
+                x.write(v);
+            }
+            k += src.len();
+        }
+    });
+    // SAFETY: every row plans a count for each of its `nu` rays and the endpoints it counts
+    // (`len`), so the slices above cover the `rays` offsets after the first and the `total`
+    // endpoints, and each was written from its row's plan.
+    unsafe {
+        offsets.set_len(target.rays() + 1);
+        depths.set_len(total);
+    }
+    Ok(DexelGrid::from_valid_parts(*target, domain, offsets, depths))
+}
+
+/// Where a row of a union's endpoints come from, in order.
+enum Piece {
+    /// `parts[part].depths()[lo..hi]`.
+    Part { part: usize, lo: usize, hi: usize },
+    /// `merged[lo..hi]` of the row's plan.
+    Merged { lo: usize, hi: usize },
+}
+
+/// A row of [`union_windows`]: each ray's endpoint count, and where the endpoints come from.
+struct RowPlan {
+    counts: Vec<u32>,
+    pieces: Vec<Piece>,
+    merged: Vec<f32>,
+    len: usize,
+}
+
+/// The plan of row `j` of a union's target, `nu` rays wide, from the parts covering it
+/// (`(first column, end column, first row, part)`). The row's columns cut where a part starts
+/// or ends: between two cuts the parts on the rays are the same, so a stretch one part covers
+/// is taken from it whole.
+fn plan_row(
+    parts: &[DexelGrid],
+    list: &[(usize, usize, usize, usize)],
+    j: usize,
+    nu: usize,
+    delta: f64,
+) -> Result<RowPlan> {
+    let mut cuts: Vec<usize> = list.iter().flat_map(|w| [w.0, w.1]).collect();
+    cuts.extend([0, nu]);
+    cuts.sort_unstable();
+    cuts.dedup();
+    let row_of = |&(i0, _, j0, p): &(usize, usize, usize, usize), i: usize| {
+        let g = &parts[p];
+        (p, (j - j0) * g.frame().nu() + (i - i0))
+    };
+    let mut counts = Vec::new();
+    try_reserve_exact(&mut counts, nu, "a row of rays' counts")?;
+    let (mut pieces, mut merged, mut len) = (Vec::new(), Vec::new(), 0);
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for span in cuts.windows(2) {
+        let (start, end) = (span[0], span[1]);
+        let on: Vec<_> = list.iter().filter(|w| w.0 <= start && start < w.1).collect();
+        match on.as_slice() {
+            [] => counts.resize(counts.len() + (end - start), 0),
+            [only] => {
+                let (part, first) = row_of(only, start);
+                let off = &parts[part].offsets()[first..=first + (end - start)];
+                counts.extend(off.windows(2).map(|w| w[1] - w[0]));
+                let (lo, hi) = (off[0] as usize, off[end - start] as usize);
+                pieces.push(Piece::Part { part, lo, hi });
+                len += hi - lo;
+            }
+            [first, rest @ ..] => {
+                let from = merged.len();
+                for i in start..end {
+                    let ray = |w: &(usize, usize, usize, usize)| {
+                        let (part, r) = row_of(w, i);
+                        parts[part].ray(r)
+                    };
+                    let before = merged.len();
+                    a.clear();
+                    a.extend_from_slice(ray(first));
+                    for w in rest {
+                        b.clear();
+                        combine_rays(SetOp::Union, &a, ray(w), &mut b);
+                        std::mem::swap(&mut a, &mut b);
+                    }
+                    merged.extend_from_slice(&a);
+                    drop_below_precision(&mut merged, before, delta);
+                    counts.push((merged.len() - before) as u32);
+                }
+                pieces.push(Piece::Merged { lo: from, hi: merged.len() });
+                len += merged.len() - from;
+            }
+        }
+    }
+    Ok(RowPlan { counts, pieces, merged, len })
 }
 
 /// The complement of `grid` within its depth domain, ray by ray.
