@@ -80,6 +80,10 @@ pub(crate) fn evaluate(
     }
     // A few KiB per level is ample for the evaluator's frames; the rest is for the work below.
     let stack = (64 << 20) + depth[root.index()] * (16 << 10);
+    // The default memory limit read once, not at each of thousands of leaves (it reads the
+    // process's limits from /proc).
+    let limit = options.memory_limit.or_else(crate::sample::memory_estimate::default_limit);
+    let options = &SampleOptions { memory_limit: limit, ..*options };
     let mut evaluator = Evaluator {
         scene,
         options,
