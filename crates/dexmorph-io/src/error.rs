@@ -118,6 +118,8 @@ pub enum IoError {
         node: String,
         /// What is wrong there.
         message: String,
+        /// The operating system's error number, when a leaf's file could not be read.
+        os_error: Option<i32>,
     },
     /// A mesh writer's output failed.
     #[error("cannot write {format}: {source}")]

@@ -53,8 +53,8 @@ pub fn read_scene(path: &Path) -> Result<ParsedScene, IoError> {
         .map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
     let base = path.parent().unwrap_or(Path::new(""));
     parse_scene(&text, base, &|_| None).map_err(|e| match e {
-        IoError::Scene { file: None, node, message } => {
-            IoError::Scene { file: Some(path.to_path_buf()), node, message }
+        IoError::Scene { file: None, node, message, os_error } => {
+            IoError::Scene { file: Some(path.to_path_buf()), node, message, os_error }
         }
         e => e,
     })
@@ -78,10 +78,8 @@ pub fn parse_scene(
         files: HashMap::new(),
         path: Vec::new(),
     };
-    let root = builder.node(&document).map_err(|Failure { node, message }| IoError::Scene {
-        file: None,
-        node,
-        message,
+    let root = builder.node(&document).map_err(|Failure { node, message, os_error }| {
+        IoError::Scene { file: None, node, message, os_error }
     })?;
     Ok(ParsedScene { scene: builder.scene, root, text: compact(text) })
 }
@@ -92,6 +90,7 @@ fn parse_json(text: &str) -> Result<Json, IoError> {
         file: None,
         node: String::new(),
         message: format!("invalid JSON: {e}"),
+        os_error: None,
     };
     let mut json = serde_json::Deserializer::from_str(text);
     json.disable_recursion_limit();
@@ -324,10 +323,12 @@ enum Leaf {
     Grid,
 }
 
-/// A node's failure: its path, and what is wrong there.
+/// A node's failure: its path, what is wrong there, and the operating system's error number
+/// when a leaf's file could not be read.
 struct Failure {
     node: String,
     message: String,
+    os_error: Option<i32>,
 }
 
 /// One step of a node path: a kind (`transform`) or an index in an array.
@@ -382,7 +383,20 @@ impl<'a> Builder<'a> {
     }
 
     fn fail(&self, message: impl Into<String>) -> Failure {
-        Failure { node: self.node_path(), message: message.into() }
+        Failure { node: self.node_path(), message: message.into(), os_error: None }
+    }
+
+    /// A leaf file's read error at this node, with its error number.
+    fn unreadable(&self, e: IoError, path: &Path) -> Failure {
+        let os_error = match &e {
+            IoError::Read { source, .. } | IoError::DexRead(source) => source.raw_os_error(),
+            _ => None,
+        };
+        let message = match e {
+            IoError::Read { .. } => e.to_string(),
+            e => format!("{}: {e}", path.display()),
+        };
+        Failure { os_error, ..self.fail(message) }
     }
 
     /// A core constructor's error at this node: its message without the kind prefix.
@@ -545,23 +559,20 @@ impl<'a> Builder<'a> {
     fn read_leaf(&mut self, kind: Leaf, reference: &str) -> Result<SceneLeaf, Failure> {
         let path = self.base.join(reference);
         if let Err(source) = std::fs::metadata(&path) {
-            return Err(self.fail(IoError::Read { path, source }.to_string()));
+            let e = IoError::Read { path: path.clone(), source };
+            return Err(self.unreadable(e, &path));
         }
         let key = (kind, std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone()));
         if let Some(leaf) = self.files.get(&key) {
             return Ok(leaf.clone());
         }
-        let named = |e: IoError| match e {
-            IoError::Read { .. } => e.to_string(),
-            e => format!("{}: {e}", path.display()),
-        };
         let leaf = if kind == Leaf::Mesh {
-            let loaded = crate::load_mesh(&path).map_err(|e| self.fail(named(e)))?;
+            let loaded = crate::load_mesh(&path).map_err(|e| self.unreadable(e, &path))?;
             let mesh = Mesh::new(loaded.buffer)
                 .map_err(|e| self.fail(format!("{}: {e}", path.display())))?;
             SceneLeaf::Mesh(Arc::new(mesh))
         } else {
-            let file = crate::load_dex(&path).map_err(|e| self.fail(named(e)))?;
+            let file = crate::load_dex(&path).map_err(|e| self.unreadable(e, &path))?;
             SceneLeaf::Grid(Arc::new(file.grid))
         };
         self.files.insert(key, leaf.clone());

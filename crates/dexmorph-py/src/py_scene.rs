@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use dexmorph::{Frame, SampleOptions, Solid};
 use dexmorph_io::{parse_scene, DexMetadata, IoError, ParsedScene, SceneLeaf};
+use pyo3::exceptions::PyOSError;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use serde_json::json;
@@ -66,10 +67,16 @@ impl PyScene {
     }
 }
 
-/// A scene that cannot be parsed: `DexmorphError` with the parser's one line (the node's path
-/// in the scene and what is wrong there).
+/// A scene that cannot be parsed: the parser's one line (the node's path in the scene and what
+/// is wrong there), as the `OSError` of the reason when a leaf's file could not be read
+/// (FileNotFoundError, PermissionError, ...), else as a `DexmorphError`.
 fn scene_error(error: IoError) -> PyErr {
-    DexmorphError::new_err(error.to_string())
+    match error {
+        IoError::Scene { os_error: Some(code), .. } => {
+            PyOSError::new_err((code, error.to_string()))
+        }
+        error => DexmorphError::new_err(error.to_string()),
+    }
 }
 
 /// The leaf a `<memory k>` reference names.

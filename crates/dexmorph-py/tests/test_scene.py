@@ -555,11 +555,15 @@ def test_offset_and_slice_take_scenes(boxes: tuple[Path, Path]) -> None:
 
 
 def test_evaluation_errors(boxes: tuple[Path, Path], tmp_path: Path) -> None:
-    """A missing leaf file names the node; an unevenly scaled grid is refused; bad arguments."""
+    """A missing leaf file is FileNotFoundError naming the node; a grid refuses shears."""
     a = scene.mesh(boxes[0])
     missing = a | scene.mesh(tmp_path / "missing.stl")
-    with pytest.raises((OSError, ValueError), match=r"/union/1/mesh: .*missing\.stl"):
+    with pytest.raises(FileNotFoundError, match=r"/union/1/mesh: .*missing\.stl"):
         missing.evaluate(R)
+    (tmp_path / "folder.stl").mkdir()
+    unreadable = a | scene.mesh(tmp_path / "folder.stl")
+    with pytest.raises(IsADirectoryError, match=r"/union/1/mesh: .*folder\.stl"):
+        unreadable.evaluate(R)
     grid = a.evaluate(R)
     with pytest.raises(ValueError, match="not sheared or scaled unevenly"):
         scene.grid(grid).transform(scale=(1, 2, 1)).evaluate(R)

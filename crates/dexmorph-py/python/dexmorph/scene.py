@@ -382,7 +382,9 @@ class Node(abc.ABC):
             method: How the morphology nodes run: ``"auto"``, ``"mesh"`` or ``"dexel"``.
             max_memory: A bound of a dexelization's memory, bytes or ``"8G"``.
 
-        Files are read when it is called; runs without the GIL; Ctrl-C cancels it.
+        Files are read when it is called (a leaf file that cannot be read raises the OSError
+        of the reason, FileNotFoundError, PermissionError, ..., naming the node); runs without
+        the GIL; Ctrl-C cancels it.
         """
         return self._parsed().evaluate(resolution, direction, method=method, max_memory=max_memory)
 
