@@ -148,9 +148,6 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     for w in &report.warnings {
         ui.warn(w.clone());
     }
-    if let model::Solid::Scene(_) = input {
-        crate::cmd_dexelize::warn_if_empty(ui, &args.model, &result.grid);
-    }
     let grid = result.grid;
     timer.lap_parts("offset", &result.seconds);
     if let Some(path) = &args.common.depth_map {

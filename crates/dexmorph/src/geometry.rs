@@ -55,6 +55,30 @@ impl Aabb {
         }
     }
 
+    /// The common part of both (empty when they do not meet).
+    pub fn intersection(&self, other: &Aabb) -> Aabb {
+        let b = Aabb {
+            min: std::array::from_fn(|k| self.min[k].max(other.min[k])),
+            max: std::array::from_fn(|k| self.max[k].min(other.max[k])),
+        };
+        if b.is_empty() {
+            Aabb::empty()
+        } else {
+            b
+        }
+    }
+
+    /// The box grown by `e[k]` on both sides along each axis `k`; an empty box stays empty.
+    pub fn grown(&self, e: Vec3) -> Aabb {
+        if self.is_empty() {
+            return *self;
+        }
+        Aabb {
+            min: std::array::from_fn(|k| self.min[k] - e[k]),
+            max: std::array::from_fn(|k| self.max[k] + e[k]),
+        }
+    }
+
     /// Side lengths.
     pub fn extent(&self) -> Vec3 {
         sub(self.max, self.min)

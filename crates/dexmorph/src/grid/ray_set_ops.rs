@@ -319,10 +319,11 @@ fn plan_row(
     let mut counts = Vec::new();
     try_reserve_exact(&mut counts, nu, "a row of rays' counts")?;
     let (mut pieces, mut merged, mut len) = (Vec::new(), Vec::new(), 0);
-    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let (mut a, mut b, mut on) = (Vec::new(), Vec::new(), Vec::new());
     for span in cuts.windows(2) {
         let (start, end) = (span[0], span[1]);
-        let on: Vec<_> = list.iter().filter(|w| w.0 <= start && start < w.1).collect();
+        on.clear();
+        on.extend(list.iter().filter(|w| w.0 <= start && start < w.1));
         match on.as_slice() {
             [] => counts.resize(counts.len() + (end - start), 0),
             [only] => {

@@ -454,10 +454,6 @@ fn touches_border(grid: &DexelGrid) -> bool {
         || (0..nw).any(|j| !grid.ray(j * nu).is_empty() || !grid.ray(j * nu + nu - 1).is_empty())
 }
 
-fn grow(b: &Aabb, e: Vec3) -> Aabb {
-    Aabb { min: [0, 1, 2].map(|k| b.min[k] - e[k]), max: [0, 1, 2].map(|k| b.max[k] + e[k]) }
-}
-
 struct Chain<'a> {
     options: &'a OffsetOptions,
     progress: &'a Progress,
@@ -638,7 +634,7 @@ pub fn offset(
         .filter(|s| s.0 == Elementary::Dilate)
         .flat_map(|s| s.1.generators().to_vec())
         .collect();
-    let out_box = grow(&start_box, reach(&total, options.resolution));
+    let out_box = start_box.grown(reach(&total, options.resolution));
     let coarse =
         Frame::covering(&out_box, options.direction, options.resolution, options.resolution)?;
     let leading = steps.iter().take_while(|s| s.0 == steps[0].0).count();
@@ -721,7 +717,7 @@ pub fn offset(
                     for ((kind, z), (_, ran)) in steps[..leading].iter().zip(&run) {
                         tool_error += hausdorff_between(ran.generators(), z.generators());
                         for g in ran.generators().iter().filter(|_| *kind == Elementary::Dilate) {
-                            bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
+                            bbox = bbox.grown(g.map(|c| c.abs() + 2.0 * options.resolution));
                         }
                     }
                 }
@@ -790,7 +786,7 @@ pub fn offset(
                 let output = chain.output;
                 chain.grid_in(&mut current, mesh, &output)?
             } else {
-                let frame = Frame::covering(&grow(&bbox, pad), v, fine, fine)?;
+                let frame = Frame::covering(&bbox.grown(pad), v, fine, fine)?;
                 ran.extend(resampling_cells(&frame, &chain.output));
                 chain.grid_in(&mut current, mesh, &frame)?
             };
@@ -819,7 +815,7 @@ pub fn offset(
             };
             chain.chain.push(ChainStep { kind, generator: g, method, rounding });
             if kind == Elementary::Dilate {
-                bbox = grow(&bbox, g.map(|c| c.abs() + 2.0 * options.resolution));
+                bbox = bbox.grown(g.map(|c| c.abs() + 2.0 * options.resolution));
             }
             current = Some(next);
             // Between segments too: a lattice step polls nothing, and an operation of a ball

@@ -34,7 +34,7 @@ use crate::mesh::{Mesh, MeshBuffer};
 use crate::offset::{offset, OffsetOptions};
 use crate::progress::Progress;
 use crate::sample::resample::resample;
-use crate::solid::scene::{grow, Affine, Node, NodeId, Scene, SetKind};
+use crate::solid::scene::{Affine, Node, NodeId, Scene, SetKind};
 use crate::solid::{SampleOptions, Sampling, Solid};
 use crate::zonotope::Zonotope;
 
@@ -362,7 +362,7 @@ impl Operand {
 
 /// The window of `frame` over `bbox` grown by one spacing (the cells its boundary touches).
 fn window(frame: &Frame, bbox: &Aabb) -> Option<Frame> {
-    frame.window(&grow(bbox, [frame.delta(); 3]))
+    frame.window(&bbox.grown([frame.delta(); 3]))
 }
 
 /// A mesh's vertices mapped by `a`, its triangles turned over by a mirror so the solid stays

@@ -411,7 +411,7 @@ impl Scene {
             has_grid |= e.has_grid;
             bbox = match kind {
                 SetKind::Union => bbox.union(&e.bbox),
-                SetKind::Intersection => intersect(&bbox, &e.bbox),
+                SetKind::Intersection => bbox.intersection(&e.bbox),
                 SetKind::Difference => bbox,
             };
         }
@@ -480,7 +480,7 @@ impl Scene {
         }
         let z = shape.zonotope(r)?;
         let bbox = match op {
-            Operation::Dilate(_) => grow(&child_box, reach(&z)),
+            Operation::Dilate(_) => child_box.grown(reach(&z)),
             // An erosion and an opening lie in the operand; a closing in its convex hull.
             _ => child_box,
         };
@@ -521,16 +521,6 @@ fn check_thickness(what: &str, t: f64) -> Result<()> {
     }
 }
 
-fn intersect(a: &Aabb, b: &Aabb) -> Aabb {
-    let min = [0, 1, 2].map(|k| a.min[k].max(b.min[k]));
-    let max = [0, 1, 2].map(|k| a.max[k].min(b.max[k]));
-    if (0..3).any(|k| min[k] > max[k]) {
-        Aabb::empty()
-    } else {
-        Aabb { min, max }
-    }
-}
-
 /// `sum_k |g_k|`, componentwise: how far a zonotope reaches along each axis.
 pub(crate) fn reach(z: &Zonotope) -> Vec3 {
     let mut e = [0.0; 3];
@@ -540,11 +530,4 @@ pub(crate) fn reach(z: &Zonotope) -> Vec3 {
         }
     }
     e
-}
-
-pub(crate) fn grow(b: &Aabb, e: Vec3) -> Aabb {
-    if b.is_empty() {
-        return *b;
-    }
-    Aabb { min: [0, 1, 2].map(|k| b.min[k] - e[k]), max: [0, 1, 2].map(|k| b.max[k] + e[k]) }
 }
