@@ -180,7 +180,7 @@ pub fn phase(sampled: &Sampled) -> &'static str {
     match sampled.how {
         Sampling::Dexelized { .. } => "dexelize",
         Sampling::Resampled { .. } => "resample",
-        Sampling::Evaluated(_) => "evaluate",
+        Sampling::Found(_) | Sampling::Traversed(_) | Sampling::Evaluated(_) => "evaluate",
     }
 }
 
@@ -238,7 +238,7 @@ fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
         Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } => {
             (*unbalanced_rays, *negative_winding_rays, *clipped_triangles)
         }
-        Sampling::Resampled { .. } => return,
+        Sampling::Resampled { .. } | Sampling::Found(_) | Sampling::Traversed(_) => return,
         Sampling::Evaluated(report) => {
             for w in &report.warnings {
                 ui.warn(format!("{}: {w}", path.display()));
@@ -312,6 +312,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
             ([*unbalanced_rays, *clipped_triangles, *negative_winding_rays], None)
         }
         Sampling::Resampled { method, .. } => ([0; 3], Some(method.as_str())),
+        Sampling::Found(_) | Sampling::Traversed(_) => ([0; 3], None),
         Sampling::Evaluated(report) => {
             ([report.unbalanced_rays, 0, report.negative_winding_rays], None)
         }

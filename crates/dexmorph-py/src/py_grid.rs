@@ -55,6 +55,7 @@ impl PyDexelGrid {
                 clipped_intervals,
                 ..Self::derived(s.grid)
             },
+            Sampling::Found(_) | Sampling::Traversed(_) => Self::derived(s.grid),
             Sampling::Evaluated(report) => Self {
                 unbalanced_rays: report.unbalanced_rays,
                 negative_winding_rays: report.negative_winding_rays,

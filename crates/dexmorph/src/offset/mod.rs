@@ -596,6 +596,13 @@ pub fn offset(
             let (direction, delta) = (options.direction, options.resolution);
             Some(Operand::of(scene, root, direction, delta, &sample, progress)?)
         }
+        // An implicit or voxel solid starts from its grid in the frame an offset covers it with.
+        Solid::Implicit(_) | Solid::Voxels(_) => {
+            let (direction, delta) = (options.direction, options.resolution);
+            let frame = Frame::covering(&solid.bbox(), direction, delta, delta)?;
+            let grid = solid.sample(&frame, &SampleOptions::default(), progress)?.grid;
+            Some(Operand::Grid(grid, Box::default()))
+        }
         _ => None,
     };
     let (solid, scene_report) = match &operand {
@@ -606,7 +613,9 @@ pub fn offset(
     let (mesh, grid, start_box) = match solid {
         Solid::Mesh(m) => (Some(m), None, m.bbox()),
         Solid::Grid(g) => (None, Some(g.clone()), GridStats::of(g).bbox),
-        Solid::Scene(..) => unreachable!("a scene became its operand above"),
+        Solid::Implicit(_) | Solid::Voxels(_) | Solid::Scene(..) => {
+            unreachable!("an implicit, voxel or scene solid became its operand above")
+        }
     };
     let mut warnings: Vec<String> = scene_report.map(|r| r.warnings.clone()).unwrap_or_default();
     if start_box.is_empty() {

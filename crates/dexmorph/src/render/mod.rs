@@ -31,7 +31,7 @@ pub fn screen_box(solid: &Solid, view: &View) -> ScreenBox {
     match solid {
         Solid::Mesh(m) => ScreenBox::of_mesh(m, view),
         Solid::Grid(g) => ScreenBox::of_grid(g, view),
-        Solid::Scene(..) => {
+        Solid::Implicit(_) | Solid::Voxels(_) | Solid::Scene(..) => {
             let b = solid.bbox();
             b.corners().iter().fold(ScreenBox::empty(), |s, &p| {
                 let q = view.project(p);
@@ -43,14 +43,14 @@ pub fn screen_box(solid: &Solid, view: &View) -> ScreenBox {
 
 /// The visible surface of a solid seen by `camera`.
 ///
-/// Fails with [`Error::Cancelled`] when `progress` is cancelled, and for a scene, which is
-/// seen through its grid: sample it first ([`Solid::sample`]).
+/// Fails with [`Error::Cancelled`] when `progress` is cancelled, and for an implicit, voxel or
+/// scene solid, which is seen through its grid: sample it first ([`Solid::sample`]).
 pub fn visible_surface(solid: &Solid, camera: &Camera, progress: &Progress) -> Result<Surface> {
     match solid {
         Solid::Mesh(m) => rasterize_mesh(m, camera, progress),
         Solid::Grid(g) => camera_dexelization(g, camera, progress),
-        Solid::Scene(..) => Err(Error::InvalidParameter(
-            "a scene is rendered from its grid: sample it first".into(),
+        Solid::Implicit(_) | Solid::Voxels(_) | Solid::Scene(..) => Err(Error::InvalidParameter(
+            "an implicit, voxel or scene solid is rendered from its grid: sample it first".into(),
         )),
     }
 }

@@ -109,7 +109,7 @@ pub(crate) fn evaluate(
 
 fn children(node: &Node) -> Vec<NodeId> {
     match node {
-        Node::Mesh(_) | Node::Grid(_) => Vec::new(),
+        Node::Mesh(_) | Node::Grid(_) | Node::Implicit(_) | Node::Voxels(_) => Vec::new(),
         Node::Set(_, c) => c.clone(),
         Node::Complement(c, _) | Node::Transform(c, _) | Node::Morphology(c, ..) => vec![*c],
     }
@@ -154,6 +154,10 @@ impl Evaluator<'_> {
                 let g = moved(g, a)?;
                 self.sample(Solid::Grid(&g), frame)?
             }
+            Node::Implicit(f) if a.is_identity() => self.sample(Solid::Implicit(f), frame)?,
+            Node::Implicit(f) => self.sample(Solid::Implicit(&f.mapped(a)), frame)?,
+            Node::Voxels(v) if a.is_identity() => self.sample(Solid::Voxels(v), frame)?,
+            Node::Voxels(v) => self.sample(Solid::Voxels(&v.mapped(a)), frame)?,
             Node::Transform(c, t) => self.eval(*c, &t.then(a), frame)?,
             Node::Set(kind, c) => self.set(*kind, c, a, frame)?,
             Node::Complement(c, within) => {
@@ -427,7 +431,7 @@ pub(crate) fn frame_box(scene: &Scene, root: NodeId) -> Aabb {
     let mut all = Aabb::empty();
     for i in 0..=root.index() {
         let e = scene.entry(NodeId::from_index(i));
-        if let Node::Mesh(_) | Node::Grid(_) = e.node {
+        if e.node.is_leaf() {
             all = all.union(&e.bbox);
         }
     }

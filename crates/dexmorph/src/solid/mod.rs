@@ -7,7 +7,9 @@
 
 pub mod evaluate_scene;
 pub mod scene;
+pub mod voxels;
 
+use crate::implicit::{Implicit, ImplicitReport};
 use crate::offset::Method;
 use crate::sample::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
 use crate::sample::memory_estimate::check_dexelization;
@@ -15,6 +17,7 @@ use crate::sample::resample::{resample, ResampleMethod};
 use crate::{Aabb, DexelGrid, Error, Frame, GridStats, Mesh, Progress, Result};
 use evaluate_scene::{evaluate, frame_box, SceneReport};
 use scene::{NodeId, Scene};
+use voxels::{VoxelReport, Voxels};
 
 /// A solid: a closed mesh, a dexel grid in any frame, or a node of a scene.
 #[derive(Debug, Clone, Copy)]
@@ -23,7 +26,11 @@ pub enum Solid<'a> {
     Mesh(&'a Mesh),
     /// A dexel grid in any frame.
     Grid(&'a DexelGrid),
-    /// A node of a scene: CSG of meshes and grids with morphology inside.
+    /// The points of a box where a function is at most 0.
+    Implicit(&'a Implicit),
+    /// A voxel array mapped into the world.
+    Voxels(&'a Voxels),
+    /// A node of a scene: CSG of solids with morphology inside.
     Scene(&'a Scene, NodeId),
 }
 
@@ -92,6 +99,10 @@ pub enum Sampling {
         /// [`SampleOptions::clip`]; an error otherwise).
         clipped_intervals: u64,
     },
+    /// An implicit solid, its crossings found along the rays.
+    Found(ImplicitReport),
+    /// A voxel solid, traversed along the rays.
+    Traversed(VoxelReport),
     /// A scene, evaluated.
     Evaluated(SceneReport),
 }
@@ -110,7 +121,7 @@ impl Sampled {
     pub fn unbalanced_rays(&self) -> u64 {
         match self.how {
             Sampling::Dexelized { unbalanced_rays, .. } => unbalanced_rays,
-            Sampling::Resampled { .. } => 0,
+            Sampling::Resampled { .. } | Sampling::Found(_) | Sampling::Traversed(_) => 0,
             Sampling::Evaluated(ref r) => r.unbalanced_rays,
         }
     }
@@ -124,6 +135,8 @@ impl Solid<'_> {
         match self {
             Solid::Mesh(m) => m.bbox(),
             Solid::Grid(g) => GridStats::of(g).bbox,
+            Solid::Implicit(f) => f.bbox(),
+            Solid::Voxels(v) => v.bbox(),
             Solid::Scene(s, root) => frame_box(s, *root),
         }
     }
@@ -155,6 +168,14 @@ impl Solid<'_> {
                     clipped_intervals: r.clipped_intervals,
                 };
                 Ok(Sampled { grid: r.grid, how })
+            }
+            Solid::Implicit(f) => {
+                let (grid, report) = f.sample(frame, progress)?;
+                Ok(Sampled { grid, how: Sampling::Found(report) })
+            }
+            Solid::Voxels(v) => {
+                let (grid, report) = v.sample(frame, progress)?;
+                Ok(Sampled { grid, how: Sampling::Traversed(report) })
             }
             Solid::Scene(scene, root) => {
                 let (grid, report) = evaluate(scene, *root, frame, options, progress)?;

@@ -29,8 +29,10 @@ use crate::error::{Error, Result};
 use crate::geometry::{Aabb, Vec3};
 use crate::grid::dexel_grid::DexelGrid;
 use crate::grid::stats::GridStats;
+use crate::implicit::Implicit;
 use crate::mesh::Mesh;
 use crate::offset::Operation;
+use crate::solid::voxels::Voxels;
 use crate::zonotope::shape::Shape;
 use crate::zonotope::{Fit, Zonotope};
 
@@ -287,6 +289,8 @@ impl Affine {
 pub(crate) enum Node {
     Mesh(Arc<Mesh>),
     Grid(Arc<DexelGrid>),
+    Implicit(Arc<Implicit>),
+    Voxels(Arc<Voxels>),
     Set(SetKind, Vec<NodeId>),
     /// The box minus the child.
     Complement(NodeId, Aabb),
@@ -294,6 +298,13 @@ pub(crate) enum Node {
     /// The operation and the zonotope of its radius (made when the node was: a radius of 0 is
     /// the identity, no node).
     Morphology(NodeId, Operation, Zonotope),
+}
+
+impl Node {
+    /// Whether the node is a leaf (a solid of its own, no child).
+    pub(crate) fn is_leaf(&self) -> bool {
+        matches!(self, Node::Mesh(_) | Node::Grid(_) | Node::Implicit(_) | Node::Voxels(_))
+    }
 }
 
 /// What a scene knows about one node.
@@ -341,7 +352,7 @@ impl Scene {
 
     /// How many leaves (meshes and grids) the scene holds.
     pub fn leaves(&self) -> usize {
-        self.entries.iter().filter(|e| matches!(e.node, Node::Mesh(_) | Node::Grid(_))).count()
+        self.entries.iter().filter(|e| e.node.is_leaf()).count()
     }
 
     pub(crate) fn entry(&self, id: NodeId) -> &Entry {
@@ -359,7 +370,7 @@ impl Scene {
             return Ok(id);
         }
         let children: Vec<NodeId> = match &node {
-            Node::Mesh(_) | Node::Grid(_) => Vec::new(),
+            Node::Mesh(_) | Node::Grid(_) | Node::Implicit(_) | Node::Voxels(_) => Vec::new(),
             Node::Set(_, c) => c.clone(),
             Node::Complement(c, _) | Node::Transform(c, _) | Node::Morphology(c, ..) => vec![*c],
         };
@@ -387,6 +398,20 @@ impl Scene {
         let key = format!("grid {:p}", Arc::as_ptr(&grid));
         let bbox = GridStats::of(&grid).bbox;
         self.add(key, Node::Grid(grid), bbox, true).expect("a leaf has no child to check")
+    }
+
+    /// An implicit solid leaf. The same `Arc` given twice is one node.
+    pub fn implicit(&mut self, implicit: Arc<Implicit>) -> NodeId {
+        let key = format!("implicit {:p}", Arc::as_ptr(&implicit));
+        let bbox = implicit.bbox();
+        self.add(key, Node::Implicit(implicit), bbox, false).expect("a leaf has no child to check")
+    }
+
+    /// A voxel solid leaf. The same `Arc` given twice is one node.
+    pub fn voxels(&mut self, voxels: Arc<Voxels>) -> NodeId {
+        let key = format!("voxels {:p}", Arc::as_ptr(&voxels));
+        let bbox = voxels.bbox();
+        self.add(key, Node::Voxels(voxels), bbox, false).expect("a leaf has no child to check")
     }
 
     /// The union, intersection or difference (the first child minus the others) of at least
