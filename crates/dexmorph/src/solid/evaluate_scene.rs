@@ -692,4 +692,65 @@ mod tests {
         let (g, _) = eval(&s, node, &frame);
         assert!((volume(&g) - 2.5).abs() < 1e-9, "{}", volume(&g));
     }
+
+    /// The shortest interval, over the rays and depths at least `margin` inside `within`, that
+    /// holds a crossing of `surface` (an endpoint of its intervals).
+    fn thinnest_wall(grid: &DexelGrid, surface: &DexelGrid, within: &Aabb, margin: f64) -> f64 {
+        let f = grid.frame();
+        assert_eq!(f, surface.frame());
+        let inside = |p: crate::geometry::Vec3| {
+            (0..3).all(|k| p[k] > within.min[k] + margin && p[k] < within.max[k] - margin)
+        };
+        let mut thinnest = f64::INFINITY;
+        for j in 0..f.nw() {
+            for i in 0..f.nu() {
+                let r = j * f.nu() + i;
+                for wall in grid.ray(r).chunks(2) {
+                    let (a, b) = (wall[0] as f64, wall[1] as f64);
+                    if !(inside(f.point(i, j, a)) && inside(f.point(i, j, b))) {
+                        continue;
+                    }
+                    if surface.ray(r).iter().any(|&c| a <= c as f64 && c as f64 <= b) {
+                        thinnest = thinnest.min(b - a);
+                    }
+                }
+            }
+        }
+        thinnest
+    }
+
+    #[test]
+    fn a_gyroid_sheet_is_never_thinner_than_its_thickness_where_a_field_band_is() {
+        use crate::implicit::{Implicit, Tpms};
+        let (period, t, delta) = (2.0, 0.3, 0.05);
+        let within = Aabb { min: [0.0; 3], max: [4.0; 3] };
+        let gyroid = Arc::new(Implicit::tpms(Tpms::Gyroid, period, [0.0; 3], 0.0, within).unwrap());
+        let mut s = Scene::new();
+        let g = s.implicit(gyroid.clone());
+        let sheet = s.sheet(g, t, Scene::sheet_ball()).unwrap();
+        let frame = Frame::covering(&s.bbox(sheet), [0.0, 0.0, 1.0], delta, delta).unwrap();
+        let (walls, _) = eval(&s, sheet, &frame);
+        let p = Progress::default();
+        let options = SampleOptions::default();
+        let surface = Solid::Implicit(&gyroid).sample(&frame, &options, &p).unwrap().grid;
+        // Every wall around a crossing of the surface is at least t thick (to f32 rounding).
+        let thinnest = thinnest_wall(&walls, &surface, &within, t);
+        assert!(thinnest >= t - 1e-4, "a wall {thinnest} thinner than {t}");
+        // The band |f| <= c of the same volume is not: where the gradient is large it thins.
+        let band = |c: f64| {
+            let text = format!(
+                "abs(sin(x*pi) * cos(y*pi) + sin(y*pi) * cos(z*pi) + sin(z*pi) * cos(x*pi)) - {c}"
+            );
+            let f = Implicit::expression(&text, within).unwrap();
+            Solid::Implicit(&f).sample(&frame, &options, &p).unwrap().grid
+        };
+        // The sheet inside the box (|f| <= 10 holds everywhere in it).
+        let inner = combine(SetOp::Intersection, &walls, &band(10.0)).unwrap();
+        let c0 = 0.2;
+        let c = c0 * volume(&inner) / volume(&band(c0));
+        let field = band(c);
+        assert!((volume(&field) / volume(&inner) - 1.0).abs() < 0.05);
+        let thinnest = thinnest_wall(&field, &surface, &within, t);
+        assert!(thinnest < 0.8 * t, "the band's thinnest wall {thinnest} is no thinner than {t}");
+    }
 }
