@@ -724,33 +724,36 @@ mod tests {
         use crate::implicit::{Implicit, Tpms};
         let (period, t, delta) = (2.0, 0.3, 0.05);
         let within = Aabb { min: [0.0; 3], max: [4.0; 3] };
-        let gyroid = Arc::new(Implicit::tpms(Tpms::Gyroid, period, [0.0; 3], 0.0, within).unwrap());
+        // The lattice turned so that its body diagonal (1, 1, 1) is along z, the rays: where
+        // the gyroid's normal is a body diagonal, it is steepest (|grad f| = sqrt 3 k).
+        let turn = [45.0, -(0.5f64.sqrt().atan().to_degrees()), 0.0];
+        let gyroid = |level: f64| {
+            Arc::new(Implicit::tpms(Tpms::Gyroid, period, turn, level, within).unwrap())
+        };
         let mut s = Scene::new();
-        let g = s.implicit(gyroid.clone());
+        let g = s.implicit(gyroid(0.0));
         let sheet = s.sheet(g, t, Scene::sheet_ball()).unwrap();
         let frame = Frame::covering(&s.bbox(sheet), [0.0, 0.0, 1.0], delta, delta).unwrap();
         let (walls, _) = eval(&s, sheet, &frame);
-        let p = Progress::default();
-        let options = SampleOptions::default();
-        let surface = Solid::Implicit(&gyroid).sample(&frame, &options, &p).unwrap().grid;
+        let (surface, _) = eval(&s, g, &frame);
         // Every wall around a crossing of the surface is at least t thick (to f32 rounding).
         let thinnest = thinnest_wall(&walls, &surface, &within, t);
         assert!(thinnest >= t - 1e-4, "a wall {thinnest} thinner than {t}");
-        // The band |f| <= c of the same volume is not: where the gradient is large it thins.
-        let band = |c: f64| {
-            let text = format!(
-                "abs(sin(x*pi) * cos(y*pi) + sin(y*pi) * cos(z*pi) + sin(z*pi) * cos(x*pi)) - {c}"
-            );
-            let f = Implicit::expression(&text, within).unwrap();
-            Solid::Implicit(&f).sample(&frame, &options, &p).unwrap().grid
+        // The band |f| <= c holding as much material as a wall t thick (t times the gyroid's
+        // area, 3.0919 a^2 per cell of side a: Schoen) is not: it is 2c / |grad f| thick, and
+        // |grad f| varies by a factor sqrt(3/2) over the gyroid, so it thins where f is steep.
+        let mut band = |c: f64| {
+            let (above, below) = (s.implicit(gyroid(c)), s.implicit(gyroid(-c)));
+            let band = s.set(SetKind::Difference, vec![above, below]).unwrap();
+            eval(&s, band, &frame).0
         };
-        // The sheet inside the box (|f| <= 10 holds everywhere in it).
-        let inner = combine(SetOp::Intersection, &walls, &band(10.0)).unwrap();
+        let cells = 4.0f64.powi(3) / period.powi(3);
+        let material = t * 3.0919 * period * period * cells;
         let c0 = 0.2;
-        let c = c0 * volume(&inner) / volume(&band(c0));
+        let c = c0 * material / volume(&band(c0));
         let field = band(c);
-        assert!((volume(&field) / volume(&inner) - 1.0).abs() < 0.05);
+        assert!((volume(&field) / material - 1.0).abs() < 0.05, "{} != {material}", volume(&field));
         let thinnest = thinnest_wall(&field, &surface, &within, t);
-        assert!(thinnest < 0.8 * t, "the band's thinnest wall {thinnest} is no thinner than {t}");
+        assert!(thinnest < 0.95 * t, "the band's thinnest wall {thinnest} is no thinner than {t}");
     }
 }
