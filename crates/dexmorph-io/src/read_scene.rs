@@ -1,4 +1,5 @@
-//! Scene files: one JSON document of CSG and morphology nodes over meshes and dexel grids, read
+//! Scene files: one JSON document of CSG and morphology nodes over meshes, dexel grids, voxel
+//! files and implicit solids (expressions, primitives, TPMS), read
 //! into a [`dexmorph::Scene`] through its constructors. The format is specified in
 //! `docs/scene-format.md`, with a JSON Schema beside it (`docs/scene.schema.json`).
 //!
@@ -15,18 +16,24 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use dexmorph::offset::Operation;
-use dexmorph::{Aabb, Affine, DexelGrid, Fit, Mesh, NodeId, Scene, SetKind, Shape};
+use dexmorph::{
+    Aabb, Affine, DexelGrid, Fit, Implicit, Mesh, NodeId, Primitive, Scene, SetKind, Shape, Tpms,
+    VoxelMode, Voxels,
+};
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 
 use crate::error::IoError;
+use crate::VoxelOptions;
 
-/// A leaf of a scene: a mesh, or a dexel grid.
+/// A leaf of a scene held by the caller: a mesh, a dexel grid, or a voxel solid.
 #[derive(Debug, Clone)]
 pub enum SceneLeaf {
     /// A validated mesh.
     Mesh(Arc<Mesh>),
     /// A dexel grid (from a `.dex` file).
     Grid(Arc<DexelGrid>),
+    /// A voxel solid (from a voxel file, or made from an array).
+    Voxels(Arc<Voxels>),
 }
 
 /// A scene read from its JSON document.
@@ -61,7 +68,7 @@ pub fn read_scene(path: &Path) -> Result<ParsedScene, IoError> {
 }
 
 /// Parses the scene document `text` and reads its leaves: each leaf's reference (the string
-/// value of its `mesh` or `grid` key) is first offered to `given`, and when that answers `None`
+/// value of its `mesh`, `grid` or `voxels` key) is first offered to `given`, and when that answers `None`
 /// it is read as a file relative to `base`. Each reference is offered, and each file read,
 /// once. Errors ([`IoError::Scene`]) name the node by its path.
 pub fn parse_scene(
@@ -76,6 +83,7 @@ pub fn parse_scene(
         given,
         offered: HashMap::new(),
         files: HashMap::new(),
+        volumes: HashMap::new(),
         path: Vec::new(),
     };
     let root = builder.node(&document).map_err(|Failure { node, message, os_error }| {
@@ -257,6 +265,21 @@ enum Kind {
     Morphology(Morph),
     Shell,
     Sheet,
+    Voxels,
+    Implicit,
+    Primitive(Form),
+    Tpms(Tpms),
+}
+
+/// The primitives, by their kind names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Form {
+    Sphere,
+    Box,
+    RoundedBox,
+    Cylinder,
+    Cone,
+    Torus,
 }
 
 /// The four morphology nodes.
@@ -268,7 +291,7 @@ enum Morph {
     Close,
 }
 
-const KINDS: [&str; 13] = [
+const KINDS: [&str; 25] = [
     "mesh",
     "grid",
     "union",
@@ -282,6 +305,18 @@ const KINDS: [&str; 13] = [
     "close",
     "shell",
     "sheet",
+    "voxels",
+    "implicit",
+    "sphere",
+    "box",
+    "rounded-box",
+    "cylinder",
+    "cone",
+    "torus",
+    "gyroid",
+    "schwarz-p",
+    "schwarz-d",
+    "lidinoid",
 ];
 
 impl Kind {
@@ -300,6 +335,18 @@ impl Kind {
             "close" => Kind::Morphology(Morph::Close),
             "shell" => Kind::Shell,
             "sheet" => Kind::Sheet,
+            "voxels" => Kind::Voxels,
+            "implicit" => Kind::Implicit,
+            "sphere" => Kind::Primitive(Form::Sphere),
+            "box" => Kind::Primitive(Form::Box),
+            "rounded-box" => Kind::Primitive(Form::RoundedBox),
+            "cylinder" => Kind::Primitive(Form::Cylinder),
+            "cone" => Kind::Primitive(Form::Cone),
+            "torus" => Kind::Primitive(Form::Torus),
+            "gyroid" => Kind::Tpms(Tpms::Gyroid),
+            "schwarz-p" => Kind::Tpms(Tpms::SchwarzP),
+            "schwarz-d" => Kind::Tpms(Tpms::SchwarzD),
+            "lidinoid" => Kind::Tpms(Tpms::Lidinoid),
             _ => return None,
         })
     }
@@ -312,6 +359,15 @@ impl Kind {
             Kind::Transform => &["scale", "rotate", "translate", "matrix"],
             Kind::Morphology(_) => &["radius", "shape", "fit", "tolerance"],
             Kind::Shell | Kind::Sheet => &["thickness", "shape", "fit", "tolerance"],
+            Kind::Voxels => &["threshold", "label", "spacing", "origin", "mode"],
+            Kind::Implicit => &["box"],
+            Kind::Primitive(Form::Sphere) => &["center"],
+            Kind::Primitive(Form::Box) => &[],
+            Kind::Primitive(Form::RoundedBox) => &["radius"],
+            Kind::Primitive(Form::Cylinder) => &["base", "top"],
+            Kind::Primitive(Form::Cone) => &["base", "apex"],
+            Kind::Primitive(Form::Torus) => &["minor", "center", "axis"],
+            Kind::Tpms(_) => &["box", "rotate", "level"],
         }
     }
 }
@@ -351,6 +407,8 @@ struct Builder<'a> {
     offered: HashMap<String, Option<SceneLeaf>>,
     /// The files read, by kind and path.
     files: HashMap<(Leaf, PathBuf), SceneLeaf>,
+    /// The voxel files read, by path and the options they were read with.
+    volumes: HashMap<(PathBuf, String), Arc<Voxels>>,
     /// The path of the node being built.
     path: Vec<Step<'a>>,
 }
@@ -520,7 +578,228 @@ impl<'a> Builder<'a> {
                 };
                 made.map_err(|e| self.core(e))
             }
+            Kind::Voxels => self.voxels(child, &parameters),
+            Kind::Implicit => {
+                let text = match child {
+                    Json::String(text) => text,
+                    other => {
+                        return Err(self.fail(format!(
+                            "implicit needs an expression in x, y and z as a string, not {}",
+                            describe(other)
+                        )))
+                    }
+                };
+                let bbox = self.bounds(&parameters, "an implicit")?;
+                let implicit = Implicit::expression(text, bbox).map_err(|e| self.core(e))?;
+                Ok(self.scene.implicit(Arc::new(implicit)))
+            }
+            Kind::Primitive(form) => {
+                let primitive = self.primitive(form, name, child, &parameters)?;
+                let implicit = Implicit::primitive(primitive).map_err(|e| self.core(e))?;
+                Ok(self.scene.implicit(Arc::new(implicit)))
+            }
+            Kind::Tpms(family) => {
+                let period = child.as_number().ok_or_else(|| {
+                    self.fail(format!(
+                        "{name} needs its period as a number, not {}",
+                        describe(child)
+                    ))
+                })?;
+                let bbox = self.bounds(&parameters, &format!("a {name}"))?;
+                let rotate = self.optional_vec3(&parameters, "rotate")?.unwrap_or([0.0; 3]);
+                let level = self.optional_number(&parameters, "level")?.unwrap_or(0.0);
+                let implicit = Implicit::tpms(family, period, rotate, level, bbox)
+                    .map_err(|e| self.core(e))?;
+                Ok(self.scene.implicit(Arc::new(implicit)))
+            }
         }
+    }
+
+    /// The `box` an implicit solid (`what`) is bounded by: required.
+    fn bounds(&self, parameters: &Parameters, what: &str) -> Result<Aabb, Failure> {
+        let value = parameters.get("box").ok_or_else(|| {
+            self.fail(format!(
+                "box is required: {what} needs a box [[x0, y0, z0], [x1, y1, z1]] to bound it"
+            ))
+        })?;
+        self.corners("box", value)
+    }
+
+    /// Two corners of 3 numbers, the value of `key`.
+    fn corners(&self, key: &str, value: &Json) -> Result<Aabb, Failure> {
+        let corners = match value {
+            Json::Array(c) if c.len() == 2 => c[0].as_vec3().zip(c[1].as_vec3()),
+            _ => None,
+        };
+        let (min, max) = corners.ok_or_else(|| {
+            self.fail(format!("{key} needs 2 corners of 3 numbers, not {}", describe(value)))
+        })?;
+        Ok(Aabb { min, max })
+    }
+
+    fn optional_number(&self, parameters: &Parameters, key: &str) -> Result<Option<f64>, Failure> {
+        parameters
+            .get(key)
+            .map(|value| {
+                value.as_number().ok_or_else(|| {
+                    self.fail(format!("{key} must be a number, not {}", describe(value)))
+                })
+            })
+            .transpose()
+    }
+
+    fn optional_vec3(
+        &self,
+        parameters: &Parameters,
+        key: &str,
+    ) -> Result<Option<[f64; 3]>, Failure> {
+        parameters
+            .get(key)
+            .map(|value| {
+                value.as_vec3().ok_or_else(|| {
+                    self.fail(format!("{key} needs 3 numbers, not {}", describe(value)))
+                })
+            })
+            .transpose()
+    }
+
+    fn required_vec3(&self, parameters: &Parameters, key: &str) -> Result<[f64; 3], Failure> {
+        self.optional_vec3(parameters, key)?.ok_or_else(|| self.fail(format!("{key} is required")))
+    }
+
+    /// The primitive `name`: its kind's value (a radius, or the box's corners) and its
+    /// parameters.
+    fn primitive(
+        &self,
+        form: Form,
+        name: &str,
+        value: &Json,
+        parameters: &Parameters,
+    ) -> Result<Primitive, Failure> {
+        let length = |what: &str| {
+            value.as_number().ok_or_else(|| {
+                self.fail(format!("{name} needs its {what} as a number, not {}", describe(value)))
+            })
+        };
+        Ok(match form {
+            Form::Sphere => Primitive::Sphere {
+                center: self.optional_vec3(parameters, "center")?.unwrap_or([0.0; 3]),
+                radius: length("radius")?,
+            },
+            Form::Box => {
+                let b = self.corners(name, value)?;
+                Primitive::Box { min: b.min, max: b.max }
+            }
+            Form::RoundedBox => {
+                let b = self.corners(name, value)?;
+                let radius = self.required_number(parameters, "radius")?;
+                Primitive::RoundedBox { min: b.min, max: b.max, radius }
+            }
+            Form::Cylinder => Primitive::Cylinder {
+                base: self.required_vec3(parameters, "base")?,
+                top: self.required_vec3(parameters, "top")?,
+                radius: length("radius")?,
+            },
+            Form::Cone => Primitive::Cone {
+                base: self.required_vec3(parameters, "base")?,
+                apex: self.required_vec3(parameters, "apex")?,
+                radius: length("base radius")?,
+            },
+            Form::Torus => Primitive::Torus {
+                center: self.optional_vec3(parameters, "center")?.unwrap_or([0.0; 3]),
+                axis: self.optional_vec3(parameters, "axis")?.unwrap_or([0.0, 0.0, 1.0]),
+                major: length("major radius")?,
+                minor: self.required_number(parameters, "minor")?,
+            },
+        })
+    }
+
+    /// A `voxels` leaf: what `given` offers for its reference (which then takes no option),
+    /// else the file read with its options, once per file and options.
+    fn voxels(&mut self, value: &Json, parameters: &Parameters) -> Result<NodeId, Failure> {
+        let reference = match value {
+            Json::String(s) if !s.is_empty() => s,
+            other => {
+                return Err(self.fail(format!("voxels needs a file path, not {}", describe(other))))
+            }
+        };
+        let options = self.voxel_options(parameters)?;
+        if let Some(leaf) = self.offer(reference) {
+            let SceneLeaf::Voxels(voxels) = leaf else {
+                return Err(self.misnamed(reference, &leaf));
+            };
+            if !parameters.entries.is_empty() {
+                return Err(self.fail(format!(
+                    "'{reference}' is a voxel solid made already: threshold, label, spacing, \
+                     origin and mode apply to a file"
+                )));
+            }
+            return Ok(self.scene.voxels(voxels));
+        }
+        let path = self.base.join(reference);
+        if let Err(source) = std::fs::metadata(&path) {
+            let e = IoError::Read { path: path.clone(), source };
+            return Err(self.unreadable(e, &path));
+        }
+        let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+        let o = &options;
+        let key = (canonical, format!("{:?}", (o.threshold, o.label, o.spacing, o.origin, o.mode)));
+        if let Some(voxels) = self.volumes.get(&key) {
+            return Ok(self.scene.voxels(Arc::clone(voxels)));
+        }
+        let voxels = crate::read_voxels(&path, &options).map_err(|e| self.unreadable(e, &path))?;
+        let voxels = Arc::new(voxels);
+        self.volumes.insert(key, Arc::clone(&voxels));
+        Ok(self.scene.voxels(voxels))
+    }
+
+    /// The options of a `voxels` leaf.
+    fn voxel_options(&self, parameters: &Parameters) -> Result<VoxelOptions, Failure> {
+        let threshold = self.optional_number(parameters, "threshold")?;
+        let label = self.optional_number(parameters, "label")?;
+        if threshold.is_some() && label.is_some() {
+            return Err(self.fail("threshold and label exclude each other: give one"));
+        }
+        let mode = match parameters.get("mode") {
+            None => VoxelMode::Cubes,
+            Some(Json::String(m)) if m == "cubes" => VoxelMode::Cubes,
+            Some(Json::String(m)) if m == "levelset" => VoxelMode::Levelset,
+            Some(other) => {
+                return Err(self.fail(format!(
+                    "mode must be \"cubes\" or \"levelset\", not {}",
+                    describe(other)
+                )))
+            }
+        };
+        Ok(VoxelOptions {
+            threshold,
+            label,
+            spacing: self.optional_vec3(parameters, "spacing")?,
+            origin: self.optional_vec3(parameters, "origin")?,
+            mode,
+        })
+    }
+
+    /// What `given` answers for `reference`, asked once.
+    fn offer(&mut self, reference: &str) -> Option<SceneLeaf> {
+        match self.offered.get(reference) {
+            Some(answer) => answer.clone(),
+            None => {
+                let answer = (self.given)(reference);
+                self.offered.insert(reference.to_owned(), answer.clone());
+                answer
+            }
+        }
+    }
+
+    /// The error of a leaf whose reference names a solid of another kind.
+    fn misnamed(&self, reference: &str, leaf: &SceneLeaf) -> Failure {
+        let (what, kind) = match leaf {
+            SceneLeaf::Mesh(_) => ("a mesh", "mesh"),
+            SceneLeaf::Grid(_) => ("a dexel grid", "grid"),
+            SceneLeaf::Voxels(_) => ("a voxel solid", "voxels"),
+        };
+        self.fail(format!("'{reference}' is {what}: name it with '{kind}'"))
     }
 
     /// A `mesh` or `grid` leaf: what `given` offers for its reference, else the file.
@@ -531,27 +810,19 @@ impl<'a> Builder<'a> {
                 return Err(self.fail(format!("{name} needs a file path, not {}", describe(other))))
             }
         };
-        let offered = match self.offered.get(reference) {
-            Some(answer) => answer.clone(),
-            None => {
-                let answer = (self.given)(reference);
-                self.offered.insert(reference.clone(), answer.clone());
-                answer
-            }
-        };
-        let leaf = match offered {
+        let leaf = match self.offer(reference) {
             Some(leaf) => leaf,
+            None if is_voxel_file(reference) => {
+                return Err(
+                    self.fail(format!("'{reference}' is a voxel file: name it with 'voxels'"))
+                )
+            }
             None => self.read_leaf(kind, reference)?,
         };
         match (kind, leaf) {
             (Leaf::Mesh, SceneLeaf::Mesh(mesh)) => Ok(self.scene.mesh(mesh)),
             (Leaf::Grid, SceneLeaf::Grid(grid)) => Ok(self.scene.grid(grid)),
-            (Leaf::Mesh, SceneLeaf::Grid(_)) => {
-                Err(self.fail(format!("'{reference}' is a dexel grid: name it with 'grid'")))
-            }
-            (Leaf::Grid, SceneLeaf::Mesh(_)) => {
-                Err(self.fail(format!("'{reference}' is a mesh: name it with 'mesh'")))
-            }
+            (_, leaf) => Err(self.misnamed(reference, &leaf)),
         }
     }
 
@@ -591,14 +862,7 @@ impl<'a> Builder<'a> {
     /// The `box` of a complement: two corners.
     fn complement_box(&self, parameters: &Parameters) -> Result<Aabb, Failure> {
         let value = parameters.get("box").ok_or_else(|| self.fail("box is required"))?;
-        let corners = match value {
-            Json::Array(c) if c.len() == 2 => c[0].as_vec3().zip(c[1].as_vec3()),
-            _ => None,
-        };
-        let (min, max) = corners.ok_or_else(|| {
-            self.fail(format!("box needs 2 corners of 3 numbers, not {}", describe(value)))
-        })?;
-        Ok(Aabb { min, max })
+        self.corners("box", value)
     }
 
     /// The affine map of a transform: scale, then rotate, then translate; or its matrix.
@@ -751,6 +1015,13 @@ impl<'a> Builder<'a> {
     }
 }
 
+/// Whether `reference` names a voxel file by its extension (`.npy`, `.nii`, `.nii.gz`,
+/// `.nrrd`, in any case).
+fn is_voxel_file(reference: &str) -> bool {
+    let name = reference.to_ascii_lowercase();
+    [".npy", ".nii", ".nii.gz", ".nrrd"].iter().any(|e| name.ends_with(e))
+}
+
 /// A value as a message shows it: its JSON text when short, else its type.
 fn describe(value: &Json) -> String {
     match value {
@@ -798,7 +1069,11 @@ mod tests {
 
     /// Every mesh reference is the box `[0, 2] x [0, 1] x [0, 1]`, every grid reference its
     /// z-up grid.
+    /// Voxel files are not offered: they are read.
     fn offer(reference: &str) -> Option<SceneLeaf> {
+        if is_voxel_file(reference) {
+            return None;
+        }
         let mesh = block([0.0; 3], [2.0, 1.0, 1.0]);
         Some(if reference.ends_with(".dex") {
             SceneLeaf::Grid(grid_of(&mesh))
@@ -890,6 +1165,30 @@ mod tests {
                 r#"{"union": [{"mesh": "a.stl"}, {"dilate": {"difference": [{"mesh": "a.stl"}, {"cube": 1}]}, "radius": 1}]}"#,
                 "/union/1/dilate/difference/1: unknown kind 'cube'",
             ),
+            (r#"{"union": [{"implicit": "x^2 + y^2 - 1"}]}"#, "/union/0/implicit: box is required: an implicit needs a box [[x0, y0, z0], [x1, y1, z1]]"),
+            (r#"{"implicit": 1, "box": [[0, 0, 0], [1, 1, 1]]}"#, "/implicit: implicit needs an expression in x, y and z as a string, not 1"),
+            (r#"{"implicit": "x", "box": [[0, 0, 0], [1, 1]]}"#, "/implicit: box needs 2 corners of 3 numbers, not an array"),
+            (r#"{"implicit": "x", "box": [[0, 0, 0], [1, 1, 1]], "level": 1}"#, "/implicit: unknown key 'level' (implicit takes box)"),
+            (r#"{"gyroid": 5}"#, "/gyroid: box is required: a gyroid needs a box"),
+            (r#"{"schwarz-p": "5", "box": [[0, 0, 0], [1, 1, 1]]}"#, "/schwarz-p: schwarz-p needs its period as a number, not \"5\""),
+            (r#"{"lidinoid": 5, "box": [[0, 0, 0], [1, 1, 1]], "rotate": [0, 30]}"#, "/lidinoid: rotate needs 3 numbers, not [0, 30]"),
+            (r#"{"schwarz-d": 5, "box": [[0, 0, 0], [1, 1, 1]], "level": "0.2"}"#, "/schwarz-d: level must be a number, not \"0.2\""),
+            (r#"{"sphere": 1, "radius": 2}"#, "/sphere: unknown key 'radius' (sphere takes center)"),
+            (r#"{"sphere": [0, 0, 0]}"#, "/sphere: sphere needs its radius as a number, not [0, 0, 0]"),
+            (r#"{"sphere": 1, "center": [0, 0]}"#, "/sphere: center needs 3 numbers, not [0, 0]"),
+            (r#"{"box": 1}"#, "/box: box needs 2 corners of 3 numbers, not 1"),
+            (r#"{"rounded-box": [[0, 0, 0], [1, 1, 1]]}"#, "/rounded-box: radius is required"),
+            (r#"{"cylinder": 1, "base": [0, 0, 0]}"#, "/cylinder: top is required"),
+            (r#"{"cone": 1, "base": [0, 0, 0], "top": [0, 0, 1]}"#, "/cone: unknown key 'top' (cone takes base, apex)"),
+            (r#"{"torus": 3}"#, "/torus: minor is required"),
+            (r#"{"torus": 3, "minor": 1, "axis": 1}"#, "/torus: axis needs 3 numbers, not 1"),
+            (r#"{"voxels": "a.npy", "threshold": 1, "label": 2}"#, "/voxels: threshold and label exclude each other: give one"),
+            (r#"{"voxels": "a.npy", "mode": "smooth"}"#, "/voxels: mode must be \"cubes\" or \"levelset\", not \"smooth\""),
+            (r#"{"voxels": "a.npy", "spacing": 1}"#, "/voxels: spacing needs 3 numbers, not 1"),
+            (r#"{"voxels": 3}"#, "/voxels: voxels needs a file path, not 3"),
+            (r#"{"voxels": "a.stl"}"#, "/voxels: 'a.stl' is a mesh: name it with 'mesh'"),
+            (r#"{"union": [{"mesh": "scan.nii.gz"}]}"#, "/union/0/mesh: 'scan.nii.gz' is a voxel file: name it with 'voxels'"),
+            (r#"{"voxels": "none.nrrd"}"#, "/voxels: cannot read none.nrrd: "),
         ];
         for (text, expected) in cases {
             let message = error(text);
@@ -1042,6 +1341,11 @@ mod tests {
             }
         }
         assert!(blocks.len() >= 8, "{} examples", blocks.len());
+        // The voxel file the examples name.
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("scans")).unwrap();
+        write_npy(&dir.path().join("scans/part.npy"), [4, 4, 4], &[1; 64]);
+        let parse = |text: &str| parse_scene(text, dir.path(), &offer);
         for block in &blocks {
             let first = parse(block).unwrap_or_else(|e| panic!("{block}: {e}"));
             let again = parse(&first.text).unwrap();
@@ -1103,6 +1407,108 @@ mod tests {
             assert!(error(&unknown).starts_with("/union/0: a node is a JSON object"));
         };
         std::thread::Builder::new().stack_size(256 * 1024).spawn(run).unwrap().join().unwrap();
+    }
+
+    /// A `.npy` file (version 1.0) of unsigned bytes of `shape`, its data in C order
+    /// (`[i, j, k]`, k fastest).
+    fn write_npy(path: &Path, shape: [usize; 3], data: &[u8]) {
+        let mut header = format!(
+            "{{'descr': '|u1', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
+            shape[0], shape[1], shape[2]
+        );
+        while (10 + header.len() + 1) % 64 != 0 {
+            header.push(' ');
+        }
+        header.push('\n');
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend((header.len() as u16).to_le_bytes());
+        bytes.extend(header.as_bytes());
+        bytes.extend(data);
+        std::fs::write(path, bytes).unwrap();
+    }
+
+    #[test]
+    fn implicit_leaves_are_bounded_by_their_boxes_and_name_their_errors() {
+        let b = Aabb { min: [-1.0, -2.0, -3.0], max: [1.0, 2.0, 3.0] };
+        let cases = [
+            (r#"{"implicit": "x^2 + y^2 + z^2 - 1", "box": [[-1, -2, -3], [1, 2, 3]]}"#, b),
+            (r#"{"gyroid": 2, "box": [[-1, -2, -3], [1, 2, 3]], "rotate": [0, 0, 30]}"#, b),
+            (r#"{"schwarz-p": 2, "box": [[-1, -2, -3], [1, 2, 3]], "level": 0.3}"#, b),
+            (
+                r#"{"sphere": 1, "center": [1, 2, 3]}"#,
+                Aabb { min: [0.0, 1.0, 2.0], max: [2.0, 3.0, 4.0] },
+            ),
+            (r#"{"sphere": 2}"#, Aabb { min: [-2.0; 3], max: [2.0; 3] }),
+            (r#"{"box": [[-1, -2, -3], [1, 2, 3]]}"#, b),
+            (r#"{"rounded-box": [[-1, -2, -3], [1, 2, 3]], "radius": 0.5}"#, b),
+            (
+                r#"{"cylinder": 1, "base": [0, 0, 0], "top": [0, 0, 5]}"#,
+                Aabb { min: [-1.0, -1.0, 0.0], max: [1.0, 1.0, 5.0] },
+            ),
+            (
+                r#"{"torus": 3, "minor": 1, "center": [0, 0, 1]}"#,
+                Aabb { min: [-4.0, -4.0, 0.0], max: [4.0, 4.0, 2.0] },
+            ),
+            (
+                r#"{"transform": {"box": [[0, 0, 0], [2, 1, 1]]}, "translate": [1, 0, 0]}"#,
+                Aabb { min: [1.0, 0.0, 0.0], max: [3.0, 1.0, 1.0] },
+            ),
+        ];
+        for (text, expected) in cases {
+            let p = parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            let bbox = p.scene.bbox(p.root);
+            let near = (0..3).all(|k| {
+                (bbox.min[k] - expected.min[k]).abs() < 1e-9
+                    && (bbox.max[k] - expected.max[k]).abs() < 1e-9
+            });
+            assert!(near, "{text}: {bbox:?}");
+        }
+        // The core's parse error, its column kept, behind the node's path.
+        let message =
+            error(r#"{"union": [{"implicit": "x^2 + * y", "box": [[0, 0, 0], [1, 1, 1]]}]}"#);
+        assert!(message.starts_with("/union/0/implicit: "), "{message}");
+        assert!(message.contains("column"), "{message}");
+        assert!(!message.contains("invalid parameter"), "{message}");
+        let message = error(r#"{"sphere": -1}"#);
+        assert!(message.starts_with("/sphere: "), "{message}");
+        let message = error(r#"{"gyroid": 0, "box": [[0, 0, 0], [1, 1, 1]]}"#);
+        assert!(message.starts_with("/gyroid: "), "{message}");
+    }
+
+    #[test]
+    fn voxel_leaves_are_read_with_their_options_once_per_file_and_options() {
+        let dir = tempfile::tempdir().unwrap();
+        // [i, j, k] = x, y, z: a 2 x 3 x 4 array, every voxel 1 but (0, 0, 0), which is 0.
+        let mut data = vec![1u8; 24];
+        data[0] = 0;
+        write_npy(&dir.path().join("part.npy"), [2, 3, 4], &data);
+        let text = r#"{"union": [
+            {"voxels": "part.npy", "spacing": [0.5, 1, 2], "origin": [10, 20, 30]},
+            {"voxels": "./part.npy", "spacing": [0.5, 1, 2], "origin": [10, 20, 30]},
+            {"voxels": "part.npy", "spacing": [0.5, 1, 2], "origin": [10, 20, 30], "label": 1}]}"#;
+        let p = parse_scene(text, dir.path(), &|_| None).unwrap();
+        // Voxel centres from the origin at the spacing, each voxel half a spacing around.
+        let bbox = p.scene.bbox(p.root);
+        let expected = Aabb { min: [9.75, 19.5, 29.0], max: [10.75, 22.5, 37.0] };
+        assert!(close(bbox, expected), "{bbox:?}");
+        // The file read once for the first two leaves, again for the other options.
+        assert_eq!(p.scene.leaves(), 2, "{} leaves", p.scene.leaves());
+        let missing = parse_scene(r#"{"voxels": "part.npy"}"#, dir.path(), &|_| None);
+        let message = missing.unwrap_err().to_string();
+        assert!(message.starts_with("/voxels: ") && message.contains("spacing"), "{message}");
+        assert!(!message.contains('\n'), "{message}");
+
+        let made = Voxels::cubes([1, 1, 1], vec![true], Affine::identity()).unwrap();
+        let made = Arc::new(made);
+        let given = |r: &str| (r == "<memory 0>").then(|| SceneLeaf::Voxels(Arc::clone(&made)));
+        let p = parse_scene(r#"{"voxels": "<memory 0>"}"#, dir.path(), &given).unwrap();
+        assert!(close(p.scene.bbox(p.root), Aabb { min: [-0.5; 3], max: [0.5; 3] }));
+        let e = parse_scene(r#"{"voxels": "<memory 0>", "label": 1}"#, dir.path(), &given);
+        let message = e.unwrap_err().to_string();
+        assert!(message.starts_with("/voxels: '<memory 0>' is a voxel solid made already"));
+        let e = parse_scene(r#"{"mesh": "<memory 0>"}"#, dir.path(), &given);
+        let message = e.unwrap_err().to_string();
+        assert_eq!(message, "/mesh: '<memory 0>' is a voxel solid: name it with 'voxels'");
     }
 
     #[test]
