@@ -18,8 +18,8 @@ use crate::output::{fixed, unsigned_zero, write_atomically, SolidOutput, Timer, 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex), resampled, or a
-    /// scene (.json), evaluated.
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex), resampled, a voxel
+    /// file (.npy, .nii, .nii.gz or .nrrd), traversed, or a scene (.json), evaluated.
     pub model: PathBuf,
     /// Ray spacing, in the model's units.
     #[arg(long, short)]
@@ -58,6 +58,8 @@ pub struct Common {
     pub decimate: Option<f64>,
     #[command(flatten)]
     pub scale: model::Scale,
+    #[command(flatten)]
+    pub voxels: model::VoxelArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -231,6 +233,19 @@ pub fn scene_json(parsed: &dexmorph_io::ParsedScene, report: &dexmorph::SceneRep
     })
 }
 
+/// The key and value of what sampling an implicit solid (`implicit`: the smallest feature
+/// it is sure to find, its evaluations) or a voxel solid (`voxels`: the voxels inside)
+/// reported; `None` for the other solids.
+pub fn sampling_json(how: &Sampling) -> Option<(&'static str, Value)> {
+    match how {
+        Sampling::Found(r) => {
+            Some(("implicit", json!({"min_feature": r.min_feature, "evaluations": r.evaluations})))
+        }
+        Sampling::Traversed(r) => Some(("voxels", json!({"inside_voxels": r.inside_voxels}))),
+        Sampling::Dexelized { .. } | Sampling::Resampled { .. } | Sampling::Evaluated(_) => None,
+    }
+}
+
 /// Warns (through `ui`) about what the dexelization (or a scene's dexelizations and offsets)
 /// had to leave out or interpret.
 fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
@@ -278,7 +293,13 @@ fn sample(
     let core = solid.core();
     let bbox = core.bbox();
     if bbox.is_empty() {
-        // Only a grid can be empty: a mesh holds triangles.
+        // Only a grid or a voxel file can be empty: a mesh holds triangles.
+        if let Solid::Voxels(_) = solid {
+            bail!(
+                "{}: no voxel is inside, there is nothing to sample (see --threshold, --label)",
+                path.display()
+            );
+        }
         bail!("{}: the grid holds no interval, there is nothing to resample", path.display());
     }
     let frame = Frame::covering(&bbox, direction, resolution, margin)?;
@@ -301,7 +322,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let scale = args.common.scale;
 
     let mut timer = Timer::start();
-    let solid = model::load_solid(&args.model, scale)?;
+    let solid = model::load_solid(&args.model, scale, &args.common.voxels)?;
     timer.lap("load");
     let sampled =
         sample(&args.model, &solid, direction, args.resolution, margin, &args.common, ui)?;
@@ -354,6 +375,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     }
     if let (Solid::Scene(parsed), Sampling::Evaluated(report)) = (&solid, &how) {
         out.insert("scene".into(), scene_json(parsed, report));
+    }
+    if let Some((key, report)) = sampling_json(&how) {
+        out.insert(key.into(), report);
     }
     out.insert("operations".into(), Value::Array(ops.iter().map(|o| o.to_json()).collect()));
     if let Some(path) = &args.common.output {

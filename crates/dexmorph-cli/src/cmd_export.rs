@@ -17,13 +17,14 @@ use crate::output::{fixed, write_atomically, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf) or a scene (.json), sampled along z at
-    /// --resolution, or a dexel grid (.dex).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a voxel file (.npy, .nii, .nii.gz or
+    /// .nrrd) or a scene (.json), sampled along z at --resolution, or a dexel grid (.dex).
     pub solid: PathBuf,
     /// The mesh to write: .stl (binary), .obj, .ply (binary) or .3mf, by extension.
     #[arg(short, long, value_name = "OUT")]
     pub output: PathBuf,
-    /// Ray spacing along z, in the model's units: needed for a mesh; a grid is resampled to it.
+    /// Ray spacing along z, in the model's units: needed for a mesh or a scene [default for a
+    /// voxel file: its smallest voxel side]; a grid is resampled to it.
     #[arg(long, short)]
     pub resolution: Option<f64>,
     /// Decimate within ERROR of the full mesh, both ways, at vertices and triangle samples.
@@ -37,6 +38,8 @@ pub struct Args {
     pub json: bool,
     #[command(flatten)]
     pub scale: model::Scale,
+    #[command(flatten)]
+    pub voxels: model::VoxelArgs,
 }
 
 /// The solid named on the command line as a grid, and its count of unbalanced rays: a mesh
@@ -46,13 +49,13 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
     if let Some(r) = args.resolution {
         check_length("resolution", r, true)?;
     }
-    let file = model::load_solid(&args.solid, args.scale)?;
+    let file = model::load_solid(&args.solid, args.scale, &args.voxels)?;
     timer.lap("load");
     let file = match (file, args.resolution) {
         (model::Solid::Grid(f), None) => return Ok((f.grid, 0)),
         (file, _) => file,
     };
-    let resolution = args.resolution.with_context(|| {
+    let resolution = args.resolution.or(file.default_resolution()).with_context(|| {
         let what = match &file {
             model::Solid::Scene(_) => "evaluate a scene",
             _ => "dexelize a mesh",

@@ -1,19 +1,19 @@
-//! `dexmorph info`: what a mesh file, a `.dex` file or a scene file holds.
+//! `dexmorph info`: what a mesh file, a `.dex` file, a voxel file or a scene file holds.
 
 use std::path::Path;
 
 use anyhow::Result;
-use dexmorph::{GridStats, MeshInfo};
+use dexmorph::{GridStats, MeshInfo, VoxelMode, Voxels};
 use dexmorph_io::{DexFile, ParsedScene};
 use serde_json::{json, Value};
 
 use crate::cmd_dexelize::stats_json;
-use crate::model::{self, Contents, LoadedMeta, Model, Scale, Solid};
+use crate::model::{self, Contents, LoadedMeta, Model, Scale, Solid, VoxelArgs};
 use crate::output::{fixed, fixed3, unsigned_zero, Timer, Ui};
 
-pub fn run(path: &Path, json: bool, scale: Scale, ui: &Ui) -> Result<()> {
+pub fn run(path: &Path, json: bool, scale: Scale, voxels: &VoxelArgs, ui: &Ui) -> Result<()> {
     let mut timer = Timer::start();
-    let contents = model::read(path, scale)?;
+    let contents = model::read(path, scale, voxels)?;
     timer.lap("load");
     match contents {
         Contents::Solid(Solid::Mesh(model)) => {
@@ -22,6 +22,10 @@ pub fn run(path: &Path, json: bool, scale: Scale, ui: &Ui) -> Result<()> {
         }
         Contents::Solid(Solid::Grid(file)) => describe_grid(path, &file, timer, json, ui),
         Contents::Solid(Solid::Scene(parsed)) => describe_scene(path, &parsed, timer, json, ui),
+        Contents::Solid(Solid::Voxels(voxels)) => {
+            model::warn_about_units(ui, path, &voxels.bbox(), None, model::Rescale::Option);
+            describe_voxels(path, &voxels, timer, json, ui);
+        }
         Contents::NoTriangles(loaded) => describe_empty(path, &loaded, timer, json, ui),
     }
     Ok(())
@@ -47,6 +51,50 @@ fn describe_empty(path: &Path, loaded: &LoadedMeta, timer: Timer, json: bool, ui
     } else {
         println!("{}: {} mesh", path.display(), loaded.format);
         println!("  triangles   0 (the file holds no triangles: there is no solid to offset)");
+    }
+}
+
+/// A voxel file: its dimensions, voxel sides, affine map (index to world, of the voxel
+/// centres), how it is a solid, the voxels inside and its bounding box.
+fn describe_voxels(path: &Path, voxels: &Voxels, timer: Timer, json: bool, ui: &Ui) {
+    let dims = voxels.dims();
+    let spacing = model::voxel_spacing(voxels);
+    let affine = voxels.index_to_world().rows();
+    let mode = match voxels.mode() {
+        VoxelMode::Cubes => "cubes",
+        VoxelMode::Levelset => "levelset",
+    };
+    let inside = voxels.inside_voxels();
+    let bbox = voxels.bbox();
+    if json {
+        let v = json!({
+            "model": path.display().to_string(),
+            "format": "voxels",
+            "dims": dims,
+            "spacing": spacing,
+            "affine": affine,
+            "mode": mode,
+            "inside_voxels": inside,
+            "bbox": if bbox.is_empty() { Value::Null } else { json!(bbox.to_array()) },
+            "seconds": timer.to_json(),
+        });
+        ui.print_json(v.as_object().cloned().unwrap_or_default());
+        return;
+    }
+    println!("{}: voxels ({mode})", path.display());
+    println!("  dims        {} x {} x {}", dims[0], dims[1], dims[2]);
+    println!("  spacing     {}", fixed3(spacing, 6));
+    for (k, row) in affine.iter().take(3).enumerate() {
+        let label = if k == 0 { "affine" } else { "" };
+        println!("  {label:<11} {}", row.map(|c| fixed(c, 6)).join(" "));
+    }
+    let total = dims.iter().map(|&d| d as u64).product::<u64>();
+    println!("  inside      {inside} of {total} voxels");
+    if bbox.is_empty() {
+        println!("  bbox        - (no voxel inside)");
+    } else {
+        let [lo, hi] = bbox.to_array();
+        println!("  bbox        {} .. {}", fixed3(lo, 6), fixed3(hi, 6));
     }
 }
 

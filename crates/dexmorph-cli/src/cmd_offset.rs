@@ -18,7 +18,8 @@ use crate::output::{fixed, SolidOutput, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex) or a scene (.json).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex), a voxel file (.npy,
+    /// .nii, .nii.gz or .nrrd) or a scene (.json).
     pub model: PathBuf,
     /// Ray spacing of the result, in the model's units.
     #[arg(long, short)]
@@ -134,7 +135,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let scale = args.common.scale;
 
     let mut timer = Timer::start();
-    let input = model::load_solid(&args.model, scale)?;
+    let input = model::load_solid(&args.model, scale, &args.common.voxels)?;
     timer.lap("load");
     input.warn_about_units(ui, &args.model, Some([args.resolution; 3]));
     let result = offset(input.core(), &ops, &|r| shape.zonotope(r), &options, ui.progress());

@@ -19,8 +19,9 @@ use crate::output::{write_atomically, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex) or a scene (.json,
-    /// drawn through dexels: it needs --resolution).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex), a voxel file (.npy,
+    /// .nii, .nii.gz or .nrrd; drawn through dexels, at its smallest voxel side unless
+    /// --resolution) or a scene (.json, drawn through dexels: it needs --resolution).
     pub model: PathBuf,
     /// The output picture.
     #[arg(short, long, value_name = "FILE.png")]
@@ -59,6 +60,8 @@ pub struct Args {
     pub json: bool,
     #[command(flatten)]
     pub scale: model::Scale,
+    #[command(flatten)]
+    pub voxels: model::VoxelArgs,
 }
 
 /// The largest picture side accepted on the command line.
@@ -141,7 +144,7 @@ impl Loaded {
 /// as it is, with the operations its file records; a scene evaluated into such a grid (it
 /// needs the resolution). The one place that turns a file into a solid.
 fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)> {
-    let solid = match model::load_solid(path, args.scale)? {
+    let solid = match model::load_solid(path, args.scale, &args.voxels)? {
         model::Solid::Grid(file) => {
             let history = file.metadata.operations.iter().map(describe_operation).collect();
             return Ok((Loaded::Grid(file.grid), history));
@@ -152,7 +155,7 @@ fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)
         }
         solid => solid,
     };
-    let delta = args.resolution.with_context(|| {
+    let delta = args.resolution.or(solid.default_resolution()).with_context(|| {
         format!("{}: a scene is drawn through dexels: pass --resolution", path.display())
     })?;
     solid.warn_about_units(ui, path, Some([delta; 3]));

@@ -22,12 +22,14 @@ use crate::output::{fixed, write_file_atomically, Timer, Ui};
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex) or a scene (.json).
+    /// The solid: a mesh (.stl, .obj, .ply or .3mf), a dexel grid (.dex), a voxel file (.npy,
+    /// .nii, .nii.gz or .nrrd) or a scene (.json).
     pub model: PathBuf,
     /// Layer height, in the model's units (millimetres for printers).
     #[arg(long, value_name = "H")]
     pub layer_height: f64,
-    /// Pixel side in x and y, in the model's units [default: a grid's spacing, 0.05 for a mesh].
+    /// Pixel side in x and y, in the model's units [default: a grid's spacing, a voxel file's
+    /// smallest voxel side, 0.05 for a mesh].
     #[arg(long, value_name = "P")]
     pub pixel: Option<f64>,
     /// Gray pixels: the part of each pixel's layer slab inside the solid, averaged over N x N
@@ -48,6 +50,8 @@ pub struct Args {
     pub json: bool,
     #[command(flatten)]
     pub scale: model::Scale,
+    #[command(flatten)]
+    pub voxels: model::VoxelArgs,
 }
 
 /// The solid to slice, sampled in the frame of its slice stack.
@@ -63,10 +67,11 @@ struct Solid {
 /// spacing and to [`DEFAULT_PIXEL`] for a mesh. The one place that turns the file into a grid.
 fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOptions)> {
     let path = &args.model;
-    let file = model::load_solid(path, args.scale)?;
+    let file = model::load_solid(path, args.scale, &args.voxels)?;
     timer.lap("load");
     let pixel = args.pixel.unwrap_or(match &file {
         model::Solid::Grid(f) => f.grid.frame().delta(),
+        model::Solid::Voxels(_) => file.default_resolution().unwrap_or(DEFAULT_PIXEL),
         model::Solid::Mesh(_) | model::Solid::Scene(_) => DEFAULT_PIXEL,
     });
     check_length("pixel", pixel, true)?;

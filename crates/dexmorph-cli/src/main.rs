@@ -35,16 +35,19 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Describe a mesh (size, bounding box, closedness, orientation, volume), a dexel grid
-    /// (frame, intervals, volume, bounding box, metadata) or a scene (nodes, leaves, bounding
-    /// box).
+    /// (frame, intervals, volume, bounding box, metadata), a voxel file (dimensions, spacing,
+    /// affine, voxels inside, bounding box) or a scene (nodes, leaves, bounding box).
     Info {
-        /// The mesh (.stl, .obj, .ply or .3mf), dexel grid (.dex) or scene (.json).
+        /// The mesh (.stl, .obj, .ply or .3mf), dexel grid (.dex), voxel file (.npy, .nii,
+        /// .nii.gz or .nrrd) or scene (.json).
         model: PathBuf,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
         #[command(flatten)]
         scale: model::Scale,
+        #[command(flatten)]
+        voxels: model::VoxelArgs,
     },
     /// Sample a mesh (or resample a dexel grid) along a grid of parallel rays; optionally dilate
     /// or erode along the rays.
@@ -72,7 +75,9 @@ enum Command {
 fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
     let ui = output::Ui::new(cli.quiet);
     match cli.command {
-        Command::Info { model, json, scale } => cmd_info::run(&model, json, scale, &ui),
+        Command::Info { model, json, scale, voxels } => {
+            cmd_info::run(&model, json, scale, &voxels, &ui)
+        }
         Command::Dexelize(args) => {
             let sub = matches.subcommand_matches("dexelize").unwrap_or(matches);
             cmd_dexelize::run(&args, sub, &ui)

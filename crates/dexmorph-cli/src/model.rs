@@ -1,11 +1,13 @@
-//! Reading a solid named on the command line: a mesh, a dexel grid from a `.dex` file, or a
-//! scene from a `.json` file.
+//! Reading a solid named on the command line: a mesh, a dexel grid from a `.dex` file, a
+//! voxel file (`.npy`, `.nii`, `.nii.gz`, `.nrrd`), or a scene from a `.json` file.
 
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use dexmorph::{Aabb, Mesh};
-use dexmorph_io::{DexFile, DexMetadata, DexOperation, Format, LoadedMesh, ParsedScene};
+use dexmorph::{Aabb, Affine, Mesh, VoxelMode, Voxels};
+use dexmorph_io::{
+    DexFile, DexMetadata, DexOperation, Format, LoadedMesh, ParsedScene, VoxelOptions,
+};
 
 use crate::output::Ui;
 
@@ -53,6 +55,97 @@ impl Scale {
     }
 }
 
+/// How a voxel file becomes a solid: the options every command that reads a model takes.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct VoxelArgs {
+    /// Voxel files: the samples at or above T are inside [default: the nonzero samples].
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    pub threshold: Option<f64>,
+    /// Voxel files: the samples equal to L are inside (a segmentation's label).
+    #[arg(long, value_name = "L", allow_hyphen_values = true)]
+    pub label: Option<f64>,
+    /// Voxel files: the voxel's sides along x, y and z (required for .npy; replaces the
+    /// file's own).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3)]
+    pub spacing: Option<[f64; 3]>,
+    /// Voxel files: the centre of voxel (0, 0, 0) (required for .npy; replaces the file's
+    /// own).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub origin: Option<[f64; 3]>,
+    /// Voxel files: the union of the inside voxels' cubes, or the level set of the trilinear
+    /// interpolant of the samples at the threshold.
+    #[arg(long, value_name = "MODE", value_parser = ["cubes", "levelset"])]
+    pub voxel_mode: Option<String>,
+}
+
+/// `X,Y,Z`: three finite numbers.
+fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let numbers: Option<Vec<f64>> = parts.iter().map(|p| p.parse::<f64>().ok()).collect();
+    match numbers.as_deref() {
+        Some(&[x, y, z]) if [x, y, z].iter().all(|c| c.is_finite()) => Ok([x, y, z]),
+        _ => Err(format!("'{s}' is not 3 finite numbers X,Y,Z")),
+    }
+}
+
+impl VoxelArgs {
+    /// Whether any voxel option is given.
+    fn any(&self) -> bool {
+        self.threshold.is_some()
+            || self.label.is_some()
+            || self.spacing.is_some()
+            || self.origin.is_some()
+            || self.voxel_mode.is_some()
+    }
+
+    /// The reader's options for the voxel file at `path`, checked: `--threshold` and
+    /// `--label` exclude each other, spacings are positive, a `.npy` file needs `--spacing`
+    /// and `--origin`.
+    fn options(&self, path: &Path) -> Result<VoxelOptions> {
+        let p = path.display();
+        if self.threshold.is_some() && self.label.is_some() {
+            bail!("{p}: --threshold and --label exclude each other: give one");
+        }
+        if let Some(s) = self.spacing.filter(|s| s.iter().any(|&c| c <= 0.0)) {
+            bail!("{p}: --spacing {},{},{} must be 3 positive lengths", s[0], s[1], s[2]);
+        }
+        let npy = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+        if npy && (self.spacing.is_none() || self.origin.is_none()) {
+            bail!(
+                "{p}: a .npy file holds no geometry: pass --spacing X,Y,Z (the voxel's sides) \
+                 and --origin X,Y,Z (the centre of voxel 0,0,0)"
+            );
+        }
+        let mode = match self.voxel_mode.as_deref() {
+            Some("levelset") => VoxelMode::Levelset,
+            _ => VoxelMode::Cubes,
+        };
+        Ok(VoxelOptions {
+            threshold: self.threshold,
+            label: self.label,
+            spacing: self.spacing,
+            origin: self.origin,
+            mode,
+        })
+    }
+}
+
+/// Whether `path` names a voxel file by its extension: `.npy`, `.nii`, `.nii.gz` or
+/// `.nrrd`, in any case.
+pub fn is_voxel_file(path: &Path) -> bool {
+    let name = path.to_string_lossy().to_ascii_lowercase();
+    [".npy", ".nii", ".nii.gz", ".nrrd"].iter().any(|e| name.ends_with(e))
+}
+
+/// The voxel's sides of `voxels` along its index axes (the lengths of its affine's columns).
+pub fn voxel_spacing(voxels: &Voxels) -> [f64; 3] {
+    let affine = voxels.index_to_world();
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]].map(|e| {
+        let c = affine.apply_linear(e);
+        (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
+    })
+}
+
 /// What a file named on the command line holds: a solid, or a mesh format without a triangle.
 // One per file read: the size of the variants does not matter.
 #[allow(clippy::large_enum_variant)]
@@ -94,6 +187,8 @@ pub enum Solid {
     Grid(DexFile),
     /// A scene file (`.json`), its leaves read.
     Scene(ParsedScene),
+    /// A voxel file, read with the voxel options (and scaled by `--scale`).
+    Voxels(Voxels),
 }
 
 impl Solid {
@@ -103,11 +198,23 @@ impl Solid {
             Solid::Mesh(model) => dexmorph::Solid::Mesh(&model.mesh),
             Solid::Grid(file) => dexmorph::Solid::Grid(&file.grid),
             Solid::Scene(parsed) => dexmorph::Solid::Scene(&parsed.scene, parsed.root),
+            Solid::Voxels(voxels) => dexmorph::Solid::Voxels(voxels),
         }
     }
 
-    /// [`warn_about_units`] for a mesh or a scene (its bounding box); a grid keeps the lengths
-    /// it was sampled in.
+    /// The ray spacing a command whose resolution is optional uses when none is given: a
+    /// voxel file's smallest voxel side (`None` for the other solids).
+    pub fn default_resolution(&self) -> Option<f64> {
+        match self {
+            Solid::Voxels(voxels) => {
+                Some(voxel_spacing(voxels).into_iter().fold(f64::MAX, f64::min))
+            }
+            Solid::Mesh(_) | Solid::Grid(_) | Solid::Scene(_) => None,
+        }
+    }
+
+    /// [`warn_about_units`] for a mesh, a voxel file or a scene (its bounding box); a grid
+    /// keeps the lengths it was sampled in.
     pub fn warn_about_units(&self, ui: &Ui, path: &Path, spacing: Option<[f64; 3]>) {
         match self {
             Solid::Mesh(model) => {
@@ -117,6 +224,9 @@ impl Solid {
                 let bbox = parsed.scene.bbox(parsed.root);
                 warn_about_units(ui, path, &bbox, spacing, Rescale::SceneNode)
             }
+            Solid::Voxels(voxels) => {
+                warn_about_units(ui, path, &voxels.bbox(), spacing, Rescale::Option)
+            }
             Solid::Grid(_) => {}
         }
     }
@@ -125,16 +235,36 @@ impl Solid {
     pub fn dropped_triangles(&self) -> usize {
         match self {
             Solid::Mesh(model) => model.mesh.dropped_triangles(),
-            Solid::Grid(_) | Solid::Scene(_) => 0,
+            Solid::Grid(_) | Solid::Scene(_) | Solid::Voxels(_) => 0,
         }
     }
 }
 
-/// Reads the file at `path`: a scene by its extension `.json` (in any case); a `.dex` grid by
+/// Reads the file at `path`: a scene by its extension `.json` (in any case); a voxel file by
+/// its extension (`.npy`, `.nii`, `.nii.gz`, `.nrrd`), read with `voxels`; a `.dex` grid by
 /// its extension or, when the extension is no mesh format, by its signature; otherwise a mesh,
 /// its coordinates multiplied by `scale` (which a grid and a scene refuse), or a mesh file
-/// without triangles. Errors name the file (and a scene's node).
-pub fn read(path: &Path, scale: Scale) -> Result<Contents> {
+/// without triangles. Errors name the file (and a scene's node); the voxel options are an
+/// error for any other file.
+pub fn read(path: &Path, scale: Scale, voxels: &VoxelArgs) -> Result<Contents> {
+    if is_voxel_file(path) {
+        scale.check()?;
+        let options = voxels.options(path)?;
+        let read =
+            dexmorph_io::read_voxels(path, &options).with_context(|| path.display().to_string())?;
+        let read = match scale.scale {
+            Some(f) => read.mapped(&Affine::scale([f; 3])),
+            None => read,
+        };
+        return Ok(Contents::Solid(Solid::Voxels(read)));
+    }
+    if voxels.any() {
+        bail!(
+            "{}: --threshold, --label, --spacing, --origin and --voxel-mode apply to voxel files \
+             (.npy, .nii, .nii.gz, .nrrd)",
+            path.display()
+        );
+    }
     if dexmorph_io::is_scene(path) {
         if scale.scale.is_some() {
             bail!(
@@ -158,8 +288,8 @@ pub fn read(path: &Path, scale: Scale) -> Result<Contents> {
 }
 
 /// Reads the solid at `path` (see [`read`]); a mesh file without triangles is an error.
-pub fn load_solid(path: &Path, scale: Scale) -> Result<Solid> {
-    match read(path, scale)? {
+pub fn load_solid(path: &Path, scale: Scale, voxels: &VoxelArgs) -> Result<Solid> {
+    match read(path, scale, voxels)? {
         Contents::Solid(solid) => Ok(solid),
         Contents::NoTriangles(_) => {
             Err(anyhow::Error::new(dexmorph::Error::InvalidMesh("no triangles".into()))
@@ -178,8 +308,8 @@ fn is_dex(path: &Path) -> Result<bool> {
         _ => {
             if !starts_with_dex_signature(path)? {
                 bail!(
-                    "{}: unknown format {} (expected .stl, .obj, .ply, .3mf, .dex or a .json \
-                     scene)",
+                    "{}: unknown format {} (expected .stl, .obj, .ply, .3mf, .dex, a voxel \
+                     file .npy, .nii, .nii.gz or .nrrd, or a .json scene)",
                     path.display(),
                     extension.map_or("(no extension)".into(), |e| format!("'.{e}'"))
                 );
@@ -229,6 +359,12 @@ pub fn metadata_of(path: &Path, solid: &Solid, scale: Scale) -> DexMetadata {
             tool,
             source: Some(file_name(path)),
             scene: Some(parsed.text.clone()),
+            ..DexMetadata::default()
+        },
+        Solid::Voxels(_) => DexMetadata {
+            tool,
+            source: Some(file_name(path)),
+            operations: scale.record().into_iter().collect(),
             ..DexMetadata::default()
         },
     }

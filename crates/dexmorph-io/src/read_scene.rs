@@ -736,6 +736,13 @@ impl<'a> Builder<'a> {
             }
             return Ok(self.scene.voxels(voxels));
         }
+        let npy = reference.to_ascii_lowercase().ends_with(".npy");
+        if npy && (options.spacing.is_none() || options.origin.is_none()) {
+            return Err(self.fail(
+                "a .npy file holds no geometry: spacing (the voxel's sides) and origin (the \
+                 centre of voxel (0, 0, 0)) are required",
+            ));
+        }
         let path = self.base.join(reference);
         if let Err(source) = std::fs::metadata(&path) {
             let e = IoError::Read { path: path.clone(), source };
@@ -1185,6 +1192,7 @@ mod tests {
             (r#"{"voxels": "a.npy", "threshold": 1, "label": 2}"#, "/voxels: threshold and label exclude each other: give one"),
             (r#"{"voxels": "a.npy", "mode": "smooth"}"#, "/voxels: mode must be \"cubes\" or \"levelset\", not \"smooth\""),
             (r#"{"voxels": "a.npy", "spacing": 1}"#, "/voxels: spacing needs 3 numbers, not 1"),
+            (r#"{"voxels": "a.NPY", "spacing": [1, 1, 1]}"#, "/voxels: a .npy file holds no geometry: spacing (the voxel's sides) and origin"),
             (r#"{"voxels": 3}"#, "/voxels: voxels needs a file path, not 3"),
             (r#"{"voxels": "a.stl"}"#, "/voxels: 'a.stl' is a mesh: name it with 'mesh'"),
             (r#"{"union": [{"mesh": "scan.nii.gz"}]}"#, "/union/0/mesh: 'scan.nii.gz' is a voxel file: name it with 'voxels'"),

@@ -10,4 +10,5 @@ mod open_close;
 mod render;
 mod scene;
 mod slice;
+mod solids;
 mod support;

@@ -223,8 +223,8 @@ fn bad_scenes_are_one_line_errors_naming_the_file_and_the_node() {
             "scene.json: /union/1/dilate/mesh: cannot read ",
         ),
         (
-            r#"{"union": [{"mesh": "cube.stl"}, {"box": 1}]}"#,
-            "scene.json: /union/1: unknown kind 'box'",
+            r#"{"union": [{"mesh": "cube.stl"}, {"cube": 1}]}"#,
+            "scene.json: /union/1: unknown kind 'cube'",
         ),
         (r#"{"shell": {"mesh": "cube.stl"}}"#, "scene.json: /shell: thickness is required"),
         (r#"{"erode": {"mesh": "cube.stl"}, "radius": -1}"#, "scene.json: /erode: radius -1"),
