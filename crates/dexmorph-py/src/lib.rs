@@ -2,7 +2,7 @@
 //!
 //! The extension module `dexmorph._dexmorph` behind the Python package `dexmorph`: meshes,
 //! frames and dexel grids of the [`dexmorph`] core as Python classes, with numpy arrays at the
-//! edge. The typed public API is the package `dexmorph` (see `python/dexmorph`); this crate
+//! edge, and the implicit and voxel solids beside them. The typed public API is the package `dexmorph` (see `python/dexmorph`); this crate
 //! only converts arguments, releases the GIL around the core's work and maps its errors.
 //!
 //! Every failure of the core becomes a subclass of `dexmorph.DexmorphError` (a `ValueError`)
@@ -20,10 +20,12 @@ mod py_dex_file;
 mod py_export;
 mod py_frame;
 mod py_grid;
+mod py_implicit;
 mod py_mesh;
 mod py_offset;
 mod py_scene;
 mod py_slice;
+mod py_voxels;
 mod py_zonotope;
 mod work;
 
@@ -119,6 +121,9 @@ fn _dexmorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<py_grid::PyDexelGrid>()?;
     m.add_class::<py_zonotope::PyZonotope>()?;
     m.add_class::<py_scene::PyScene>()?;
+    m.add_class::<py_implicit::PyImplicit>()?;
+    m.add_class::<py_voxels::PyVoxels>()?;
+    m.add_function(wrap_pyfunction!(py_voxels::load_voxels, m)?)?;
     m.add_function(wrap_pyfunction!(py_mesh::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(py_offset::offset, m)?)?;
     m.add_function(wrap_pyfunction!(py_dex_file::load, m)?)?;

@@ -17,8 +17,10 @@ use crate::convert::{number_array, rows3, Direction};
 use crate::core_error;
 use crate::py_dex_file::this_tool;
 use crate::py_grid::PyDexelGrid;
+use crate::py_implicit::PyImplicit;
 use crate::py_mesh::PyMesh;
 use crate::py_scene::PyScene;
+use crate::py_voxels::PyVoxels;
 use crate::py_zonotope::{points_array, FitArg, PyZonotope};
 use crate::work::cancellable;
 
@@ -223,6 +225,8 @@ pub fn offset<'py>(
     let mesh = solid.cast::<PyMesh>().ok();
     let grid = solid.cast::<PyDexelGrid>().ok();
     let scene = solid.cast::<PyScene>().ok();
+    let implicit = solid.cast::<PyImplicit>().ok();
+    let voxels = solid.cast::<PyVoxels>().ok();
     // The history starts with the input's, as the command line's does (see `history`).
     let (solid, mut history, input) = match (&mesh, &grid, &scene) {
         (Some(m), _, _) => {
@@ -251,12 +255,16 @@ pub fn offset<'py>(
                 DexMetadata { scene: Some(s.parsed.text.clone()), ..DexMetadata::default() };
             (s.solid(), start, None)
         }
-        (None, None, None) => {
-            return Err(PyTypeError::new_err(format!(
-                "solid must be a Mesh, a DexelGrid or a scene, got {}",
-                solid.get_type().name()?
-            )))
-        }
+        (None, None, None) => match (&implicit, &voxels) {
+            (Some(f), _) => (Solid::Implicit(&f.get().implicit), DexMetadata::default(), None),
+            (None, Some(v)) => (Solid::Voxels(&v.get().voxels), DexMetadata::default(), None),
+            (None, None) => {
+                return Err(PyTypeError::new_err(format!(
+                    "solid must be a Mesh, a DexelGrid, an Implicit, a Voxels or a scene, got {}",
+                    solid.get_type().name()?
+                )))
+            }
+        },
     };
     let mut options = OffsetOptions::new(resolution);
     options.direction = direction.0;

@@ -1,5 +1,5 @@
 //! `dexmorph._dexmorph.Scene`: a scene document (the JSON text `dexmorph.scene` writes) read by
-//! the I/O crate's one scene parser, with the meshes and grids held in memory as its
+//! the I/O crate's one scene parser, with the meshes, grids and voxels held in memory as its
 //! `<memory k>` leaves, and sampled into frames through [`Solid::sample`].
 
 use std::path::PathBuf;
@@ -18,6 +18,7 @@ use crate::py_frame::PyFrame;
 use crate::py_grid::PyDexelGrid;
 use crate::py_mesh::PyMesh;
 use crate::py_offset::parse_max_memory;
+use crate::py_voxels::PyVoxels;
 use crate::work::cancellable;
 use crate::{core_error, DexmorphError};
 
@@ -88,7 +89,7 @@ fn memory_leaf(memory: &[SceneLeaf], reference: &str) -> Option<SceneLeaf> {
 #[pymethods]
 impl PyScene {
     /// Parses the scene document `text`, reading its files relative to `base` and taking the
-    /// leaves `"<memory k>"` from `memory[k]` (Meshes and DexelGrids). Errors name the node by
+    /// leaves `"<memory k>"` from `memory[k]` (Meshes, DexelGrids and Voxels). Errors name the node by
     /// its path in the scene. Runs without the GIL.
     #[new]
     #[pyo3(signature = (text, base, memory = Vec::new()))]
@@ -106,9 +107,11 @@ impl PyScene {
                     Ok(SceneLeaf::Mesh(Arc::clone(&mesh.get().mesh)))
                 } else if let Ok(grid) = leaf.cast::<PyDexelGrid>() {
                     Ok(SceneLeaf::Grid(Arc::new(grid.get().grid.clone())))
+                } else if let Ok(voxels) = leaf.cast::<PyVoxels>() {
+                    Ok(SceneLeaf::Voxels(Arc::clone(&voxels.get().voxels)))
                 } else {
                     Err(PyTypeError::new_err(format!(
-                        "memory[{k}] must be a Mesh or a DexelGrid, got {}",
+                        "memory[{k}] must be a Mesh, a DexelGrid or a Voxels, got {}",
                         leaf.get_type().name()?
                     )))
                 }

@@ -15,8 +15,10 @@ use pyo3::prelude::*;
 
 use crate::core_error;
 use crate::py_grid::PyDexelGrid;
+use crate::py_implicit::PyImplicit;
 use crate::py_mesh::PyMesh;
 use crate::py_scene::PyScene;
+use crate::py_voxels::PyVoxels;
 use crate::work::cancellable;
 
 /// The layers of a solid, bottom-up: iterating yields (z, image) per layer, z the bottom of
@@ -229,9 +231,19 @@ pub fn slice_solid(
             let solid = Solid::Grid(&grid.get().grid);
             (sampled_for(py, solid, &options, allow_unbalanced)?, options)
         }
+    } else if let Ok(implicit) = solid.cast::<PyImplicit>() {
+        let pixel = pixel.unwrap_or(DEFAULT_PIXEL);
+        let options = SliceOptions { layer_height, pixel, antialias };
+        let solid = Solid::Implicit(&implicit.get().implicit);
+        (sampled_for(py, solid, &options, allow_unbalanced)?, options)
+    } else if let Ok(voxels) = solid.cast::<PyVoxels>() {
+        let v = &voxels.get().voxels;
+        let pixel = pixel.unwrap_or_else(|| PyVoxels::smallest_side(v));
+        let options = SliceOptions { layer_height, pixel, antialias };
+        (sampled_for(py, Solid::Voxels(v), &options, allow_unbalanced)?, options)
     } else {
         return Err(PyTypeError::new_err(format!(
-            "solid must be a Mesh, a DexelGrid or a scene, got {}",
+            "solid must be a Mesh, a DexelGrid, an Implicit, a Voxels or a scene, got {}",
             solid.get_type().name()?
         )));
     };

@@ -307,7 +307,7 @@ def test_bad_arguments(build: object, error: type[Exception], message: str) -> N
             "^/dilate/difference/0/mesh: mesh needs a path, got int$",
         ),
         ({"mesh": "a.stl", "scale": 2}, ValueError, "^/mesh: unknown key 'scale'$"),
-        ({"sphere": 1}, ValueError, "^/sphere: unknown kind 'sphere'"),
+        ({"cube": 1}, ValueError, "^/cube: unknown kind 'cube'"),
         ({}, ValueError, "^/: a node must be an object"),
         ({"union": []}, ValueError, "^/union: union needs a non-empty array of nodes$"),
         ({"dilate": {"mesh": "a.stl"}}, ValueError, "^/dilate: dilate needs a radius$"),

@@ -22,6 +22,14 @@ inside (``a | b``, ``a - b.transform(rotate=(0, 0, 30))``, ``a.dilate(1.0)``), w
 them as scene files (JSON) and evaluates them into grids (:meth:`scene.Node.evaluate`);
 :func:`offset` and :func:`slice` take them as solids.
 
+Besides meshes, the solids are :class:`Implicit` (an expression ``f(x, y, z) <= 0`` within a
+box, the primitives :func:`sphere`, :func:`box`, :func:`rounded_box`, :func:`cylinder`,
+:func:`cone`, :func:`torus`, and the TPMS :func:`gyroid`, :func:`schwarz_p`, :func:`schwarz_d`,
+:func:`lidinoid`), sampled along rays without a mesh, and :class:`Voxels` (a numpy array
+indexed ``[i, j, k]`` along x, y, z, as nibabel returns it, or :func:`load_voxels` of a
+``.npy``, ``.nii``, ``.nii.gz`` or ``.nrrd`` file); :func:`offset`, :func:`slice` and the
+scenes take them all.
+
 :func:`slice` cuts a solid into printer layers, bottom-up, as numpy images (binary, or gray
 coverage with ``antialias``); :func:`layer_contours` and :func:`layer_svg` turn a layer image
 into nested polygons and the SVG document ``dexmorph slice --format svg`` writes.
@@ -58,6 +66,7 @@ from dexmorph._dexmorph import (
     DexmorphError,
     Frame,
     FrameMismatchError,
+    Implicit,
     InvalidGridError,
     InvalidMeshError,
     InvalidParameterError,
@@ -65,12 +74,26 @@ from dexmorph._dexmorph import (
     ResourceLimitError,
     SliceLayers,
     UnbalancedRaysError,
+    Voxels,
     Zonotope,
     __version__,
     layer_contours,
     layer_svg,
     load,
     load_mesh,
+    load_voxels,
+)
+from dexmorph._implicit import (
+    box,
+    cone,
+    cylinder,
+    gyroid,
+    lidinoid,
+    rounded_box,
+    schwarz_d,
+    schwarz_p,
+    sphere,
+    torus,
 )
 from dexmorph._solids import Solid, offset, slice
 from dexmorph._types import (
@@ -103,6 +126,7 @@ __all__ = [
     "Frame",
     "FrameMismatchError",
     "GridMetadata",
+    "Implicit",
     "InvalidGridError",
     "InvalidMeshError",
     "InvalidParameterError",
@@ -123,13 +147,25 @@ __all__ = [
     "SliceLayers",
     "Solid",
     "UnbalancedRaysError",
+    "Voxels",
     "Zonotope",
     "__version__",
+    "box",
+    "cone",
+    "cylinder",
+    "gyroid",
     "layer_contours",
     "layer_svg",
+    "lidinoid",
     "load",
     "load_mesh",
+    "load_voxels",
     "offset",
+    "rounded_box",
     "scene",
+    "schwarz_d",
+    "schwarz_p",
     "slice",
+    "sphere",
+    "torus",
 ]

@@ -30,6 +30,7 @@ __all__ = [
     "DexmorphError",
     "Frame",
     "FrameMismatchError",
+    "Implicit",
     "InvalidGridError",
     "InvalidMeshError",
     "InvalidParameterError",
@@ -38,12 +39,14 @@ __all__ = [
     "Scene",
     "SliceLayers",
     "UnbalancedRaysError",
+    "Voxels",
     "Zonotope",
     "__version__",
     "layer_contours",
     "layer_svg",
     "load",
     "load_mesh",
+    "load_voxels",
     "offset",
     "slice",
 ]
@@ -370,7 +373,7 @@ class Scene:
         cls,
         text: str,
         base: str | os.PathLike[str],
-        memory: Sequence[Mesh | DexelGrid] = ...,
+        memory: Sequence[Mesh | DexelGrid | Voxels] = ...,
     ) -> Scene:
         """Parse the document; errors name the node by its path in the scene."""
     @property
@@ -397,9 +400,125 @@ class Scene:
     ) -> DexelGrid:
         """Sample the scene along the rays of `frame`."""
 
+@final
+class Implicit:
+    """An implicit solid: ``f(x, y, z) <= 0`` within a box, a primitive, or a TPMS.
+
+    ``Implicit(expression, box)`` parses the expression (an error names its column) and bounds
+    it by `box`, ``[[x0, y0, z0], [x1, y1, z1]]``; the primitives and TPMS are the static
+    methods. Every crossing of a ray with its surface is found and refined to f32 precision.
+    """
+
+    def __new__(cls, expression: str, box: npt.ArrayLike) -> Implicit:
+        """Parse `expression` in x, y and z and bound it by `box`."""
+    @staticmethod
+    def sphere(radius: float, center: Iterable[float] = ...) -> Implicit:
+        """The ball of `radius` about `center`."""
+    @staticmethod
+    def box(min: Iterable[float], max: Iterable[float]) -> Implicit:
+        """The axis-aligned box from `min` to `max`."""
+    @staticmethod
+    def rounded_box(min: Iterable[float], max: Iterable[float], radius: float) -> Implicit:
+        """The box from `min` to `max`, its edges and corners rounded by `radius`."""
+    @staticmethod
+    def cylinder(radius: float, base: Iterable[float], top: Iterable[float]) -> Implicit:
+        """The capped cylinder of `radius` from the centre of `base` to that of `top`."""
+    @staticmethod
+    def cone(radius: float, base: Iterable[float], apex: Iterable[float]) -> Implicit:
+        """The capped cone of base `radius` from the centre of `base` to its `apex`."""
+    @staticmethod
+    def torus(
+        major: float,
+        minor: float,
+        center: Iterable[float] = ...,
+        axis: Iterable[float] = ...,
+    ) -> Implicit:
+        """The torus about `center` around `axis`: a tube of radius `minor` at `major`."""
+    @staticmethod
+    def tpms(
+        kind: str,
+        period: float,
+        box: npt.ArrayLike,
+        rotate: Iterable[float] = ...,
+        level: float = 0.0,
+    ) -> Implicit:
+        """One side of the TPMS `kind` of cell size `period` within `box`."""
+    @property
+    def bbox(self) -> _BBox:
+        """Bounding box, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""
+    def mapped(self, matrix: Sequence[Sequence[float]]) -> Implicit:
+        """The solid mapped by an invertible 4x4 affine matrix (last row 0 0 0 1)."""
+    def dexelize(
+        self, resolution: float, direction: _Direction = "z", margin: float | None = None
+    ) -> DexelGrid:
+        """Sample the solid on the frame covering its box grown by `margin` (one resolution)."""
+    def dexelize_in(self, frame: Frame) -> DexelGrid:
+        """Sample the solid along the rays of `frame`."""
+
+@final
+class Voxels:
+    """A voxel solid: an array indexed [i, j, k] along x, y, z, its centres mapped by an affine.
+
+    Inside are the samples >= `threshold`, or == `label`, or (with neither) the nonzero ones;
+    ``mode="cubes"`` is the union of their voxels' cubes, ``mode="levelset"`` the set where the
+    trilinear interpolant is at least the level. `spacing` (and `origin`, the centre of voxel
+    (0, 0, 0), default 0) or a 4x4 `affine` place the voxels in the world.
+    """
+
+    def __new__(
+        cls,
+        array: npt.ArrayLike,
+        *,
+        spacing: Iterable[float] | None = None,
+        origin: Iterable[float] | None = None,
+        affine: Sequence[Sequence[float]] | None = None,
+        threshold: float | None = None,
+        label: float | None = None,
+        mode: str = "cubes",
+    ) -> Voxels:
+        """Make the solid of an array; see the class."""
+    @property
+    def dims(self) -> tuple[int, int, int]:
+        """The array's dimensions along x, y and z."""
+    @property
+    def spacing(self) -> _Vec3:
+        """The voxel's sides along its index axes."""
+    @property
+    def affine(self) -> list[list[float]]:
+        """The affine map from indices (voxel centres) to the world, 4 rows of 4."""
+    @property
+    def mode(self) -> str:
+        """'cubes' or 'levelset'."""
+    @property
+    def inside_voxels(self) -> int:
+        """The voxels inside (cubes), or the samples at or above the level (levelset)."""
+    @property
+    def bbox(self) -> _BBox:
+        """Bounding box, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""
+    def dexelize(
+        self,
+        resolution: float | None = None,
+        direction: _Direction = "z",
+        margin: float | None = None,
+    ) -> DexelGrid:
+        """Sample the solid at `resolution` (default: its smallest voxel side)."""
+    def dexelize_in(self, frame: Frame) -> DexelGrid:
+        """Sample the solid along the rays of `frame`."""
+
+def load_voxels(
+    path: str | os.PathLike[str],
+    *,
+    threshold: float | None = None,
+    label: float | None = None,
+    spacing: Iterable[float] | None = None,
+    origin: Iterable[float] | None = None,
+    mode: str = "cubes",
+) -> Voxels:
+    """Read a voxel file (.npy, .nii, .nii.gz, .nrrd); .npy needs spacing and origin."""
+
 @overload
 def offset(
-    solid: Mesh | DexelGrid | Scene,
+    solid: Mesh | DexelGrid | Implicit | Voxels | Scene,
     ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
@@ -415,7 +534,7 @@ def offset(
 ) -> DexelGrid: ...
 @overload
 def offset(
-    solid: Mesh | DexelGrid | Scene,
+    solid: Mesh | DexelGrid | Implicit | Voxels | Scene,
     ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
@@ -432,7 +551,7 @@ def offset(
 ) -> tuple[DexelGrid, OffsetReport]: ...
 @overload
 def offset(
-    solid: Mesh | DexelGrid | Scene,
+    solid: Mesh | DexelGrid | Implicit | Voxels | Scene,
     ops: _Ops,
     resolution: float,
     shape: _Shape = "ball",
@@ -492,7 +611,7 @@ class SliceLayers:
         """Return the slab (bottom, top) of layer k (negative k from the top), or IndexError."""
 
 def slice(
-    solid: Mesh | DexelGrid | Scene,
+    solid: Mesh | DexelGrid | Implicit | Voxels | Scene,
     layer_height: float,
     pixel: float | None = None,
     antialias: int | None = None,

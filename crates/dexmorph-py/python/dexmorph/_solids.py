@@ -1,4 +1,4 @@
-"""The functions that take any solid: a Mesh, a DexelGrid or a scene node."""
+"""The functions that take any solid: a Mesh, a DexelGrid, an Implicit, a Voxels or a scene."""
 
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ from typing import Literal, overload
 import numpy.typing as npt
 
 from dexmorph import _dexmorph, scene
-from dexmorph._dexmorph import DexelGrid, Mesh, SliceLayers, Zonotope
+from dexmorph._dexmorph import DexelGrid, Implicit, Mesh, SliceLayers, Voxels, Zonotope
 from dexmorph._types import Direction, Fit, MethodName, OffsetReport, OperationPair
 
-#: What :func:`offset` and :func:`slice` take: a mesh, a dexel grid or a scene.
-Solid = typing.Union[Mesh, DexelGrid, scene.Node]
+#: What :func:`offset` and :func:`slice` take: a mesh, a dexel grid, an implicit solid, a
+#: voxel solid or a scene.
+Solid = typing.Union[Mesh, DexelGrid, Implicit, Voxels, scene.Node]
 
 #: What :func:`offset` offsets by: a shape name, a tool ``"g:X,Y,Z;..."``, a Zonotope or
 #: generators (k, 3) at radius 1, or a callable returning the Zonotope of each radius.
@@ -23,7 +24,7 @@ ShapeSpec = typing.Union[str, Zonotope, Callable[[float], Zonotope], npt.ArrayLi
 Operations = typing.Union[Sequence[OperationPair], OperationPair]
 
 
-def _core(solid: Solid) -> Mesh | DexelGrid | _dexmorph.Scene:
+def _core(solid: Solid) -> Mesh | DexelGrid | Implicit | Voxels | _dexmorph.Scene:
     """The extension's view of a solid: a scene node becomes its parsed scene."""
     if isinstance(solid, scene.Node):
         return solid._parsed()
@@ -95,7 +96,7 @@ def offset(  # noqa: PLR0917
     method: MethodName = "auto",
     max_memory: int | str | None = None,
 ) -> DexelGrid | tuple[DexelGrid, OffsetReport]:
-    """Dilate, erode, open and close a solid (a Mesh, a DexelGrid or a scene) by a zonotope.
+    """Dilate, erode, open and close a solid (any of :data:`Solid`) by a zonotope.
 
     Applies the (name, radius) pairs `ops` in order by `shape` scaled to each radius; the
     result's rays along `direction` are `resolution` apart. With `report`, also returns what
@@ -127,7 +128,7 @@ def slice(
     antialias: int | None = None,
     allow_unbalanced: bool = False,
 ) -> SliceLayers:
-    """Cut a solid (a Mesh, a DexelGrid or a scene) into printer layers, bottom-up.
+    """Cut a solid (a Mesh, a DexelGrid, an Implicit, a Voxels or a scene) into printer layers.
 
     Layers of `layer_height` from the solid's lowest point, pixels of side `pixel` (default
     0.05, or a grid's spacing), binary or gray coverage of `antialias` x `antialias` rays a

@@ -1,8 +1,13 @@
-"""Scenes: CSG trees of meshes and dexel grids with transforms and morphology inside.
+"""Scenes: CSG trees of meshes, grids, voxels and implicit solids with morphology inside.
 
 A scene is a tree of immutable nodes. Leaves are meshes (:func:`mesh`: a file, a
-:class:`dexmorph.Mesh` or a trimesh object) and dexel grids (:func:`grid`: a ``.dex`` file or a
-:class:`dexmorph.DexelGrid`); inner nodes combine them: ``a | b``, ``a & b``, ``a - b`` (or
+:class:`dexmorph.Mesh` or a trimesh object), dexel grids (:func:`grid`: a ``.dex`` file or a
+:class:`dexmorph.DexelGrid`), voxel volumes (:func:`voxels`: a ``.npy``, ``.nii``,
+``.nii.gz`` or ``.nrrd`` file, or a :class:`dexmorph.Voxels`), implicit solids
+(:func:`implicit`: an expression in x, y, z within a box), the primitives :func:`sphere`,
+:func:`box`, :func:`rounded_box`, :func:`cylinder`, :func:`cone` and :func:`torus`, and the
+triply periodic minimal surfaces :func:`gyroid`, :func:`schwarz_p`, :func:`schwarz_d` and
+:func:`lidinoid`; inner nodes combine them: ``a | b``, ``a & b``, ``a - b`` (or
 :func:`union`, :func:`intersection`, :func:`difference` of any number of nodes),
 :meth:`Node.complement` within a box, :meth:`Node.transform`, and the morphology nodes
 :meth:`Node.dilate`, :meth:`Node.erode`, :meth:`Node.open`, :meth:`Node.close`,
@@ -42,7 +47,7 @@ from typing import Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from dexmorph._dexmorph import DexelGrid, Frame, Mesh, Scene, Zonotope
+from dexmorph._dexmorph import DexelGrid, Frame, Mesh, Scene, Voxels, Zonotope
 from dexmorph._types import Direction, Fit, MethodName
 
 #: Three coordinates.
@@ -188,7 +193,9 @@ class _Writer:
     or referenced as ``<memory k>`` in the order met.
     """
 
-    def __init__(self, folder: str | None, memory: list[Mesh | DexelGrid] | None) -> None:
+    def __init__(
+        self, folder: str | None, memory: list[Mesh | DexelGrid | Voxels] | None
+    ) -> None:
         self.folder = folder
         self.memory = memory
         #: The index in `memory` of each object held there, by identity.
@@ -202,7 +209,7 @@ class _Writer:
         except ValueError:
             return os.path.abspath(path)
 
-    def held(self, kind: str, obj: Mesh | DexelGrid) -> str:
+    def held(self, kind: str, obj: Mesh | DexelGrid | Voxels) -> str:
         if self.memory is None:
             raise ValueError(
                 f"scene.{kind}({type(obj).__name__}) is held in memory and has no path: save "
@@ -404,7 +411,7 @@ class Node(abc.ABC):
 
     def _parsed(self) -> Scene:
         """The tree parsed by the extension, the leaves held in memory passed along."""
-        memory: list[Mesh | DexelGrid] = []
+        memory: list[Mesh | DexelGrid | Voxels] = []
         text = json.dumps(self._document(_Writer(None, memory)))
         return Scene(text, os.getcwd(), memory)
 
@@ -546,21 +553,211 @@ class Complement(Node):
     def __post_init__(self) -> None:
         """Checks the child and the box (2 corners, min < max)."""
         _check_child(self.kind, self.child)
-        corners = self.box
-        if isinstance(corners, (str, bytes)) or not isinstance(corners, (Sequence, np.ndarray)):
-            raise TypeError(f"box must be [[x0, y0, z0], [x1, y1, z1]], got {corners!r}")
-        if len(corners) != 2:
-            raise ValueError(f"box needs 2 corners, got {len(corners)}")
-        lo, hi = _vec3(corners[0], "box corner"), _vec3(corners[1], "box corner")
-        if any(a >= b for a, b in zip(lo, hi)):
-            raise ValueError(f"box needs min < max on every axis, got {list(lo)} to {list(hi)}")
-        object.__setattr__(self, "box", (lo, hi))
+        object.__setattr__(self, "box", _box(self.box))
 
     def _document(self, writer: _Writer) -> Document:
         return {self.kind: self.child._document(writer), "box": [list(c) for c in self.box]}
 
     def _expression(self) -> str:
         return f"{self.child!r}.complement({[list(c) for c in self.box]!r})"
+
+
+def _box(corners: object, what: str = "box") -> Box:
+    """Two corners ``[[x0, y0, z0], [x1, y1, z1]]``, min < max on every axis."""
+    if isinstance(corners, (str, bytes)) or not isinstance(corners, (Sequence, np.ndarray)):
+        raise TypeError(f"{what} must be [[x0, y0, z0], [x1, y1, z1]], got {corners!r}")
+    if len(corners) != 2:
+        raise ValueError(f"{what} needs 2 corners, got {len(corners)}")
+    lo, hi = _vec3(corners[0], f"{what} corner"), _vec3(corners[1], f"{what} corner")
+    if any(a >= b for a, b in zip(lo, hi)):
+        raise ValueError(f"{what} needs min < max on every axis, got {list(lo)} to {list(hi)}")
+    return (lo, hi)
+
+
+def _positive(value: object, what: str) -> float:
+    """A finite number > 0."""
+    x = _number(value, what)
+    if x <= 0.0:
+        raise ValueError(f"{what} {x} must be positive")
+    return x
+
+
+def _corners(box: Box) -> list[list[float]]:
+    return [list(c) for c in box]
+
+
+@dataclass(frozen=True, eq=True, repr=False)
+class VoxelsLeaf(Node):
+    """A voxel volume: a voxel file's path and how to read it, or a Voxels held in memory."""
+
+    kind: ClassVar[str] = "voxels"
+    source: str | Voxels
+    threshold: float | None = None
+    label: float | None = None
+    spacing: Vec3 | None = None
+    origin: Vec3 | None = None
+    mode: str | None = None
+
+    def __post_init__(self) -> None:
+        """Keeps a path normalized and its options checked, or a Voxels as it is."""
+        options = (self.threshold, self.label, self.spacing, self.origin, self.mode)
+        if isinstance(self.source, Voxels):
+            if any(o is not None for o in options):
+                raise ValueError(
+                    "a Voxels is made already: threshold, label, spacing, origin and mode "
+                    "apply to a file"
+                )
+            return
+        if not isinstance(self.source, (str, os.PathLike)):
+            raise TypeError(
+                f"scene.voxels takes a path or a Voxels, got {type(self.source).__name__}"
+            )
+        object.__setattr__(self, "source", os.path.normpath(os.fspath(self.source)))
+        if self.threshold is not None and self.label is not None:
+            raise ValueError("threshold and label exclude each other: give one")
+        for key in ("threshold", "label"):
+            value = getattr(self, key)
+            if value is not None:
+                object.__setattr__(self, key, _number(value, key))
+        if self.spacing is not None:
+            sides = _vec3(self.spacing, "spacing")
+            if any(c <= 0.0 for c in sides):
+                raise ValueError(f"spacing {list(sides)} must be 3 positive lengths")
+            object.__setattr__(self, "spacing", sides)
+        if self.origin is not None:
+            object.__setattr__(self, "origin", _vec3(self.origin, "origin"))
+        if self.mode is not None and self.mode not in ("cubes", "levelset"):
+            raise ValueError(f"unknown voxel mode '{self.mode}' (expected cubes or levelset)")
+        if self.source.lower().endswith(".npy") and (self.spacing is None or self.origin is None):
+            raise ValueError(
+                "a .npy file holds no geometry: spacing (the voxel's sides) and origin (the "
+                "centre of voxel (0, 0, 0)) are required"
+            )
+
+    def _options(self) -> dict[str, Any]:
+        keys = ("threshold", "label", "spacing", "origin", "mode")
+        values = {k: getattr(self, k) for k in keys}
+        given = {k: v for k, v in values.items() if v is not None}
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in given.items()}
+
+    def _document(self, writer: _Writer) -> Document:
+        if isinstance(self.source, Voxels):
+            return {"voxels": writer.held("voxels", self.source)}
+        return {"voxels": writer.path(self.source), **self._options()}
+
+    def _expression(self) -> str:
+        options = "".join(f", {k}={v!r}" for k, v in self._options().items())
+        return f"scene.voxels({self.source!r}{options})"
+
+
+@dataclass(frozen=True, eq=True, repr=False)
+class ImplicitLeaf(Node):
+    """The points of `box` where `expression` (in x, y, z) is at most 0."""
+
+    kind: ClassVar[str] = "implicit"
+    expression: str
+    box: Box
+
+    def __post_init__(self) -> None:
+        """Checks the expression is text (the core parses it) and the box."""
+        if not isinstance(self.expression, str):
+            raise TypeError(
+                f"implicit takes an expression as a string, got {type(self.expression).__name__}"
+            )
+        if not self.expression.strip():
+            raise ValueError("implicit takes an expression in x, y and z, got an empty string")
+        object.__setattr__(self, "box", _box(self.box))
+
+    def _document(self, writer: _Writer) -> Document:
+        return {"implicit": self.expression, "box": _corners(self.box)}
+
+    def _expression(self) -> str:
+        return f"scene.implicit({self.expression!r}, {_corners(self.box)!r})"
+
+
+@dataclass(frozen=True, eq=True, repr=False, init=False)
+class PrimitiveLeaf(Node):
+    """A closed-form primitive: its kind, the kind key's value and its parameters.
+
+    The kinds are ``sphere``, ``box``, ``rounded-box``, ``cylinder``, ``cone`` and ``torus``.
+    """
+
+    kind: ClassVar[str] = "primitive"
+    form: str
+    value: float | Box
+    parameters: tuple[tuple[str, float | Vec3], ...]
+
+    def __init__(
+        self, form: str, value: float | Box, parameters: dict[str, float | Vec3]
+    ) -> None:
+        """Keeps the checked primitive; parameters in a fixed order."""
+        object.__setattr__(self, "form", form)
+        object.__setattr__(self, "value", value)
+        object.__setattr__(self, "parameters", tuple(parameters.items()))
+
+    def _document(self, writer: _Writer) -> Document:
+        value = _corners(self.value) if isinstance(self.value, tuple) else self.value
+        rest = {k: list(v) if isinstance(v, tuple) else v for k, v in self.parameters}
+        return {self.form: value, **rest}
+
+    def _expression(self) -> str:
+        name = self.form.replace("-", "_")
+        if isinstance(self.value, tuple):
+            lo, hi = self.value
+            first = f"{list(lo)!r}, {list(hi)!r}"
+        else:
+            first = repr(self.value)
+        rest = "".join(
+            f", {k}={list(v) if isinstance(v, tuple) else v!r}" for k, v in self.parameters
+        )
+        return f"scene.{name}({first}{rest})"
+
+
+@dataclass(frozen=True, eq=True, repr=False, init=False)
+class TpmsLeaf(Node):
+    """One side of a triply periodic minimal surface within a box."""
+
+    kind: ClassVar[str] = "tpms"
+    family: str
+    period: float
+    box: Box
+    rotate: Vec3 | None
+    level: float | None
+
+    def __init__(
+        self,
+        family: str,
+        period: float,
+        box: npt.ArrayLike,
+        rotate: npt.ArrayLike | None = None,
+        level: float | None = None,
+    ) -> None:
+        """Checks the family, the period (> 0), the box, the rotation and the level."""
+        if family not in TPMS_NAMES:
+            raise ValueError(f"unknown TPMS '{family}' (expected {', '.join(TPMS_NAMES)})")
+        object.__setattr__(self, "family", family)
+        object.__setattr__(self, "period", _positive(period, "period"))
+        object.__setattr__(self, "box", _box(box))
+        object.__setattr__(self, "rotate", None if rotate is None else _vec3(rotate, "rotate"))
+        object.__setattr__(self, "level", None if level is None else _number(level, "level"))
+
+    def _document(self, writer: _Writer) -> Document:
+        document: Document = {self.family: self.period, "box": _corners(self.box)}
+        if self.rotate is not None:
+            document["rotate"] = list(self.rotate)
+        if self.level is not None:
+            document["level"] = self.level
+        return document
+
+    def _expression(self) -> str:
+        rest = "" if self.rotate is None else f", rotate={list(self.rotate)!r}"
+        rest += "" if self.level is None else f", level={self.level!r}"
+        name = self.family.replace("-", "_")
+        return f"scene.{name}({self.period!r}, {_corners(self.box)!r}{rest})"
+
+
+#: The TPMS kinds of a scene file.
+TPMS_NAMES = ("gyroid", "schwarz-p", "schwarz-d", "lidinoid")
 
 
 def _check_child(kind: str, child: object) -> None:
@@ -772,6 +969,125 @@ def grid(source: str | os.PathLike[str] | DexelGrid) -> GridLeaf:
     return _make(GridLeaf, source)
 
 
+def voxels(
+    source: str | os.PathLike[str] | Voxels,
+    *,
+    threshold: float | None = None,
+    label: float | None = None,
+    spacing: npt.ArrayLike | None = None,
+    origin: npt.ArrayLike | None = None,
+    mode: str | None = None,
+) -> VoxelsLeaf:
+    """Return a voxel leaf: a voxel file's path and how to read it, or a Voxels.
+
+    Args:
+        source: A ``.npy``, ``.nii``, ``.nii.gz`` or ``.nrrd`` file, or a
+            :class:`dexmorph.Voxels` held in memory (which takes no other argument).
+        threshold: The samples at or above it are inside (default: the nonzero samples).
+        label: The samples equal to it are inside (instead of `threshold`).
+        spacing: The voxel's sides along x, y and z (required for ``.npy``).
+        origin: The centre of voxel (0, 0, 0) (required for ``.npy``).
+        mode: ``"cubes"`` (the default) or ``"levelset"``.
+    """
+    return _make(VoxelsLeaf, source, threshold, label, spacing, origin, mode)
+
+
+def implicit(expression: str, box: npt.ArrayLike) -> ImplicitLeaf:
+    """Return the solid ``expression <= 0`` (in x, y and z) within `box` (required)."""
+    return _make(ImplicitLeaf, expression, box)
+
+
+def sphere(radius: float, center: npt.ArrayLike = (0.0, 0.0, 0.0)) -> PrimitiveLeaf:
+    """Return the ball of `radius` (> 0) about `center`."""
+    return PrimitiveLeaf(
+        "sphere", _positive(radius, "radius"), {"center": _vec3(center, "center")}
+    )
+
+
+def box(lo: npt.ArrayLike, hi: npt.ArrayLike) -> PrimitiveLeaf:
+    """Return the axis-aligned box from the corner `lo` to the corner `hi`."""
+    return PrimitiveLeaf("box", _box((lo, hi)), {})
+
+
+def rounded_box(lo: npt.ArrayLike, hi: npt.ArrayLike, radius: float) -> PrimitiveLeaf:
+    """Return the box from `lo` to `hi`, its edges and corners rounded by `radius` (> 0)."""
+    return PrimitiveLeaf("rounded-box", _box((lo, hi)), {"radius": _positive(radius, "radius")})
+
+
+def cylinder(radius: float, base: npt.ArrayLike, top: npt.ArrayLike) -> PrimitiveLeaf:
+    """Return the capped cylinder of `radius` from the centre of `base` to that of `top`."""
+    parameters = {"base": _vec3(base, "base"), "top": _vec3(top, "top")}
+    return PrimitiveLeaf("cylinder", _positive(radius, "radius"), dict(parameters))
+
+
+def cone(radius: float, base: npt.ArrayLike, apex: npt.ArrayLike) -> PrimitiveLeaf:
+    """Return the capped cone of base `radius` from the centre of `base` to its `apex`."""
+    parameters = {"base": _vec3(base, "base"), "apex": _vec3(apex, "apex")}
+    return PrimitiveLeaf("cone", _positive(radius, "radius"), dict(parameters))
+
+
+def torus(
+    major: float,
+    minor: float,
+    center: npt.ArrayLike = (0.0, 0.0, 0.0),
+    axis: npt.ArrayLike = (0.0, 0.0, 1.0),
+) -> PrimitiveLeaf:
+    """Return the torus about `center` around `axis`: a tube of radius `minor` at `major`."""
+    parameters: dict[str, float | Vec3] = {
+        "minor": _positive(minor, "minor"),
+        "center": _vec3(center, "center"),
+        "axis": _vec3(axis, "axis"),
+    }
+    return PrimitiveLeaf("torus", _positive(major, "major"), parameters)
+
+
+def gyroid(
+    period: float,
+    box: npt.ArrayLike,
+    rotate: npt.ArrayLike | None = None,
+    level: float | None = None,
+) -> TpmsLeaf:
+    """Return one side of the gyroid of cell size `period` within `box` (required).
+
+    Args:
+        period: The cell size, > 0.
+        box: ``[[x0, y0, z0], [x1, y1, z1]]``.
+        rotate: Degrees about x, then y, then z: turns the lattice within the box.
+        level: The level of the surface (default 0).
+    """
+    return TpmsLeaf("gyroid", period, box, rotate, level)
+
+
+def schwarz_p(
+    period: float,
+    box: npt.ArrayLike,
+    rotate: npt.ArrayLike | None = None,
+    level: float | None = None,
+) -> TpmsLeaf:
+    """Return one side of Schwarz P within `box`; arguments as :func:`gyroid`."""
+    return TpmsLeaf("schwarz-p", period, box, rotate, level)
+
+
+def schwarz_d(
+    period: float,
+    box: npt.ArrayLike,
+    rotate: npt.ArrayLike | None = None,
+    level: float | None = None,
+) -> TpmsLeaf:
+    """Return one side of Schwarz D (diamond) within `box`; arguments as :func:`gyroid`."""
+    return TpmsLeaf("schwarz-d", period, box, rotate, level)
+
+
+def lidinoid(
+    period: float,
+    box: npt.ArrayLike,
+    rotate: npt.ArrayLike | None = None,
+    level: float | None = None,
+) -> TpmsLeaf:
+    """Return one side of the lidinoid within `box`; arguments as :func:`gyroid`."""
+    return TpmsLeaf("lidinoid", period, box, rotate, level)
+
+
 def union(*nodes: Node) -> Union:
     """Return the union of one or more nodes."""
     return Union(*nodes)
@@ -800,7 +1116,42 @@ _PARAMETERS: dict[str, set[str]] = {
     **{k: {"radius", "shape", "fit", "tolerance"} for k in ("dilate", "erode", "open", "close")},
     "shell": {"thickness", "shape", "fit", "tolerance"},
     "sheet": {"thickness", "shape", "fit", "tolerance"},
+    "voxels": {"threshold", "label", "spacing", "origin", "mode"},
+    "implicit": {"box"},
+    "sphere": {"center"},
+    "box": set(),
+    "rounded-box": {"radius"},
+    "cylinder": {"base", "top"},
+    "cone": {"base", "apex"},
+    "torus": {"minor", "center", "axis"},
+    **{k: {"box", "rotate", "level"} for k in TPMS_NAMES},
 }
+
+#: The leaves of implicit solids: how each is built from its value and parameters.
+_IMPLICITS: dict[str, Callable[..., Node]] = {
+    "implicit": lambda value, p: implicit(value, p.get("box") or _missing("an implicit", "box")),
+    "sphere": lambda value, p: sphere(value, p.get("center", (0.0, 0.0, 0.0))),
+    "box": lambda value, p: box(*_box(value)),
+    "rounded-box": lambda value, p: rounded_box(*_box(value), p.get("radius")),
+    "cylinder": lambda value, p: cylinder(value, p.get("base"), p.get("top")),
+    "cone": lambda value, p: cone(value, p.get("base"), p.get("apex")),
+    "torus": lambda value, p: torus(
+        value, p.get("minor"), p.get("center", (0.0, 0.0, 0.0)), p.get("axis", (0.0, 0.0, 1.0))
+    ),
+    **{
+        k: (
+            lambda value, p, k=k: TpmsLeaf(
+                k, value, p.get("box") or _missing(f"a {k}", "box"), p.get("rotate"),
+                p.get("level"),
+            )
+        )
+        for k in TPMS_NAMES
+    },
+}
+
+
+def _missing(what: str, key: str) -> typing.NoReturn:
+    raise ValueError(f"{key} is required: {what} needs a {key}")
 
 
 def from_dict(document: Document, base: str | os.PathLike[str] | None = None) -> Node:
@@ -833,14 +1184,23 @@ def _parse(obj: object, at: str, folder: str | None) -> Node:
         raise type(e)(f"{at}: {message}") from None
 
 
+def _build_leaf(kind: str, value: object, parameters: dict[str, Any], folder: str | None) -> Node:
+    """A leaf of the kinds of file (paths relative to `folder`) or an implicit solid."""
+    if kind in _IMPLICITS:
+        return _IMPLICITS[kind](value, parameters)
+    if not isinstance(value, str):
+        raise TypeError(f"{kind} needs a path, got {type(value).__name__}")
+    path = value if folder is None else os.path.join(folder, value)
+    if kind == "voxels":
+        return voxels(path, **parameters)
+    return MeshLeaf(path) if kind == "mesh" else GridLeaf(path)
+
+
 def _build(
     kind: str, value: object, parameters: dict[str, Any], at: str, folder: str | None
 ) -> Node:
-    if kind in ("mesh", "grid"):
-        if not isinstance(value, str):
-            raise TypeError(f"{kind} needs a path, got {type(value).__name__}")
-        path = value if folder is None else os.path.join(folder, value)
-        return MeshLeaf(path) if kind == "mesh" else GridLeaf(path)
+    if kind in ("mesh", "grid", "voxels") or kind in _IMPLICITS:
+        return _build_leaf(kind, value, parameters, folder)
     if kind in _SETS:
         if not isinstance(value, list) or not value:
             raise ValueError(f"{kind} needs a non-empty array of nodes")
