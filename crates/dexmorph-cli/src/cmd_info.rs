@@ -121,7 +121,7 @@ fn describe_scene(path: &Path, parsed: &ParsedScene, timer: Timer, json: bool, u
     }
     println!("{}: scene", path.display());
     let plural = if leaves == 1 { "leaf" } else { "leaves" };
-    println!("  nodes       {nodes} ({leaves} {plural}: meshes and grids)");
+    println!("  nodes       {nodes} ({leaves} {plural}: files and implicit solids)");
     if bbox.is_empty() {
         println!("  bbox        - (empty: its parts' boxes do not meet)");
     } else {

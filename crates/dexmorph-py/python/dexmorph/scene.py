@@ -1128,21 +1128,29 @@ _PARAMETERS: dict[str, set[str]] = {
 }
 
 #: The leaves of implicit solids: how each is built from its value and parameters.
-_IMPLICITS: dict[str, Callable[..., Node]] = {
-    "implicit": lambda value, p: implicit(value, p.get("box") or _missing("an implicit", "box")),
+_IMPLICITS: dict[str, Callable[[Any, dict[str, Any]], Node]] = {
+    "implicit": lambda value, p: implicit(value, _required(p, "box", "an implicit")),
     "sphere": lambda value, p: sphere(value, p.get("center", (0.0, 0.0, 0.0))),
     "box": lambda value, p: box(*_box(value)),
-    "rounded-box": lambda value, p: rounded_box(*_box(value), p.get("radius")),
-    "cylinder": lambda value, p: cylinder(value, p.get("base"), p.get("top")),
-    "cone": lambda value, p: cone(value, p.get("base"), p.get("apex")),
+    "rounded-box": lambda value, p: rounded_box(
+        *_box(value), _required(p, "radius", "a rounded-box")
+    ),
+    "cylinder": lambda value, p: cylinder(
+        value, _required(p, "base", "a cylinder"), _required(p, "top", "a cylinder")
+    ),
+    "cone": lambda value, p: cone(
+        value, _required(p, "base", "a cone"), _required(p, "apex", "a cone")
+    ),
     "torus": lambda value, p: torus(
-        value, p.get("minor"), p.get("center", (0.0, 0.0, 0.0)), p.get("axis", (0.0, 0.0, 1.0))
+        value,
+        _required(p, "minor", "a torus"),
+        p.get("center", (0.0, 0.0, 0.0)),
+        p.get("axis", (0.0, 0.0, 1.0)),
     ),
     **{
         k: (
             lambda value, p, k=k: TpmsLeaf(
-                k, value, p.get("box") or _missing(f"a {k}", "box"), p.get("rotate"),
-                p.get("level"),
+                k, value, _required(p, "box", f"a {k}"), p.get("rotate"), p.get("level")
             )
         )
         for k in TPMS_NAMES
@@ -1150,8 +1158,11 @@ _IMPLICITS: dict[str, Callable[..., Node]] = {
 }
 
 
-def _missing(what: str, key: str) -> typing.NoReturn:
-    raise ValueError(f"{key} is required: {what} needs a {key}")
+def _required(parameters: dict[str, Any], key: str, what: str) -> Any:  # noqa: ANN401
+    """The parameter `key` of a leaf (`what`), which it cannot do without."""
+    if key not in parameters:
+        raise ValueError(f"{key} is required: {what} needs a {key}")
+    return parameters[key]
 
 
 def from_dict(document: Document, base: str | os.PathLike[str] | None = None) -> Node:
