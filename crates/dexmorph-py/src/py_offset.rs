@@ -165,11 +165,12 @@ pub(crate) fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResul
 }
 
 /// Applies `ops` (name, radius) pairs (tuples or lists; one pair alone is one operation) in
-/// order to `solid` (a Mesh, a DexelGrid or a Scene) by the zonotope `shape` (a name, a tool
-/// `g:X,Y,Z;...`, a Zonotope, a callable or generators) scaled to each radius; the result is a
-/// DexelGrid whose rays along `direction` ('z', '-z', ..., 'X,Y,Z' or three numbers) are
-/// `resolution` apart, covering the input grown by every dilation. With `report`, also returns
-/// the chain report, whose `error_bound` says how far the result may be from the exact offset.
+/// order to `solid` (a Mesh, a DexelGrid, an Implicit, a Voxels or a Scene) by the zonotope
+/// `shape` (a name, a tool `g:X,Y,Z;...`, a Zonotope, a callable or generators) scaled to each
+/// radius; the result is a DexelGrid whose rays along `direction` ('z', '-z', ..., 'X,Y,Z' or
+/// three numbers) are `resolution` apart, covering the input grown by every dilation. With
+/// `report`, also returns the chain report, whose `error_bound` says how far the result may be
+/// from the exact offset.
 /// `oversample` refines the lattice of the dexel steps by that factor; None (the default)
 /// chooses the smallest odd factor (up to 7, within the memory limit) that keeps every
 /// lattice rounding within a quarter of a ray spacing. A bound above its target (the ball's

@@ -191,9 +191,10 @@ impl PySliceLayerIterator {
     }
 }
 
-/// The layers of `solid` (a Mesh, a DexelGrid or a Scene) for a printer: layers of `layer_height`
-/// from the solid's lowest point up, pixels of side `pixel` (default: 0.05 for a mesh, the
-/// grid's spacing for a grid), binary, or gray coverage from `antialias` x `antialias` rays
+/// The layers of `solid` (a Mesh, a DexelGrid, an Implicit, a Voxels or a Scene) for a
+/// printer: layers of `layer_height` from the solid's lowest point up, pixels of side `pixel`
+/// (default: 0.05 for a mesh or an implicit solid, the grid's spacing for a grid, the smallest
+/// voxel side for voxels), binary, or gray coverage from `antialias` x `antialias` rays
 /// per pixel. A mesh or a scene is sampled into the z-up frame of the stack; a grid is resampled
 /// into it unless it already is one. Unbalanced rays of a mesh as in `Mesh.dexelize`.
 ///
