@@ -1506,7 +1506,7 @@ mod tests {
         assert!(message.starts_with("/voxels: ") && message.contains("spacing"), "{message}");
         assert!(!message.contains('\n'), "{message}");
 
-        let made = Voxels::cubes([1, 1, 1], vec![true], Affine::identity()).unwrap();
+        let made = Voxels::cubes_from_mask([1, 1, 1], &[true], Affine::identity()).unwrap();
         let made = Arc::new(made);
         let given = |r: &str| (r == "<memory 0>").then(|| SceneLeaf::Voxels(Arc::clone(&made)));
         let p = parse_scene(r#"{"voxels": "<memory 0>"}"#, dir.path(), &given).unwrap();

@@ -164,7 +164,8 @@ impl PyVoxels {
                     Voxels::levelset([nx, ny, nz], levels, 0.5, map)
                 }
                 (VoxelMode::Cubes, _) => {
-                    Voxels::cubes([nx, ny, nz], samples.iter().map(|&v| inside(v)).collect(), map)
+                    let mask: Vec<bool> = samples.iter().map(|&v| inside(v)).collect();
+                    Voxels::cubes_from_mask([nx, ny, nz], &mask, map)
                 }
             }
         });
