@@ -189,7 +189,7 @@ def test_identity_and_errors(sphere: Mesh) -> None:
         dexmorph.offset(sphere, [("dilate", 0.1)], 0.05, shape="sphere")  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="Zonotope"):
         dexmorph.offset(sphere, [("dilate", 0.1)], 0.05, shape=lambda r: r)  # type: ignore[arg-type,return-value]
-    with pytest.raises(TypeError, match="a Mesh, a DexelGrid or a scene"):
+    with pytest.raises(TypeError, match="a Mesh, a DexelGrid, an Implicit, a Voxels or a scene"):
         dexmorph.offset("sphere.stl", [("dilate", 0.1)], 0.05)  # type: ignore[call-overload]
     with pytest.raises(dexmorph.DexmorphError, match="tolerance"):
         dexmorph.offset(sphere, [("dilate", 0.1)], 0.05, tolerance=0.0)

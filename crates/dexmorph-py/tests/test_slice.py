@@ -402,7 +402,7 @@ def test_bad_input_is_a_clear_error(models: Path) -> None:
         dexmorph.slice(mesh, 0.1, antialias=0)
     with pytest.raises(dexmorph.DexmorphError, match="resource limit"):
         dexmorph.slice(mesh, 0.1, pixel=1e-5)
-    with pytest.raises(TypeError, match="must be a Mesh, a DexelGrid or a scene"):
+    with pytest.raises(TypeError, match="must be a Mesh, a DexelGrid, an Implicit, a Voxels or a"):
         dexmorph.slice("part.stl", 0.1)  # type: ignore[arg-type]
     layers = dexmorph.slice(mesh, 10.0, pixel=0.5)
     assert len(layers) == 2
