@@ -1,0 +1,132 @@
+//! An implicit solid sampled along every ray of a frame, bands of rows in parallel.
+//!
+//! Each ray is mapped into the solid's local coordinates (`o + t d`, `t` the frame's depth),
+//! clipped to the local box (slabs) and to the grid's depth domain (the depths of the
+//! box's world corners, rounded outward to `f32`), its tape specialized to it
+//! ([`RayTape::specialize`]) and its intervals found by [`find_intervals`]. The `f64`
+//! endpoints are rounded to the nearest `f32`; intervals that round to nothing are dropped
+//! and intervals that round to touching are merged, as the grid's invariants require.
+
+use rayon::prelude::*;
+
+use super::find_crossings::{find_intervals, Effort, Span};
+use super::tape::{RayTape, Tape};
+use crate::error::Result;
+use crate::geometry::Aabb;
+use crate::grid::dexel_grid::{assemble, enclosing_domain, DexelGrid};
+use crate::grid::frame::Frame;
+use crate::progress::Progress;
+use crate::sample::dexelize_mesh::band_rows;
+
+/// The minimum feature as a fraction of the ray spacing.
+pub(crate) const LEAF_PER_SPACING: f64 = 1.0 / 64.0;
+
+/// What the tape is sampled with: the world-to-local map as a 3x4 matrix and the local box.
+pub(crate) struct Setup<'a> {
+    pub tape: &'a Tape,
+    pub to_local: [[f64; 4]; 3],
+    pub local_box: Aabb,
+    /// The box's corners in world coordinates.
+    pub corners: [[f64; 3]; 8],
+}
+
+#[derive(Default)]
+struct Scratch {
+    ray: RayTape,
+    stack: Vec<Span>,
+    found: Vec<f64>,
+}
+
+/// The grid of the solid in `frame`, and the effort summed over the rays.
+pub(crate) fn sample_frame(
+    setup: &Setup,
+    frame: &Frame,
+    progress: &Progress,
+) -> Result<(DexelGrid, Effort)> {
+    let depths = setup.corners.map(|p| frame.to_local(p).2);
+    let lo = depths.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = depths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let domain = enclosing_domain(lo, hi);
+    let (nu, nw) = (frame.nu(), frame.nw());
+    let rows_per_band = band_rows(nu, nw);
+    let bands = nw.div_ceil(rows_per_band);
+    let leaf = frame.delta() * LEAF_PER_SPACING;
+    let tolerance = frame.delta() * 1e-9;
+    let m = &setup.to_local;
+    let apply = |p: [f64; 3], w: f64| {
+        [0, 1, 2].map(|i| m[i][0] * p[0] + m[i][1] * p[1] + m[i][2] * p[2] + m[i][3] * w)
+    };
+    let direction = apply(frame.direction(), 0.0);
+    progress.start("implicit", nw as u64);
+    let results: Vec<(Vec<u32>, Vec<f32>, Effort)> = (0..bands)
+        .into_par_iter()
+        .map_init(Scratch::default, |scratch, band| {
+            progress.check()?;
+            let rows = band * rows_per_band..((band + 1) * rows_per_band).min(nw);
+            let mut counts = Vec::with_capacity(rows.len() * nu);
+            let mut out = Vec::new();
+            let mut effort = Effort::default();
+            for j in rows.clone() {
+                for i in 0..nu {
+                    let origin = apply(frame.point(i, j, 0.0), 1.0);
+                    let before = out.len();
+                    if let Some(span) = clip(origin, direction, &setup.local_box, domain) {
+                        let Scratch { ray, stack, found } = scratch;
+                        ray.specialize(setup.tape, origin, direction);
+                        found.clear();
+                        find_intervals(ray, span, leaf, tolerance, stack, found, &mut effort);
+                        push_rounded(found, domain, &mut out);
+                    }
+                    counts.push((out.len() - before) as u32);
+                }
+            }
+            progress.advance("implicit", rows.len() as u64)?;
+            Ok((counts, out, effort))
+        })
+        .collect::<Result<_>>()?;
+    let mut total = Effort::default();
+    let mut chunks = Vec::with_capacity(results.len());
+    for (counts, out, effort) in results {
+        total.evaluations += effort.evaluations;
+        total.unresolved += effort.unresolved;
+        chunks.push((counts, out));
+    }
+    Ok((assemble(*frame, domain, chunks)?, total))
+}
+
+/// The depths `t` where `origin + t direction` is in the box, within the domain.
+fn clip(origin: [f64; 3], direction: [f64; 3], b: &Aabb, domain: [f32; 2]) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (f64::from(domain[0]), f64::from(domain[1]));
+    for k in 0..3 {
+        if direction[k] == 0.0 {
+            if origin[k] < b.min[k] || origin[k] > b.max[k] {
+                return None;
+            }
+        } else {
+            let p = (b.min[k] - origin[k]) / direction[k];
+            let q = (b.max[k] - origin[k]) / direction[k];
+            t0 = t0.max(p.min(q));
+            t1 = t1.min(p.max(q));
+        }
+    }
+    (t0 < t1).then_some((t0, t1))
+}
+
+/// Appends `found`'s intervals rounded to `f32` and clamped to `domain`, dropping the empty
+/// and merging the touching.
+fn push_rounded(found: &[f64], domain: [f32; 2], out: &mut Vec<f32>) {
+    let start = out.len();
+    for pair in found.chunks_exact(2) {
+        let a = (pair[0] as f32).clamp(domain[0], domain[1]);
+        let b = (pair[1] as f32).clamp(domain[0], domain[1]);
+        if b <= a {
+            continue;
+        }
+        if out.len() > start && out[out.len() - 1] >= a {
+            let last = out.len() - 1;
+            out[last] = out[last].max(b);
+        } else {
+            out.extend([a, b]);
+        }
+    }
+}

@@ -1,0 +1,389 @@
+//! Flat tapes of an implicit function of `x, y, z`, and their specialization to one ray.
+//!
+//! A [`Tape`] is a list of operations in evaluation order, each writing the register of its
+//! own index and reading earlier ones; its last operation is the function's value. The
+//! [`Builder`] that makes it shares equal subexpressions (hash-consing) and folds operations
+//! on constants, so `sin(2*pi*x)` and a second `sin(2*pi*x)` are one register.
+//!
+//! Along a ray `o + t d` the coordinates with `d_k = 0` are constants: [`RayTape`] folds
+//! every operation depending on them alone, once per ray, and keeps the others, which the
+//! point evaluator here and the interval evaluator of [`super::interval`] then run at every
+//! depth. Point evaluation is in `f64`, operation by operation as written (the value that
+//! decides which points are inside); `min` and `max` of a NaN are NaN, and a point whose
+//! value is NaN is outside.
+
+use std::collections::HashMap;
+
+use super::interval::{eval_unary, Dual};
+
+/// A one-argument operation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum Unary {
+    Neg,
+    Abs,
+    Square,
+    Sqrt,
+    Sin,
+    Cos,
+    Tan,
+    Exp,
+    Log,
+    Floor,
+}
+
+/// A two-argument operation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum Binary {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Min,
+    Max,
+}
+
+/// One operation of a tape; arguments are registers of earlier operations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum Op {
+    /// A constant, by its bits.
+    Const(u64),
+    /// The coordinate `x`, `y` or `z` (0, 1, 2).
+    Var(u8),
+    Unary(Unary, u32),
+    Binary(Binary, u32, u32),
+    /// An integer power (by repeated multiplication, as `f64::powi`).
+    Powi(u32, i32),
+}
+
+/// `op(a)` on a point.
+pub(crate) fn unary_point(op: Unary, a: f64) -> f64 {
+    match op {
+        Unary::Neg => -a,
+        Unary::Abs => a.abs(),
+        Unary::Square => a * a,
+        Unary::Sqrt => a.sqrt(),
+        Unary::Sin => a.sin(),
+        Unary::Cos => a.cos(),
+        Unary::Tan => a.tan(),
+        Unary::Exp => a.exp(),
+        Unary::Log => a.ln(),
+        Unary::Floor => a.floor(),
+    }
+}
+
+/// `op(a, b)` on a point; `min` and `max` propagate NaN.
+pub(crate) fn binary_point(op: Binary, a: f64, b: f64) -> f64 {
+    match op {
+        Binary::Add => a + b,
+        Binary::Sub => a - b,
+        Binary::Mul => a * b,
+        Binary::Div => a / b,
+        Binary::Min => {
+            if a <= b {
+                a
+            } else if b < a {
+                b
+            } else {
+                f64::NAN
+            }
+        }
+        Binary::Max => {
+            if a >= b {
+                a
+            } else if b > a {
+                b
+            } else {
+                f64::NAN
+            }
+        }
+    }
+}
+
+/// A function of `x, y, z` as a flat list of operations; see the module documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Tape {
+    ops: Vec<Op>,
+}
+
+/// Builds a [`Tape`]: equal operations share one register, operations on constants fold.
+#[derive(Debug, Default)]
+pub(crate) struct Builder {
+    ops: Vec<Op>,
+    index: HashMap<Op, u32>,
+}
+
+impl Builder {
+    pub(crate) fn new() -> Builder {
+        Builder::default()
+    }
+
+    /// The operation of register `r`.
+    pub(crate) fn op(&self, r: u32) -> Op {
+        self.ops[r as usize]
+    }
+
+    fn constant_of(&self, r: u32) -> Option<f64> {
+        match self.ops[r as usize] {
+            Op::Const(bits) => Some(f64::from_bits(bits)),
+            _ => None,
+        }
+    }
+
+    fn push(&mut self, op: Op) -> u32 {
+        if let Some(&r) = self.index.get(&op) {
+            return r;
+        }
+        let r = self.ops.len() as u32;
+        self.ops.push(op);
+        self.index.insert(op, r);
+        r
+    }
+
+    /// The constant `c`.
+    pub(crate) fn constant(&mut self, c: f64) -> u32 {
+        // -0 and +0 differ only through division and are kept apart.
+        self.push(Op::Const(c.to_bits()))
+    }
+
+    /// The coordinate `k` (0 for x, 1 for y, 2 for z).
+    pub(crate) fn var(&mut self, k: u8) -> u32 {
+        self.push(Op::Var(k))
+    }
+
+    pub(crate) fn unary(&mut self, op: Unary, a: u32) -> u32 {
+        match self.constant_of(a) {
+            Some(c) => self.constant(unary_point(op, c)),
+            None => self.push(Op::Unary(op, a)),
+        }
+    }
+
+    pub(crate) fn binary(&mut self, op: Binary, a: u32, b: u32) -> u32 {
+        if let (Some(x), Some(y)) = (self.constant_of(a), self.constant_of(b)) {
+            return self.constant(binary_point(op, x, y));
+        }
+        let commutes = matches!(op, Binary::Add | Binary::Mul | Binary::Min | Binary::Max);
+        let (a, b) = if commutes && b < a { (b, a) } else { (a, b) };
+        self.push(Op::Binary(op, a, b))
+    }
+
+    pub(crate) fn powi(&mut self, a: u32, n: i32) -> u32 {
+        match (self.constant_of(a), n) {
+            (Some(c), _) => self.constant(c.powi(n)),
+            (None, 0) => self.constant(1.0),
+            (None, 1) => a,
+            (None, 2) => self.unary(Unary::Square, a),
+            _ => self.push(Op::Powi(a, n)),
+        }
+    }
+
+    pub(crate) fn add(&mut self, a: u32, b: u32) -> u32 {
+        self.binary(Binary::Add, a, b)
+    }
+
+    pub(crate) fn sub(&mut self, a: u32, b: u32) -> u32 {
+        self.binary(Binary::Sub, a, b)
+    }
+
+    pub(crate) fn mul(&mut self, a: u32, b: u32) -> u32 {
+        self.binary(Binary::Mul, a, b)
+    }
+
+    /// `c * a` for a constant `c`.
+    pub(crate) fn scale(&mut self, c: f64, a: u32) -> u32 {
+        let c = self.constant(c);
+        self.mul(c, a)
+    }
+
+    /// `c0 + sum_k c[k] * var(k)`, skipping zero coefficients.
+    pub(crate) fn linear(&mut self, c: [f64; 3], c0: f64) -> u32 {
+        let mut acc = self.constant(c0);
+        for (k, &ck) in c.iter().enumerate() {
+            if ck != 0.0 {
+                let v = self.var(k as u8);
+                let term = if ck == 1.0 { v } else { self.scale(ck, v) };
+                acc = if self.constant_of(acc) == Some(0.0) { term } else { self.add(acc, term) };
+            }
+        }
+        acc
+    }
+
+    /// The tape computing register `root`: the operations it needs, in order.
+    pub(crate) fn finish(self, root: u32) -> Tape {
+        let mut used = vec![false; self.ops.len()];
+        used[root as usize] = true;
+        for r in (0..=root as usize).rev() {
+            if !used[r] {
+                continue;
+            }
+            match self.ops[r] {
+                Op::Const(_) | Op::Var(_) => {}
+                Op::Unary(_, a) | Op::Powi(a, _) => used[a as usize] = true,
+                Op::Binary(_, a, b) => {
+                    used[a as usize] = true;
+                    used[b as usize] = true;
+                }
+            }
+        }
+        let mut map = vec![0u32; self.ops.len()];
+        let mut ops = Vec::new();
+        for r in 0..=root as usize {
+            if used[r] {
+                map[r] = ops.len() as u32;
+                ops.push(match self.ops[r] {
+                    Op::Unary(u, a) => Op::Unary(u, map[a as usize]),
+                    Op::Powi(a, n) => Op::Powi(map[a as usize], n),
+                    Op::Binary(b, x, y) => Op::Binary(b, map[x as usize], map[y as usize]),
+                    op => op,
+                });
+            }
+        }
+        Tape { ops }
+    }
+}
+
+impl Tape {
+    /// The value at `p`.
+    pub(crate) fn eval(&self, p: [f64; 3]) -> f64 {
+        let mut regs = vec![0.0; self.ops.len()];
+        for (r, op) in self.ops.iter().enumerate() {
+            regs[r] = match *op {
+                Op::Const(bits) => f64::from_bits(bits),
+                Op::Var(k) => p[k as usize],
+                Op::Unary(u, a) => unary_point(u, regs[a as usize]),
+                Op::Binary(b, x, y) => binary_point(b, regs[x as usize], regs[y as usize]),
+                Op::Powi(a, n) => regs[a as usize].powi(n),
+            };
+        }
+        regs[self.ops.len() - 1]
+    }
+}
+
+/// A tape specialized to one ray `o + t d`: the registers depending on `t` alone are
+/// evaluated, the others hold constants set once.
+#[derive(Debug, Default)]
+pub(crate) struct RayTape {
+    origin: [f64; 3],
+    direction: [f64; 3],
+    /// The operations depending on `t`, with the register each writes.
+    live: Vec<(u32, Op)>,
+    /// Point registers (constants in place).
+    points: Vec<f64>,
+    /// Interval registers (constants in place).
+    duals: Vec<Dual>,
+    root: usize,
+}
+
+impl RayTape {
+    /// Specializes `tape` to the ray `origin + t direction`, reusing this one's buffers.
+    pub(crate) fn specialize(&mut self, tape: &Tape, origin: [f64; 3], direction: [f64; 3]) {
+        self.origin = origin;
+        self.direction = direction;
+        self.live.clear();
+        let n = tape.ops.len();
+        self.points.clear();
+        self.points.resize(n, 0.0);
+        self.duals.clear();
+        self.duals.resize(n, Dual::constant(0.0));
+        let mut varies = vec![false; n];
+        for (r, &op) in tape.ops.iter().enumerate() {
+            let constant = match op {
+                Op::Const(bits) => Some(f64::from_bits(bits)),
+                Op::Var(k) => (direction[k as usize] == 0.0).then_some(origin[k as usize]),
+                Op::Unary(u, a) => {
+                    (!varies[a as usize]).then(|| unary_point(u, self.points[a as usize]))
+                }
+                Op::Binary(b, x, y) => (!varies[x as usize] && !varies[y as usize])
+                    .then(|| binary_point(b, self.points[x as usize], self.points[y as usize])),
+                Op::Powi(a, k) => (!varies[a as usize]).then(|| self.points[a as usize].powi(k)),
+            };
+            match constant {
+                Some(c) => {
+                    self.points[r] = c;
+                    self.duals[r] = Dual::constant(c);
+                }
+                None => {
+                    varies[r] = true;
+                    self.live.push((r as u32, op));
+                }
+            }
+        }
+        self.root = n - 1;
+    }
+
+    /// Whether the function is constant along the ray (then [`RayTape::point`] is it).
+    pub(crate) fn is_constant(&self) -> bool {
+        self.live.is_empty()
+    }
+
+    /// The value at depth `t`.
+    pub(crate) fn point(&mut self, t: f64) -> f64 {
+        let regs = &mut self.points;
+        for &(r, op) in &self.live {
+            regs[r as usize] = match op {
+                Op::Var(k) => self.origin[k as usize] + t * self.direction[k as usize],
+                Op::Unary(u, a) => unary_point(u, regs[a as usize]),
+                Op::Binary(b, x, y) => binary_point(b, regs[x as usize], regs[y as usize]),
+                Op::Powi(a, n) => regs[a as usize].powi(n),
+                Op::Const(bits) => f64::from_bits(bits),
+            };
+        }
+        regs[self.root]
+    }
+
+    /// An enclosure of the values and of the derivatives in `t` on `[t0, t1]`.
+    pub(crate) fn span(&mut self, t0: f64, t1: f64) -> Dual {
+        let regs = &mut self.duals;
+        for &(r, op) in &self.live {
+            regs[r as usize] = match op {
+                Op::Var(k) => {
+                    Dual::linear(self.origin[k as usize], self.direction[k as usize], t0, t1)
+                }
+                Op::Unary(u, a) => eval_unary(u, regs[a as usize]),
+                Op::Binary(b, x, y) => Dual::binary(b, regs[x as usize], regs[y as usize]),
+                Op::Powi(a, n) => regs[a as usize].powi(n),
+                Op::Const(bits) => Dual::constant(f64::from_bits(bits)),
+            };
+        }
+        regs[self.root]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_subexpressions_share_a_register_and_constants_fold() {
+        let mut b = Builder::new();
+        let x = b.var(0);
+        let two = b.constant(2.0);
+        let three = b.constant(3.0);
+        let six = b.mul(two, three);
+        let s1 = b.mul(six, x);
+        let s2 = b.mul(x, six);
+        assert_eq!(s1, s2);
+        let sin = b.unary(Unary::Sin, s1);
+        let root = b.add(sin, sin);
+        let tape = b.finish(root);
+        // x, 6, 6x, sin, sum (the folded 2 and 3 dropped).
+        assert_eq!(tape.ops.len(), 5);
+        assert_eq!(tape.eval([0.25, 0.0, 0.0]), 2.0 * 1.5f64.sin());
+    }
+
+    #[test]
+    fn a_ray_tape_folds_the_fixed_coordinates_and_agrees_with_the_tape() {
+        let mut b = Builder::new();
+        let (x, y, z) = (b.var(0), b.var(1), b.var(2));
+        let sx = b.unary(Unary::Sin, x);
+        let cy = b.unary(Unary::Cos, y);
+        let p = b.mul(sx, cy);
+        let root = b.add(p, z);
+        let tape = b.finish(root);
+        let mut ray = RayTape::default();
+        ray.specialize(&tape, [0.3, 0.7, 1.0], [0.0, 0.0, 2.0]);
+        assert_eq!(ray.live.len(), 2);
+        for t in [0.0, 0.5, 3.0] {
+            assert_eq!(ray.point(t), tape.eval([0.3, 0.7, 1.0 + 2.0 * t]));
+        }
+    }
+}
