@@ -5,6 +5,7 @@
 //! 1000 samples deep). Run with `RAYON_NUM_THREADS=2 cargo bench -p dexmorph --bench implicit`.
 
 use std::f64::consts::TAU;
+use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dexmorph::geometry::Aabb;
@@ -50,9 +51,12 @@ fn bench(c: &mut Criterion) {
     ] {
         let solid = Implicit::tpms(Tpms::Gyroid, PERIOD, rotate, 0.0, bbox).unwrap();
         let frame = Frame::covering(&bbox, direction, DELTA, 0.0).unwrap();
+        let start = Instant::now();
         let (grid, report) = solid.sample(&frame, &Progress::new()).unwrap();
         eprintln!(
-            "{label}: {} rays, {} intervals, {} evaluations ({:.1} per ray), {} unresolved spans",
+            "{label}: {:.3} s once, {} rays, {} intervals, {} evaluations ({:.1} per ray), \
+             {} unresolved spans",
+            start.elapsed().as_secs_f64(),
             grid.rays(),
             grid.intervals(),
             report.evaluations,
@@ -62,6 +66,14 @@ fn bench(c: &mut Criterion) {
         group.bench_function(label, |b| b.iter(|| solid.sample(&frame, &Progress::new()).unwrap()));
     }
     let n = (SIDE / DELTA).round() as usize;
+    let start = Instant::now();
+    let inside = dense(n);
+    eprintln!(
+        "dense peer: {:.3} s once, {} samples, {:.4} inside",
+        start.elapsed().as_secs_f64(),
+        n * n * n,
+        inside as f64 / (n * n * n) as f64
+    );
     group.bench_function("gyroid-50mm/dense-peer", |b| b.iter(|| dense(n)));
     group.finish();
 }

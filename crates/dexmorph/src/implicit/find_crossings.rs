@@ -7,7 +7,10 @@
 //! - `F <= 0` with no NaN possible: all inside;
 //! - `F > 0`, or NaN everywhere: all outside (NaN is outside);
 //! - the derivative's enclosure excludes 0 and no NaN is possible: `f` is strictly
-//!   monotone there, so the ends' signs tell whether there is exactly one crossing or none.
+//!   monotone there, so the ends' signs tell whether there is exactly one crossing or none;
+//! - the mean-value form `f(m) + F' [-h, h]` about the midpoint `m` (evaluated anyway for
+//!   the split) keeps the sign of `f(m)`, with a margin of `1e-10` of the values' magnitude
+//!   for the rounding of the point evaluation.
 //!
 //! A span no longer than `leaf` (the minimum feature) that none of these settles is
 //! *unresolved*: the ends' signs alone decide it. A span with ends of opposite sides holds a
@@ -20,6 +23,7 @@
 //! unresolved spans (shorter than `leaf`) can pairs of crossings be missed, or a crossing be
 //! placed anywhere within the span, so an interval or gap longer than `leaf` is never missed.
 
+use super::interval::Iv;
 use super::tape::RayTape;
 
 /// What one ray's search cost.
@@ -79,7 +83,7 @@ pub(crate) fn find_intervals(
         let changes = inside(s.fa) != inside(s.fb);
         if e.nan == 0 && !e.d.holds_zero() {
             if changes {
-                out.push(refine(ray, s, tolerance, effort));
+                out.push(newton(ray, s, tolerance, effort));
             }
             continue;
         }
@@ -93,12 +97,65 @@ pub(crate) fn find_intervals(
         let m = 0.5 * (s.a + s.b);
         let fm = ray.point(m);
         effort.evaluations += 1;
+        if e.nan == 0 && keeps_sign(fm, e.d, 0.5 * (s.b - s.a), e.v) {
+            continue;
+        }
         stack.push(Span { a: m, b: s.b, fa: fm, fb: s.fb });
         stack.push(Span { a: s.a, b: m, fa: s.fa, fb: fm });
     }
     if inside(f1) {
         out.push(t1);
     }
+}
+
+/// Whether the mean-value form `f(m) + F' [-h, h]` keeps the sign of `f(m)` on the span of
+/// half-width `h` about `m`, with a margin of `1e-10` of the values' magnitude (`value`, the
+/// natural enclosure) for the rounding of the point evaluation.
+fn keeps_sign(fm: f64, d: Iv, h: f64, value: Iv) -> bool {
+    let reach = h * d.lo.abs().max(d.hi.abs());
+    let margin = 1e-10 * (value.lo.abs().max(value.hi.abs()) + fm.abs());
+    reach.is_finite() && fm.abs() > reach + margin
+}
+
+/// The crossing in `s`, a span where `f` is strictly monotone with ends on opposite sides:
+/// Newton's method from the secant's point, kept inside the bracket (bisection when a step
+/// leaves it), until a step is below a quarter of the `f32` step at the depth (or
+/// `tolerance`), or the bracket's ends round to one `f32`.
+fn newton(ray: &mut RayTape, s: Span, tolerance: f64, effort: &mut Effort) -> f64 {
+    let Span { mut a, mut b, fa, fb } = s;
+    let side_a = inside(fa);
+    let secant = (a * fb - b * fa) / (fb - fa);
+    let mut x = if secant > a && secant < b { secant } else { 0.5 * (a + b) };
+    for _ in 0..100 {
+        let (fx, dx) = ray.point_slope(x);
+        effort.evaluations += 1;
+        if inside(fx) == side_a {
+            a = x;
+        } else {
+            b = x;
+        }
+        if a as f32 == b as f32 || b - a <= tolerance {
+            return 0.5 * (a + b);
+        }
+        let next = x - fx / dx;
+        let step = (next - x).abs();
+        let quarter = 0.25 * f64::from(ulp(x as f32)).max(tolerance);
+        if next > a && next < b {
+            if step <= quarter {
+                return next;
+            }
+            x = next;
+        } else {
+            x = 0.5 * (a + b);
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// The distance from `x` to the next `f32` away from zero.
+fn ulp(x: f32) -> f32 {
+    let x = x.abs();
+    x.next_up() - x
 }
 
 /// A crossing in `s`, whose ends lie on opposite sides.

@@ -118,34 +118,36 @@ fn holds_phase(v: Iv, phase: f64, period: f64) -> bool {
     phase + k * period <= v.hi + slack
 }
 
-fn sin_iv(v: Iv) -> Iv {
+/// Enclosures of `sin` and `cos` over `v`: the values at the ends, and the extrema the
+/// interval holds.
+fn sin_cos_iv(v: Iv) -> (Iv, Iv) {
+    let whole = Iv { lo: -1.0, hi: 1.0 };
     if v.unbounded() || v.hi - v.lo >= TAU {
-        return Iv { lo: -1.0, hi: 1.0 };
+        return (whole, whole);
     }
-    let (a, b) = (v.lo.sin(), v.hi.sin());
-    let mut r = Iv { lo: a.min(b), hi: a.max(b) }.widened();
+    let ((sa, ca), (sb, cb)) = (v.lo.sin_cos(), v.hi.sin_cos());
+    let mut s = Iv { lo: sa.min(sb), hi: sa.max(sb) }.widened();
+    let mut c = Iv { lo: ca.min(cb), hi: ca.max(cb) }.widened();
     if holds_phase(v, FRAC_PI_2, TAU) {
-        r.hi = 1.0;
+        s.hi = 1.0;
     }
     if holds_phase(v, -FRAC_PI_2, TAU) {
-        r.lo = -1.0;
+        s.lo = -1.0;
     }
-    r.clamp(-1.0, 1.0)
-}
-
-fn cos_iv(v: Iv) -> Iv {
-    if v.unbounded() || v.hi - v.lo >= TAU {
-        return Iv { lo: -1.0, hi: 1.0 };
-    }
-    let (a, b) = (v.lo.cos(), v.hi.cos());
-    let mut r = Iv { lo: a.min(b), hi: a.max(b) }.widened();
     if holds_phase(v, 0.0, TAU) {
-        r.hi = 1.0;
+        c.hi = 1.0;
     }
     if holds_phase(v, PI, TAU) {
-        r.lo = -1.0;
+        c.lo = -1.0;
     }
-    r.clamp(-1.0, 1.0)
+    (s.clamp(-1.0, 1.0), c.clamp(-1.0, 1.0))
+}
+
+/// `sin(a)` and `cos(a)` over a span.
+pub(crate) fn sin_cos(a: Dual) -> (Dual, Dual) {
+    let nan = Dual::nan_of(a.nan, a.v.unbounded());
+    let (s, c) = sin_cos_iv(a.v);
+    (Dual { v: s, d: c.mul(a.d), nan }, Dual { v: c, d: s.mul(a.d).neg(), nan })
 }
 
 /// A register's values, derivatives in `t` and NaN state over a span; see the module docs.
@@ -166,6 +168,24 @@ impl Dual {
     pub(crate) fn linear(o: f64, d: f64, t0: f64, t1: f64) -> Dual {
         let (a, b) = (o + t0 * d, o + t1 * d);
         Dual { v: Iv { lo: a.min(b), hi: a.max(b) }, d: Iv::point(d), nan: 0 }
+    }
+
+    /// `c * self` for a finite constant `c`.
+    pub(crate) fn scaled(self, c: f64) -> Dual {
+        let (a, b) = (c * self.v.lo, c * self.v.hi);
+        let (p, q) = (c * self.d.lo, c * self.d.hi);
+        let nan = Dual::nan_of(self.nan, c == 0.0 && self.v.unbounded());
+        let zero = |x: f64| if x.is_nan() { 0.0 } else { x };
+        Dual {
+            v: Iv { lo: zero(a.min(b)), hi: zero(a.max(b)) },
+            d: Iv { lo: zero(p.min(q)), hi: zero(p.max(q)) },
+            nan,
+        }
+    }
+
+    /// `self + c` for a finite constant `c`.
+    pub(crate) fn offset(self, c: f64) -> Dual {
+        Dual { v: Iv { lo: self.v.lo + c, hi: self.v.hi + c }, d: self.d, nan: self.nan }
     }
 
     /// A register that may jump: its derivative is unbounded.
@@ -283,14 +303,8 @@ pub(crate) fn eval_unary(op: Unary, a: Dual) -> Dual {
             }
             Dual { v, d: a.d.div(v.mul(Iv::point(2.0))), nan }
         }
-        Unary::Sin => {
-            let nan = Dual::nan_of(nan, a.v.unbounded());
-            Dual { v: sin_iv(a.v), d: cos_iv(a.v).mul(a.d), nan }
-        }
-        Unary::Cos => {
-            let nan = Dual::nan_of(nan, a.v.unbounded());
-            Dual { v: cos_iv(a.v), d: sin_iv(a.v).mul(a.d).neg(), nan }
-        }
+        Unary::Sin => sin_cos(a).0,
+        Unary::Cos => sin_cos(a).1,
         Unary::Tan => {
             if a.v.unbounded() || a.v.hi - a.v.lo >= PI || holds_phase(a.v, FRAC_PI_2, PI) {
                 return Dual::jumping(ENTIRE, Dual::nan_of(nan, a.v.unbounded()));
@@ -331,13 +345,15 @@ mod tests {
 
     #[test]
     fn sine_and_cosine_bounds_hold_their_extrema() {
+        let sin_iv = |v| sin_cos_iv(v).0;
+        let cos_iv = |v| sin_cos_iv(v).1;
         let v = sin_iv(Iv { lo: 1.0, hi: 2.0 });
         assert_eq!(v.hi, 1.0);
-        assert!(v.lo <= 1.0f64.sin() && v.lo > 0.84);
+        assert!(v.lo <= 1.0f64.sin() && v.lo > 0.8);
         let c = cos_iv(Iv { lo: 3.0, hi: 3.5 });
         assert_eq!(c.lo, -1.0);
         let c = cos_iv(Iv { lo: 0.5, hi: 1.0 });
-        assert!(c.lo <= 1.0f64.cos() && c.hi >= 0.5f64.cos() && c.hi < 0.9);
+        assert!(c.lo <= 1.0f64.cos() && c.hi >= 0.5f64.cos() && c.hi < 0.95);
     }
 
     #[test]

@@ -14,7 +14,7 @@
 
 use std::collections::HashMap;
 
-use super::interval::{eval_unary, Dual};
+use super::interval::{eval_unary, sin_cos, Dual};
 
 /// A one-argument operation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -103,6 +103,9 @@ pub(crate) fn binary_point(op: Binary, a: f64, b: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Tape {
     ops: Vec<Op>,
+    /// For `sin(a)` and `cos(a)` of one argument, each one's index at the other's (to
+    /// compute both at once); `u32::MAX` elsewhere.
+    partner: Vec<u32>,
 }
 
 /// Builds a [`Tape`]: equal operations share one register, operations on constants fold.
@@ -237,7 +240,22 @@ impl Builder {
                 });
             }
         }
-        Tape { ops }
+        let mut partner = vec![u32::MAX; ops.len()];
+        let mut trig: HashMap<u32, (Option<u32>, Option<u32>)> = HashMap::new();
+        for (r, op) in ops.iter().enumerate() {
+            match *op {
+                Op::Unary(Unary::Sin, a) => trig.entry(a).or_default().0 = Some(r as u32),
+                Op::Unary(Unary::Cos, a) => trig.entry(a).or_default().1 = Some(r as u32),
+                _ => {}
+            }
+        }
+        for pair in trig.values() {
+            if let (Some(s), Some(c)) = *pair {
+                partner[s as usize] = c;
+                partner[c as usize] = s;
+            }
+        }
+        Tape { ops, partner }
     }
 }
 
@@ -258,18 +276,42 @@ impl Tape {
     }
 }
 
+/// An operation of a [`RayTape`].
+#[derive(Debug, Clone, Copy)]
+enum RayOp {
+    /// `o_k + t d_k`.
+    Var(u8),
+    Unary(Unary, u32),
+    Binary(Binary, u32, u32),
+    Powi(u32, i32),
+    /// `sin(arg)` into the operation's register and `cos(arg)` into `cos`.
+    SinCos {
+        arg: u32,
+        cos: u32,
+    },
+    /// `c * x` for a finite constant `c` (exactly the product either way round).
+    Scale(f64, u32),
+    /// `x + c` for a finite constant `c` (`x - c` is exactly `x + (-c)`).
+    Offset(f64, u32),
+}
+
 /// A tape specialized to one ray `o + t d`: the registers depending on `t` alone are
-/// evaluated, the others hold constants set once.
+/// evaluated, the others hold constants set once; `sin` and `cos` of one argument are
+/// computed together.
 #[derive(Debug, Default)]
 pub(crate) struct RayTape {
     origin: [f64; 3],
     direction: [f64; 3],
     /// The operations depending on `t`, with the register each writes.
-    live: Vec<(u32, Op)>,
+    live: Vec<(u32, RayOp)>,
     /// Point registers (constants in place).
     points: Vec<f64>,
     /// Interval registers (constants in place).
     duals: Vec<Dual>,
+    /// Derivatives of the point registers (0 for constants).
+    slopes: Vec<f64>,
+    /// Per register, whether it depends on `t`.
+    varies: Vec<bool>,
     root: usize,
 }
 
@@ -284,28 +326,61 @@ impl RayTape {
         self.points.resize(n, 0.0);
         self.duals.clear();
         self.duals.resize(n, Dual::constant(0.0));
-        let mut varies = vec![false; n];
+        self.slopes.clear();
+        self.slopes.resize(n, 0.0);
+        let varies = &mut self.varies;
+        varies.clear();
+        varies.resize(n, false);
         for (r, &op) in tape.ops.iter().enumerate() {
+            if varies[r] {
+                // The later of a sine and cosine pair, computed with the earlier.
+                continue;
+            }
+            let points = &self.points;
             let constant = match op {
                 Op::Const(bits) => Some(f64::from_bits(bits)),
                 Op::Var(k) => (direction[k as usize] == 0.0).then_some(origin[k as usize]),
                 Op::Unary(u, a) => {
-                    (!varies[a as usize]).then(|| unary_point(u, self.points[a as usize]))
+                    (!varies[a as usize]).then(|| unary_point(u, points[a as usize]))
                 }
                 Op::Binary(b, x, y) => (!varies[x as usize] && !varies[y as usize])
-                    .then(|| binary_point(b, self.points[x as usize], self.points[y as usize])),
-                Op::Powi(a, k) => (!varies[a as usize]).then(|| self.points[a as usize].powi(k)),
+                    .then(|| binary_point(b, points[x as usize], points[y as usize])),
+                Op::Powi(a, k) => (!varies[a as usize]).then(|| points[a as usize].powi(k)),
             };
-            match constant {
-                Some(c) => {
-                    self.points[r] = c;
-                    self.duals[r] = Dual::constant(c);
-                }
-                None => {
-                    varies[r] = true;
-                    self.live.push((r as u32, op));
-                }
+            if let Some(c) = constant {
+                self.points[r] = c;
+                self.duals[r] = Dual::constant(c);
+                continue;
             }
+            varies[r] = true;
+            let p = tape.partner[r];
+            let ray_op = match op {
+                Op::Unary(u @ (Unary::Sin | Unary::Cos), a) if p != u32::MAX => {
+                    varies[p as usize] = true;
+                    let (sin, cos) = if u == Unary::Sin { (r as u32, p) } else { (p, r as u32) };
+                    self.live.push((sin, RayOp::SinCos { arg: a, cos }));
+                    continue;
+                }
+                Op::Var(k) => RayOp::Var(k),
+                Op::Unary(u, a) => RayOp::Unary(u, a),
+                Op::Binary(b, x, y) => {
+                    let fixed = |q: u32| {
+                        let c = self.points[q as usize];
+                        (!varies[q as usize] && c.is_finite()).then_some(c)
+                    };
+                    match (b, fixed(x), fixed(y)) {
+                        (Binary::Mul, Some(c), _) => RayOp::Scale(c, y),
+                        (Binary::Mul, _, Some(c)) => RayOp::Scale(c, x),
+                        (Binary::Add, Some(c), _) => RayOp::Offset(c, y),
+                        (Binary::Add, _, Some(c)) => RayOp::Offset(c, x),
+                        (Binary::Sub, _, Some(c)) => RayOp::Offset(-c, x),
+                        _ => RayOp::Binary(b, x, y),
+                    }
+                }
+                Op::Powi(a, k) => RayOp::Powi(a, k),
+                Op::Const(_) => unreachable!("constants fold above"),
+            };
+            self.live.push((r as u32, ray_op));
         }
         self.root = n - 1;
     }
@@ -320,14 +395,96 @@ impl RayTape {
         let regs = &mut self.points;
         for &(r, op) in &self.live {
             regs[r as usize] = match op {
-                Op::Var(k) => self.origin[k as usize] + t * self.direction[k as usize],
-                Op::Unary(u, a) => unary_point(u, regs[a as usize]),
-                Op::Binary(b, x, y) => binary_point(b, regs[x as usize], regs[y as usize]),
-                Op::Powi(a, n) => regs[a as usize].powi(n),
-                Op::Const(bits) => f64::from_bits(bits),
+                RayOp::Var(k) => self.origin[k as usize] + t * self.direction[k as usize],
+                RayOp::Unary(u, a) => unary_point(u, regs[a as usize]),
+                RayOp::Binary(b, x, y) => binary_point(b, regs[x as usize], regs[y as usize]),
+                RayOp::Powi(a, n) => regs[a as usize].powi(n),
+                RayOp::SinCos { arg, cos } => {
+                    let (s, c) = regs[arg as usize].sin_cos();
+                    regs[cos as usize] = c;
+                    s
+                }
+                RayOp::Scale(c, x) => c * regs[x as usize],
+                RayOp::Offset(c, x) => regs[x as usize] + c,
             };
         }
         regs[self.root]
+    }
+
+    /// The value at depth `t` and its derivative in `t` (where `f` is differentiable; a
+    /// one-sided or zero slope at kinks and jumps).
+    pub(crate) fn point_slope(&mut self, t: f64) -> (f64, f64) {
+        let (regs, slopes) = (&mut self.points, &mut self.slopes);
+        for &(r, op) in &self.live {
+            let (v, d) = match op {
+                RayOp::Var(k) => {
+                    let d = self.direction[k as usize];
+                    (self.origin[k as usize] + t * d, d)
+                }
+                RayOp::Unary(u, a) => {
+                    let (x, dx) = (regs[a as usize], slopes[a as usize]);
+                    let v = unary_point(u, x);
+                    let d = match u {
+                        Unary::Neg => -dx,
+                        Unary::Abs => {
+                            if x < 0.0 {
+                                -dx
+                            } else {
+                                dx
+                            }
+                        }
+                        Unary::Square => 2.0 * x * dx,
+                        Unary::Sqrt => dx / (2.0 * v),
+                        Unary::Sin => x.cos() * dx,
+                        Unary::Cos => -x.sin() * dx,
+                        Unary::Tan => (1.0 + v * v) * dx,
+                        Unary::Exp => v * dx,
+                        Unary::Log => dx / x,
+                        Unary::Floor => 0.0,
+                    };
+                    (v, d)
+                }
+                RayOp::Binary(b, p, q) => {
+                    let (x, dx, y, dy) = (
+                        regs[p as usize],
+                        slopes[p as usize],
+                        regs[q as usize],
+                        slopes[q as usize],
+                    );
+                    let v = binary_point(b, x, y);
+                    let d = match b {
+                        Binary::Add => dx + dy,
+                        Binary::Sub => dx - dy,
+                        Binary::Mul => dx * y + x * dy,
+                        Binary::Div => (dx - v * dy) / y,
+                        Binary::Min | Binary::Max => {
+                            if v == x {
+                                dx
+                            } else {
+                                dy
+                            }
+                        }
+                    };
+                    (v, d)
+                }
+                RayOp::Powi(a, n) => {
+                    let (x, dx) = (regs[a as usize], slopes[a as usize]);
+                    (x.powi(n), f64::from(n) * x.powi(n - 1) * dx)
+                }
+                RayOp::SinCos { arg, cos } => {
+                    let (x, dx) = (regs[arg as usize], slopes[arg as usize]);
+                    let (s, c) = x.sin_cos();
+                    regs[cos as usize] = c;
+                    slopes[cos as usize] = -s * dx;
+                    (s, c * dx)
+                }
+                RayOp::Scale(c, x) => (c * regs[x as usize], c * slopes[x as usize]),
+                RayOp::Offset(c, x) => (regs[x as usize] + c, slopes[x as usize]),
+            };
+            regs[r as usize] = v;
+            slopes[r as usize] = d;
+        }
+        (regs[self.root], slopes[self.root])
     }
 
     /// An enclosure of the values and of the derivatives in `t` on `[t0, t1]`.
@@ -335,13 +492,19 @@ impl RayTape {
         let regs = &mut self.duals;
         for &(r, op) in &self.live {
             regs[r as usize] = match op {
-                Op::Var(k) => {
+                RayOp::Var(k) => {
                     Dual::linear(self.origin[k as usize], self.direction[k as usize], t0, t1)
                 }
-                Op::Unary(u, a) => eval_unary(u, regs[a as usize]),
-                Op::Binary(b, x, y) => Dual::binary(b, regs[x as usize], regs[y as usize]),
-                Op::Powi(a, n) => regs[a as usize].powi(n),
-                Op::Const(bits) => Dual::constant(f64::from_bits(bits)),
+                RayOp::Unary(u, a) => eval_unary(u, regs[a as usize]),
+                RayOp::Binary(b, x, y) => Dual::binary(b, regs[x as usize], regs[y as usize]),
+                RayOp::Powi(a, n) => regs[a as usize].powi(n),
+                RayOp::SinCos { arg, cos } => {
+                    let (s, c) = sin_cos(regs[arg as usize]);
+                    regs[cos as usize] = c;
+                    s
+                }
+                RayOp::Scale(c, x) => regs[x as usize].scaled(c),
+                RayOp::Offset(c, x) => regs[x as usize].offset(c),
             };
         }
         regs[self.root]
@@ -382,6 +545,7 @@ mod tests {
         let mut ray = RayTape::default();
         ray.specialize(&tape, [0.3, 0.7, 1.0], [0.0, 0.0, 2.0]);
         assert_eq!(ray.live.len(), 2);
+        assert!(matches!(ray.live[0].1, RayOp::Var(2)));
         for t in [0.0, 0.5, 3.0] {
             assert_eq!(ray.point(t), tape.eval([0.3, 0.7, 1.0 + 2.0 * t]));
         }
