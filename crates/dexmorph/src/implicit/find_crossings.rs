@@ -44,7 +44,7 @@ pub(crate) struct Span {
     fb: f64,
 }
 
-fn inside(f: f64) -> bool {
+pub(crate) fn inside(f: f64) -> bool {
     f <= 0.0
 }
 
@@ -83,7 +83,7 @@ pub(crate) fn find_intervals(
         let changes = inside(s.fa) != inside(s.fb);
         if e.nan == 0 && !e.d.holds_zero() {
             if changes {
-                out.push(newton(ray, s, tolerance, effort));
+                out.push(newton(ray, (s.a, s.b), (s.fa, s.fb), tolerance, effort));
             }
             continue;
         }
@@ -121,8 +121,13 @@ fn keeps_sign(fm: f64, d: Iv, h: f64, value: Iv) -> bool {
 /// Newton's method from the secant's point, kept inside the bracket (bisection when a step
 /// leaves it), until a step is below a quarter of the `f32` step at the depth (or
 /// `tolerance`), or the bracket's ends round to one `f32`.
-fn newton(ray: &mut RayTape, s: Span, tolerance: f64, effort: &mut Effort) -> f64 {
-    let Span { mut a, mut b, fa, fb } = s;
+pub(crate) fn newton(
+    ray: &mut RayTape,
+    (mut a, mut b): (f64, f64),
+    (fa, fb): (f64, f64),
+    tolerance: f64,
+    effort: &mut Effort,
+) -> f64 {
     let side_a = inside(fa);
     let secant = (a * fb - b * fa) / (fb - fa);
     let mut x = if secant > a && secant < b { secant } else { 0.5 * (a + b) };

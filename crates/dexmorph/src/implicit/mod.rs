@@ -51,6 +51,7 @@
 //! - Lidinoid: `(sin 2X cos Y sin Z + sin 2Y cos Z sin X + sin 2Z cos X sin Y) / 2
 //!   - (cos 2X cos 2Y + cos 2Y cos 2Z + cos 2Z cos 2X) / 2 + 0.15`.
 
+mod classify_blocks;
 mod find_crossings;
 mod interval;
 mod parse;

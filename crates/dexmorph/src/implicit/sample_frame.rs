@@ -9,7 +9,9 @@
 
 use rayon::prelude::*;
 
-use super::find_crossings::{find_intervals, Effort, Span};
+use super::classify_blocks::{classify, Band, Kind, Record};
+use super::find_crossings::{find_intervals, inside, newton, Effort, Span};
+use super::interval::Dual;
 use super::tape::{RayTape, Tape};
 use crate::error::Result;
 use crate::geometry::Aabb;
@@ -30,11 +32,19 @@ pub(crate) struct Setup<'a> {
     pub corners: [[f64; 3]; 8],
 }
 
+/// Rays per side of the blocks a band is cut into before [`classify`] splits them.
+const BLOCK: usize = 16;
+
 #[derive(Default)]
 struct Scratch {
     ray: RayTape,
     stack: Vec<Span>,
     found: Vec<f64>,
+    searched: Vec<f64>,
+    origins: Vec<[f64; 3]>,
+    spans: Vec<Option<(f64, f64)>>,
+    records: Vec<Vec<Record>>,
+    regs: Vec<Dual>,
 }
 
 /// The grid of the solid in `frame`, and the effort summed over the rays.
@@ -63,22 +73,42 @@ pub(crate) fn sample_frame(
         .map_init(Scratch::default, |scratch, band| {
             progress.check()?;
             let rows = band * rows_per_band..((band + 1) * rows_per_band).min(nw);
-            let mut counts = Vec::with_capacity(rows.len() * nu);
-            let mut out = Vec::new();
+            let rays = rows.len() * nu;
             let mut effort = Effort::default();
+            let Scratch { ray, stack, found, searched, origins, spans, records, regs } = scratch;
+            origins.clear();
+            spans.clear();
             for j in rows.clone() {
                 for i in 0..nu {
                     let origin = apply(frame.point(i, j, 0.0), 1.0);
-                    let before = out.len();
-                    if let Some(span) = clip(origin, direction, &setup.local_box, domain) {
-                        let Scratch { ray, stack, found } = scratch;
-                        ray.specialize(setup.tape, origin, direction);
-                        found.clear();
-                        find_intervals(ray, span, leaf, tolerance, stack, found, &mut effort);
-                        push_rounded(found, domain, &mut out);
-                    }
-                    counts.push((out.len() - before) as u32);
+                    origins.push(origin);
+                    spans.push(clip(origin, direction, &setup.local_box, domain));
                 }
+            }
+            records.resize_with(rays.max(records.len()), Vec::new);
+            records[..rays].iter_mut().for_each(Vec::clear);
+            let blocks =
+                Band { tape: setup.tape, direction, delta: frame.delta(), nu, origins, spans };
+            for i0 in (0..nu).step_by(BLOCK) {
+                let cols = (i0, (i0 + BLOCK).min(nu));
+                effort.evaluations += classify(&blocks, cols, (0, rows.len()), records, regs);
+            }
+            let mut counts = Vec::with_capacity(rays);
+            let mut out = Vec::new();
+            for r in 0..rays {
+                let before = out.len();
+                if let Some(span) = spans[r] {
+                    let needs_tape =
+                        records[r].iter().any(|x| matches!(x.kind, Kind::Monotone | Kind::Search));
+                    if needs_tape {
+                        ray.specialize(setup.tape, origins[r], direction);
+                    }
+                    found.clear();
+                    let lines = (leaf, tolerance);
+                    resolve(ray, span, &records[r], lines, stack, searched, found, &mut effort);
+                    push_rounded(found, domain, &mut out);
+                }
+                counts.push((out.len() - before) as u32);
             }
             progress.advance("implicit", rows.len() as u64)?;
             Ok((counts, out, effort))
@@ -92,6 +122,71 @@ pub(crate) fn sample_frame(
         chunks.push((counts, out));
     }
     Ok((assemble(*frame, domain, chunks)?, total))
+}
+
+/// Appends `[a, b]` to the sorted intervals `found`, merging it with the last if they meet.
+fn push_interval(found: &mut Vec<f64>, a: f64, b: f64) {
+    match found.last_mut() {
+        Some(last) if *last >= a => *last = last.max(b),
+        _ => found.extend([a, b]),
+    }
+}
+
+/// One ray's intervals from its records, in depth order: monotone spans by their ends'
+/// signs and Newton's method, the others by the one-ray search.
+fn resolve(
+    ray: &mut RayTape,
+    (ta, tb): (f64, f64),
+    records: &[Record],
+    (leaf, tolerance): (f64, f64),
+    stack: &mut Vec<Span>,
+    searched: &mut Vec<f64>,
+    found: &mut Vec<f64>,
+    effort: &mut Effort,
+) {
+    // The last end evaluated (consecutive records share their ends).
+    let mut last: Option<(f64, f64)> = None;
+    let mut value = |ray: &mut RayTape, t: f64, effort: &mut Effort| match last {
+        Some((s, f)) if s == t => f,
+        _ => {
+            effort.evaluations += 1;
+            let f = ray.point(t);
+            last = Some((t, f));
+            f
+        }
+    };
+    for rec in records {
+        let (a, b) = (rec.t0.max(ta), rec.t1.min(tb));
+        if a >= b {
+            continue;
+        }
+        match rec.kind {
+            Kind::Inside => push_interval(found, a, b),
+            Kind::Outside => {}
+            Kind::Monotone => {
+                let (fa, fb) = (value(ray, a, effort), value(ray, b, effort));
+                match (inside(fa), inside(fb)) {
+                    (true, true) => push_interval(found, a, b),
+                    (false, false) => {}
+                    (true, false) => {
+                        let r = newton(ray, (a, b), (fa, fb), tolerance, effort);
+                        push_interval(found, a, r);
+                    }
+                    (false, true) => {
+                        let r = newton(ray, (a, b), (fa, fb), tolerance, effort);
+                        push_interval(found, r, b);
+                    }
+                }
+            }
+            Kind::Search => {
+                searched.clear();
+                find_intervals(ray, (a, b), leaf, tolerance, stack, searched, effort);
+                for p in searched.chunks_exact(2) {
+                    push_interval(found, p[0], p[1]);
+                }
+            }
+        }
+    }
 }
 
 /// The depths `t` where `origin + t direction` is in the box, within the domain.

@@ -276,6 +276,25 @@ impl Tape {
     }
 }
 
+impl Tape {
+    /// An enclosure of the value and of the derivative along the rays over a region where
+    /// the coordinates range over `vars` (their derivatives along the rays in `vars[k].d`).
+    pub(crate) fn enclose(&self, vars: [Dual; 3], regs: &mut Vec<Dual>) -> Dual {
+        regs.clear();
+        for op in &self.ops {
+            let r = match *op {
+                Op::Const(bits) => Dual::constant(f64::from_bits(bits)),
+                Op::Var(k) => vars[k as usize],
+                Op::Unary(u, a) => eval_unary(u, regs[a as usize]),
+                Op::Binary(b, x, y) => Dual::binary(b, regs[x as usize], regs[y as usize]),
+                Op::Powi(a, n) => regs[a as usize].powi(n),
+            };
+            regs.push(r);
+        }
+        regs[regs.len() - 1]
+    }
+}
+
 /// An operation of a [`RayTape`].
 #[derive(Debug, Clone, Copy)]
 enum RayOp {
