@@ -9,26 +9,30 @@
 //!
 //! # Sampling and its guarantee
 //!
-//! [`Implicit::sample`] maps each ray of the frame into local coordinates, clips it to the
-//! local box and searches its depth span by interval subdivision: interval arithmetic on a
-//! tape specialized to the ray encloses `f` and its derivative along the ray over a span
-//! (enclosing the `f64` point values, rounding included), and settles the span as all
-//! inside, all outside, or monotone (one crossing or none, by the ends' signs). Spans it
-//! cannot settle are halved down to [`ImplicitReport::min_feature`] (1/64 of the frame's
-//! ray spacing); each bracket where the point values change side is refined until its ends
-//! round to one `f32` depth. The guarantee, along every ray:
+//! [`Implicit::sample`] maps the frame's rays into local coordinates and clips each to the
+//! local box. Interval arithmetic encloses `f` and its derivative along the rays (enclosing
+//! the `f64` point values, rounding included) over boxes of (rays, depths): blocks of 16 x
+//! 16 rays are halved, in depth and then across the rays, until each piece is settled for
+//! all its rays as all inside, all outside, or monotone along every ray (one crossing or
+//! none, by the ends' signs); a single ray's unsettled span is searched on its own, on a
+//! tape specialized to the ray, by the same rules with halving down to
+//! [`ImplicitReport::min_feature`] (1/64 of the frame's ray spacing). Each bracket where the
+//! point values change side is refined (Newton's method in monotone spans, regula falsi
+//! elsewhere) until its ends round to one `f32` depth. The guarantee, along every ray:
 //!
 //! - **every interval and every gap of the solid longer than `min_feature` is found**, and
 //!   none is invented: each endpoint reported is a change of side of the point values;
-//! - crossings are exact to the `f32` depth (the `f32` nearest a bracket of width below one
-//!   `f32` step, or below `1e-9` spacing, where `f` changes side), except inside the
+//! - crossings are exact to the `f32` depth (the `f32` nearest a point within a quarter
+//!   `f32` step, or `1e-9` spacing, of a change of side of `f`), except inside the
 //!   *unresolved* spans counted by [`ImplicitReport::unresolved_spans`]: spans shorter than
 //!   `min_feature` where neither `f`'s enclosure excludes 0 nor its derivative's does
 //!   (tangencies, jumps, the edges of NaN regions). There, intervals and gaps shorter than
 //!   `min_feature` may be missed, and a crossing is placed within the span.
 //!
 //! The enclosures of `powi`, `exp`, `log`, `sin`, `cos` and `tan` assume the platform's
-//! library within a few ulps of the true values (they are widened by about 5 ulps).
+//! library within a few ulps of the true values (they are widened by about 5 ulps); the
+//! mean-value pruning of a one-ray span keeps a margin of `1e-10` of the values'
+//! magnitude for the rounding of the point evaluation.
 //!
 //! # Expressions
 //!

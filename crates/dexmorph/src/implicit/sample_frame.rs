@@ -1,11 +1,13 @@
 //! An implicit solid sampled along every ray of a frame, bands of rows in parallel.
 //!
-//! Each ray is mapped into the solid's local coordinates (`o + t d`, `t` the frame's depth),
-//! clipped to the local box (slabs) and to the grid's depth domain (the depths of the
-//! box's world corners, rounded outward to `f32`), its tape specialized to it
-//! ([`RayTape::specialize`]) and its intervals found by [`find_intervals`]. The `f64`
-//! endpoints are rounded to the nearest `f32`; intervals that round to nothing are dropped
-//! and intervals that round to touching are merged, as the grid's invariants require.
+//! Each ray is mapped into the solid's local coordinates (`o + t d`, `t` the frame's depth)
+//! and clipped to the local box (slabs) and to the grid's depth domain (the depths of the
+//! box's world corners, rounded outward to `f32`). A band's rays are settled in blocks
+//! ([`classify`]); each ray then resolves its records in depth order on its specialized
+//! tape ([`RayTape::specialize`]): monotone spans by their ends' signs and Newton's method,
+//! unsettled ones by [`find_intervals`]. The `f64` endpoints are rounded to the nearest
+//! `f32`; intervals that round to nothing are dropped and intervals that round to touching
+//! are merged, as the grid's invariants require.
 
 use rayon::prelude::*;
 
@@ -105,7 +107,7 @@ pub(crate) fn sample_frame(
                     }
                     found.clear();
                     let lines = (leaf, tolerance);
-                    resolve(ray, span, &records[r], lines, stack, searched, found, &mut effort);
+                    resolve(ray, span, &records[r], lines, (stack, searched), found, &mut effort);
                     push_rounded(found, domain, &mut out);
                 }
                 counts.push((out.len() - before) as u32);
@@ -139,8 +141,7 @@ fn resolve(
     (ta, tb): (f64, f64),
     records: &[Record],
     (leaf, tolerance): (f64, f64),
-    stack: &mut Vec<Span>,
-    searched: &mut Vec<f64>,
+    (stack, searched): (&mut Vec<Span>, &mut Vec<f64>),
     found: &mut Vec<f64>,
     effort: &mut Effort,
 ) {
