@@ -6,3 +6,4 @@ pub mod memory_estimate;
 pub(crate) mod memory_limits;
 pub mod resample;
 pub(crate) mod resample_oblique;
+pub(crate) mod sample_voxels;
