@@ -22,6 +22,25 @@ pub enum IoError {
         /// The extension as found, without the dot; empty when the name has none.
         String,
     ),
+    /// A voxel file name that does not end in an extension [`crate::read_voxels`] reads.
+    #[error("unknown voxel format {} (expected .npy, .nii, .nii.gz or .nrrd)", describe_extension(.0))]
+    UnknownVoxelFormat(
+        /// The extension as found, without the dot; empty when the name has none.
+        String,
+    ),
+    /// Voxel options that do not fit the file (a missing spacing, a label and a threshold),
+    /// or values the core refuses as a voxel solid.
+    #[error("voxels: {0}")]
+    Voxels(String),
+    /// A malformed or unsupported `.npy` array (shape, dtype, size).
+    #[error("NPY: {0}")]
+    Npy(String),
+    /// A malformed or unsupported NIfTI file.
+    #[error("NIfTI: {0}")]
+    Nifti(String),
+    /// A malformed or unsupported NRRD file.
+    #[error("NRRD: {0}")]
+    Nrrd(String),
     /// A binary STL whose triangle count does not match its size (and which is no ASCII STL).
     #[error("binary STL declares {declared} triangles but the file holds {holds} ({bytes} bytes)")]
     StlTriangleCount {

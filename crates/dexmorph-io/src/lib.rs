@@ -5,6 +5,8 @@
 //! images out (depth maps, renders), and dexel grids in and out as `.dex` files
 //! ([`write_dex`], [`read_dex`]). Scene files, JSON documents of CSG and morphology nodes over
 //! meshes and grids, are read into a [`dexmorph::Scene`] ([`read_scene`], [`parse_scene`]).
+//! Voxel volumes (`.npy`, NIfTI-1 `.nii` / `.nii.gz`, NRRD `.nrrd`) are read into a
+//! [`dexmorph::Voxels`] ([`read_voxels`], [`VoxelOptions`]).
 //!
 //! Slice stacks for printers go out as PNG or SVG layers with a JSON manifest, in a zip archive
 //! or a folder ([`SliceArchive`], [`SliceFolder`], [`write_layer_svg`]).
@@ -25,10 +27,14 @@ mod dex_format;
 mod dex_metadata;
 mod error;
 mod read_3mf;
+mod read_nifti;
+mod read_npy;
+mod read_nrrd;
 mod read_obj;
 mod read_ply;
 mod read_scene;
 mod read_stl;
+mod read_voxels;
 mod write_3mf;
 mod write_mesh;
 mod write_obj;
@@ -44,6 +50,7 @@ pub use dex_format::{
 pub use dex_metadata::{DexMetadata, DexOperation};
 pub use error::IoError;
 pub use read_scene::{is_scene, parse_scene, read_scene, ParsedScene, SceneLeaf};
+pub use read_voxels::{read_voxels, VoxelOptions};
 pub use write_3mf::write_3mf;
 pub use write_mesh::{output_format, write_mesh};
 pub use write_obj::write_obj;
