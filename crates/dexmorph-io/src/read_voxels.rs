@@ -294,21 +294,39 @@ impl Order {
     }
 }
 
-/// The occupancy words of `inside(value)` over the array, in parallel.
+/// The occupancy words of `inside(value)` over the array, in parallel. One-byte elements go
+/// through a table of the 256 answers.
 fn occupancy<T: Element>(array: &RawArray<'_>, inside: impl Fn(f64) -> bool + Sync) -> Vec<u64> {
+    let table: Option<[bool; 256]> =
+        (T::SIZE == 1).then(|| std::array::from_fn(|b| inside(T::read(&[b as u8], false))));
+    let test = |bytes: &[u8]| match &table {
+        Some(t) => t[usize::from(bytes[0])],
+        None => inside(T::read(bytes, array.big_endian)),
+    };
     let order = Order { dims: array.dims, c_order: array.c_order };
     let n: usize = array.dims.iter().product();
-    let (data, big) = (&array.data[..], array.big_endian);
+    let data = &array.data[..];
     let mut words = vec![0u64; n.div_ceil(64)];
     words.par_chunks_mut(TASK / 64).enumerate().for_each(|(task, chunk)| {
         let start = task * TASK;
         let end = (start + TASK).min(n);
-        order.each(start, end, |voxel, element| {
-            let at = element * T::SIZE;
-            if inside(T::read(&data[at..at + T::SIZE], big)) {
-                chunk[(voxel - start) / 64] |= 1 << (voxel % 64);
+        if array.c_order {
+            order.each(start, end, |voxel, element| {
+                let at = element * T::SIZE;
+                if test(&data[at..at + T::SIZE]) {
+                    chunk[(voxel - start) / 64] |= 1 << (voxel % 64);
+                }
+            });
+        } else {
+            // Voxel order is element order: a word from 64 consecutive elements.
+            let bytes = &data[start * T::SIZE..end * T::SIZE];
+            for (word, elements) in chunk.iter_mut().zip(bytes.chunks(64 * T::SIZE)) {
+                *word = elements
+                    .chunks_exact(T::SIZE)
+                    .enumerate()
+                    .fold(0, |w, (b, e)| w | u64::from(test(e)) << b);
             }
-        });
+        }
     });
     words
 }

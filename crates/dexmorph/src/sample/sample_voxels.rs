@@ -173,6 +173,74 @@ fn row_runs(bits: &[u64], start: usize, end: usize, mut run: impl FnMut(usize, u
     }
 }
 
+/// A line that stays in one column of cells over its crossing of the box: along `axis`, the
+/// cells `first..=last` of the column whose cell 0 is bit `base`.
+#[derive(Debug, Clone, Copy)]
+struct Column {
+    axis: usize,
+    base: usize,
+    first: usize,
+    last: usize,
+}
+
+/// How a line crosses the cubes' lattice.
+enum Path {
+    /// It crosses no cell of the box.
+    Miss,
+    /// Down one column.
+    Column(Column),
+    /// Through cells of several columns: the DDA.
+    Cells,
+}
+
+/// The [`Path`] of `line` through the cells `lo..=hi`; `stride` of the index axes.
+fn path_of(line: &Line, lo: [i64; 3], hi: [i64; 3], stride: [usize; 3]) -> Path {
+    let at = |t: f64| [0, 1, 2].map(|k| line.q0[k] + t * line.d[k]);
+    let (c0, c1) = (at(line.t0).map(cell_of), at(line.t1).map(cell_of));
+    // A column: two axes keep their cell over the whole crossing.
+    let Some(a) = (0..3).find(|&a| {
+        let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+        line.d[a] != 0.0 && c0[b] == c1[b] && c0[c] == c1[c]
+    }) else {
+        return Path::Cells;
+    };
+    let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+    if c0[b] < lo[b] || c0[b] > hi[b] || c0[c] < lo[c] || c0[c] > hi[c] {
+        return Path::Miss;
+    }
+    Path::Column(Column {
+        axis: a,
+        base: c0[b] as usize * stride[b] + c0[c] as usize * stride[c],
+        first: c0[a].min(c1[a]).clamp(lo[a], hi[a]) as usize,
+        last: c0[a].max(c1[a]).clamp(lo[a], hi[a]) as usize,
+    })
+}
+
+/// Appends the intervals of a column's runs of inside cells `(first, last)` (increasing) to
+/// `out`, in depth order.
+fn column_depths(
+    runs: &[(usize, usize)],
+    line: &Line,
+    axis: usize,
+    domain: [f32; 2],
+    out: &mut Vec<f32>,
+) {
+    let before = out.len();
+    // The line may enter the column's first cell (or leave its last) through a lateral
+    // face: its crossing of the column is [t0, t1].
+    let (q, inv) = (line.q0[axis], 1.0 / line.d[axis]);
+    let depth = |face: usize| ((face as f64 - q) * inv).clamp(line.t0, line.t1);
+    if line.d[axis] > 0.0 {
+        for &(f, l) in runs {
+            push_interval(out, before, depth(f), depth(l + 1), domain);
+        }
+    } else {
+        for &(f, l) in runs.iter().rev() {
+            push_interval(out, before, depth(l + 1), depth(f), domain);
+        }
+    }
+}
+
 /// One ray of a cube solid: its intervals appended to `out`; the cells visited.
 fn cubes_ray(
     bits: &[u64],
@@ -184,74 +252,131 @@ fn cubes_ray(
     out: &mut Vec<f32>,
 ) -> u64 {
     let (lo, hi) = box_cells;
-    let before = out.len();
     let stride = [1, dims[0], dims[0] * dims[1]];
-    let at = |t: f64| [0, 1, 2].map(|k| line.q0[k] + t * line.d[k]);
-    let (p0, p1) = (at(line.t0), at(line.t1));
-    let (c0, c1) = (p0.map(cell_of), p1.map(cell_of));
-    // A column: two axes keep their cell over the whole crossing.
-    let axis = (0..3).find(|&a| {
-        let (b, c) = ((a + 1) % 3, (a + 2) % 3);
-        line.d[a] != 0.0 && c0[b] == c1[b] && c0[c] == c1[c]
-    });
-    if let Some(a) = axis {
-        let (b, c) = ((a + 1) % 3, (a + 2) % 3);
-        if c0[b] < lo[b] || c0[b] > hi[b] || c0[c] < lo[c] || c0[c] > hi[c] {
-            return 0;
-        }
-        let first = c0[a].min(c1[a]).clamp(lo[a], hi[a]) as usize;
-        let last = c0[a].max(c1[a]).clamp(lo[a], hi[a]) as usize;
-        let base = c0[b] as usize * stride[b] + c0[c] as usize * stride[c];
-        runs.clear();
-        if a == 0 {
-            row_runs(bits, base + first, base + last + 1, |f, l| runs.push((first + f, first + l)));
-        } else {
-            let mut open = None;
-            for i in first..=last {
-                match (bit(bits, base + i * stride[a]), open) {
-                    (true, None) => open = Some(i),
-                    (false, Some(f)) => {
-                        runs.push((f, i - 1));
-                        open = None;
+    match path_of(line, lo, hi, stride) {
+        Path::Miss => 0,
+        Path::Column(Column { axis, base, first, last }) => {
+            runs.clear();
+            if axis == 0 {
+                row_runs(bits, base + first, base + last + 1, |f, l| {
+                    runs.push((first + f, first + l))
+                });
+            } else {
+                // Strided bits: one load per cell, a branch only where the state changes.
+                let (mut inside, mut from) = (false, first);
+                let mut n = base + first * stride[axis];
+                for i in first..=last {
+                    let b = bit(bits, n);
+                    if b != inside {
+                        if b {
+                            from = i;
+                        } else {
+                            runs.push((from, i - 1));
+                        }
+                        inside = b;
                     }
-                    _ => {}
+                    n += stride[axis];
+                }
+                if inside {
+                    runs.push((from, last));
                 }
             }
-            if let Some(f) = open {
-                runs.push((f, last));
-            }
+            column_depths(runs, line, axis, domain, out);
+            (last - first + 1) as u64
         }
-        // The line may enter the column's first cell (or leave its last) through a lateral
-        // face: its crossing of the column is [t0, t1].
-        let (q, inv) = (line.q0[a], 1.0 / line.d[a]);
-        let depth = |face: usize| ((face as f64 - q) * inv).clamp(line.t0, line.t1);
-        if line.d[a] > 0.0 {
-            for &(f, l) in runs.iter() {
-                push_interval(out, before, depth(f), depth(l + 1), domain);
+        Path::Cells => {
+            let before = out.len();
+            let (mut start, mut end) = (None, 0.0);
+            let visited = traverse(line, lo, hi, |cell, ta, tb| {
+                let n =
+                    cell[0] as usize + stride[1] * cell[1] as usize + stride[2] * cell[2] as usize;
+                if bit(bits, n) {
+                    if start.is_none() {
+                        start = Some(ta);
+                    }
+                    end = tb;
+                } else if let Some(s) = start.take() {
+                    push_interval(out, before, s, end, domain);
+                }
+            });
+            if let Some(s) = start {
+                push_interval(out, before, s, end, domain);
             }
-        } else {
-            for &(f, l) in runs.iter().rev() {
-                push_interval(out, before, depth(l + 1), depth(f), domain);
-            }
+            visited
         }
-        return (last - first + 1) as u64;
     }
-    let (mut start, mut end) = (None, 0.0);
-    let visited = traverse(line, lo, hi, |cell, ta, tb| {
-        let n = cell[0] as usize + stride[1] * cell[1] as usize + stride[2] * cell[2] as usize;
-        if bit(bits, n) {
-            if start.is_none() {
-                start = Some(ta);
+}
+
+/// The rays of a band that all run down columns along one strided axis (`y` or `z`), swept
+/// layer by layer across the band so that neighbouring rays share each word of bits (one ray
+/// at a time would touch a page per cell): `rays` pairs each column with its ray's index in
+/// the band and its line. Appends each ray's endpoints, in ray order, and its count to
+/// `counts` (`rays_in_band` counts in all); returns the cells visited.
+#[allow(clippy::too_many_arguments)]
+fn sweep_columns(
+    bits: &[u64],
+    stride: usize,
+    rays: &[(usize, Line, Column)],
+    rays_in_band: usize,
+    domain: [f32; 2],
+    counts: &mut Vec<u32>,
+    depths: &mut Vec<f32>,
+) -> Result<u64> {
+    let first = rays.iter().map(|r| r.2.first).min().unwrap_or(0);
+    let last = rays.iter().map(|r| r.2.last).max().unwrap_or(0);
+    // Per ray: inside, and where its open run started; runs `(ray, first, last)` by layer.
+    let mut state = vec![(false, 0usize); rays.len()];
+    let mut runs: Vec<(u32, u32, u32)> = Vec::new();
+    for layer in first..=last {
+        for (r, (_, _, c)) in rays.iter().enumerate() {
+            if layer < c.first || layer > c.last {
+                continue;
             }
-            end = tb;
-        } else if let Some(s) = start.take() {
-            push_interval(out, before, s, end, domain);
+            let b = bit(bits, c.base + layer * stride);
+            let s = &mut state[r];
+            if b != s.0 {
+                if b {
+                    s.1 = layer;
+                } else {
+                    try_reserve(&mut runs, 1, "a band's runs of voxels")?;
+                    runs.push((r as u32, s.1 as u32, layer as u32 - 1));
+                }
+                s.0 = b;
+            }
         }
-    });
-    if let Some(s) = start {
-        push_interval(out, before, s, end, domain);
     }
-    visited
+    for (r, &(inside, from)) in state.iter().enumerate() {
+        if inside {
+            try_reserve(&mut runs, 1, "a band's runs of voxels")?;
+            runs.push((r as u32, from as u32, rays[r].2.last as u32));
+        }
+    }
+    // Grouped by ray (a stable counting sort keeps each ray's runs in layer order).
+    let mut starts = vec![0usize; rays.len() + 1];
+    for &(r, ..) in &runs {
+        starts[r as usize + 1] += 1;
+    }
+    for r in 0..rays.len() {
+        starts[r + 1] += starts[r];
+    }
+    let mut fill = starts.clone();
+    let mut grouped = vec![(0usize, 0usize); runs.len()];
+    for &(r, f, l) in &runs {
+        grouped[fill[r as usize]] = (f as usize, l as usize);
+        fill[r as usize] += 1;
+    }
+    let mut cells = 0u64;
+    let mut next = rays.iter().enumerate().peekable();
+    for ray in 0..rays_in_band {
+        let before = depths.len();
+        if let Some((r, (_, line, c))) = next.next_if(|(_, (at, ..))| *at == ray) {
+            try_reserve(depths, 2 * (starts[r + 1] - starts[r]), "the endpoints of a band")?;
+            column_depths(&grouped[starts[r]..starts[r + 1]], line, c.axis, domain, depths);
+            cells += (c.last - c.first + 1) as u64;
+        }
+        counts.push((depths.len() - before) as u32);
+    }
+    Ok(cells)
 }
 
 /// `p * (a + b s)` for a polynomial `p` in `s` of degree at most 2.
@@ -381,6 +506,38 @@ fn levelset_ray(
     })
 }
 
+/// The rays of the band `rows` when every ray crossing the box runs down a column along the
+/// same strided axis (`y` or `z`), with their index in the band and their line; `None`
+/// otherwise (or when no ray crosses).
+fn strided_columns(
+    rows: &std::ops::Range<usize>,
+    nu: usize,
+    line_of: &impl Fn(usize, usize) -> Option<Line>,
+    box_cells: ([i64; 3], [i64; 3]),
+    dims: [usize; 3],
+) -> Option<Vec<(usize, Line, Column)>> {
+    let stride = [1, dims[0], dims[0] * dims[1]];
+    let mut columns = Vec::new();
+    for j in rows.clone() {
+        for i in 0..nu {
+            let Some(line) = line_of(i, j) else { continue };
+            match path_of(&line, box_cells.0, box_cells.1, stride) {
+                Path::Miss => {}
+                Path::Column(c)
+                    if c.axis != 0
+                        && columns
+                            .first()
+                            .is_none_or(|f: &(usize, Line, Column)| f.2.axis == c.axis) =>
+                {
+                    columns.push(((j - rows.start) * nu + i, line, c));
+                }
+                _ => return None,
+            }
+        }
+    }
+    (!columns.is_empty()).then_some(columns)
+}
+
 /// The results of one band of rows.
 struct Band {
     counts: Vec<u32>,
@@ -442,12 +599,26 @@ pub(crate) fn sample_voxels(
             let mut counts = Vec::with_capacity(rows.len() * nu);
             let mut depths = Vec::new();
             let (mut cells, mut crossing) = (0u64, 0u64);
+            let line_of = |i: usize, j: usize| {
+                let q0 = to_index.apply(frame.point(i, j, 0.0)).map(|c| c + shift);
+                clip(q0, d, clip_lo, clip_hi)
+            };
+            if let VoxelData::Bits(bits) = voxels.data() {
+                if let Some(columns) = strided_columns(&rows, nu, &line_of, box_cells, dims) {
+                    let stride = if columns[0].2.axis == 1 { dims[0] } else { dims[0] * dims[1] };
+                    crossing = columns.len() as u64;
+                    let n = rows.len() * nu;
+                    cells =
+                        sweep_columns(bits, stride, &columns, n, domain, &mut counts, &mut depths)?;
+                    progress.advance("voxels", rows.len() as u64)?;
+                    return Ok(Band { counts, depths, cells, crossing });
+                }
+            }
             for j in rows.clone() {
                 for i in 0..nu {
                     try_reserve(&mut depths, 64, "the endpoints of a band of rays")?;
                     let before = depths.len();
-                    let q0 = to_index.apply(frame.point(i, j, 0.0)).map(|c| c + shift);
-                    if let Some(line) = clip(q0, d, clip_lo, clip_hi) {
+                    if let Some(line) = line_of(i, j) {
                         crossing += 1;
                         cells += match voxels.data() {
                             VoxelData::Bits(bits) => {

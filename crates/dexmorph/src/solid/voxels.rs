@@ -603,6 +603,28 @@ mod tests {
         }
     }
 
+    #[test]
+    fn nearly_axial_rays_mix_columns_and_cell_walks() {
+        // Rays tilted off index z: in one band some stay in a column, others change columns.
+        let dims = [6, 5, 8];
+        let flags = mask(6 * 5 * 8, 5, 0.5);
+        let v = Voxels::cubes_from_mask(dims, &flags, Affine::identity()).unwrap();
+        for dir in [[0.02, 0.0, 1.0], [0.0, -0.03, -1.0], [1.0, 0.01, 0.0]] {
+            let f = Frame::covering(&v.bbox(), dir, 0.1, 0.0).unwrap();
+            let (grid, _) = v.sample(&f, &Progress::new()).unwrap();
+            let [lo, hi] = grid.domain().map(f64::from);
+            for r in 0..f.rays() {
+                for s in 0..50 {
+                    let t = lo + (hi - lo) * (f64::from(s) + 0.41) / 50.0;
+                    let p = f.point(r % f.nu(), r / f.nu(), t);
+                    if let Some(inside) = brute_cubes(&v, &flags, p, 1e-6) {
+                        assert_eq!(contains(grid.ray(r), t), inside, "{dir:?} ray {r} at {t}");
+                    }
+                }
+            }
+        }
+    }
+
     /// `r - |p - c|` at the centres of an `n^3` array of spacing `h` around the origin.
     fn sphere_field(n: usize, h: f64, c: Vec3, r: f64) -> (Vec<f32>, Affine) {
         let a = Affine::scale([h; 3]).then(&Affine::translate([-h * (n as f64 - 1.0) / 2.0; 3]));
