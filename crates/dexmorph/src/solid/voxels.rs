@@ -663,6 +663,12 @@ mod tests {
         let (values, a) = sphere_field(n, h, [0.03, -0.02, 0.05], r);
         let v = Voxels::levelset([n; 3], values.clone(), 0.0, a).unwrap();
         let exact = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        // Its native frame: rays along the lattice's edges, those of the hull's faces kept.
+        let f = v.native_frame().unwrap();
+        assert_eq!((f.nu(), f.nw(), f.delta()), (n, n, h));
+        let (grid, _) = v.sample(&f, &Progress::new()).unwrap();
+        let volume = GridStats::of(&grid).volume;
+        assert!((volume - exact).abs() < 0.01 * exact, "native: {volume} vs {exact}");
         for dir in [[0.0, 0.0, 1.0], [0.4, -0.3, 0.8]] {
             let f = Frame::covering(&v.bbox(), dir, 0.02, 0.02).unwrap();
             let (grid, report) = v.sample(&f, &Progress::new()).unwrap();
