@@ -156,28 +156,42 @@ pub(crate) mod tests {
         /// A `.nii` file of this header and `data`, little-endian, written field by field at
         /// the offsets of the NIfTI-1 standard.
         pub(crate) fn file(&self, data: &[u8]) -> Vec<u8> {
+            self.file_in(data, false)
+        }
+
+        /// [`Header::file`] in either byte order (`data` as given).
+        pub(crate) fn file_in(&self, data: &[u8], big: bool) -> Vec<u8> {
+            macro_rules! bytes {
+                ($v:expr) => {
+                    if big {
+                        $v.to_be_bytes()
+                    } else {
+                        $v.to_le_bytes()
+                    }
+                };
+            }
             let mut b = vec![0u8; 352];
             let put = |b: &mut Vec<u8>, at: usize, v: &[u8]| b[at..at + v.len()].copy_from_slice(v);
-            put(&mut b, 0, &348i32.to_le_bytes());
+            put(&mut b, 0, &bytes!(348i32));
             for (k, d) in self.dim.iter().enumerate() {
-                put(&mut b, 40 + 2 * k, &d.to_le_bytes());
+                put(&mut b, 40 + 2 * k, &bytes!(d));
             }
-            put(&mut b, 70, &self.datatype.to_le_bytes());
-            put(&mut b, 72, &self.bitpix.to_le_bytes());
+            put(&mut b, 70, &bytes!(self.datatype));
+            put(&mut b, 72, &bytes!(self.bitpix));
             for (k, p) in self.pixdim.iter().enumerate() {
-                put(&mut b, 76 + 4 * k, &p.to_le_bytes());
+                put(&mut b, 76 + 4 * k, &bytes!(p));
             }
-            put(&mut b, 108, &352f32.to_le_bytes());
-            put(&mut b, 112, &self.scl[0].to_le_bytes());
-            put(&mut b, 116, &self.scl[1].to_le_bytes());
-            put(&mut b, 252, &self.qform_code.to_le_bytes());
-            put(&mut b, 254, &self.sform_code.to_le_bytes());
+            put(&mut b, 108, &bytes!(352f32));
+            put(&mut b, 112, &bytes!(self.scl[0]));
+            put(&mut b, 116, &bytes!(self.scl[1]));
+            put(&mut b, 252, &bytes!(self.qform_code));
+            put(&mut b, 254, &bytes!(self.sform_code));
             for (k, q) in self.quatern.iter().enumerate() {
-                put(&mut b, 256 + 4 * k, &q.to_le_bytes());
+                put(&mut b, 256 + 4 * k, &bytes!(q));
             }
             for (r, row) in self.srow.iter().enumerate() {
                 for (k, x) in row.iter().enumerate() {
-                    put(&mut b, 280 + 16 * r + 4 * k, &x.to_le_bytes());
+                    put(&mut b, 280 + 16 * r + 4 * k, &bytes!(x));
                 }
             }
             put(&mut b, 344, b"n+1\0");
@@ -304,6 +318,19 @@ pub(crate) mod tests {
         let mut four = Header::u8([2, 2, 2]);
         four.dim = [4, 2, 2, 2, 1, 1, 1, 1];
         assert!(read(&four.file(&[0; 8])).is_ok());
+        // Big-endian: the header's byte order says how to read the samples.
+        let mut be = Header::u8([2, 1, 1]);
+        (be.datatype, be.bitpix) = (512, 16);
+        let file = be.file_in(&[0x01, 0x00, 0x00, 0x02], true);
+        let (a, _, _) = read(&file).unwrap();
+        assert!(a.big_endian);
+        let v = crate::read_voxels::voxels_from_bytes(
+            &file,
+            crate::read_voxels::VoxelFormat::Nifti,
+            &VoxelOptions { label: Some(256.0), ..VoxelOptions::default() },
+        )
+        .unwrap();
+        assert_eq!(v.inside_voxels(), 1);
         let good = h.file(&[1; 8]);
         for n in 0..good.len() {
             let _ = read(&good[..n]);
