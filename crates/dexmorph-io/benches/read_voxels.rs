@@ -2,12 +2,13 @@
 //! occupancy bits and sampled into its native frame, one ray per column of voxels.
 //!
 //! Two geometries: isotropic 0.5 mm voxels and 0.5 x 0.5 x 1.2 mm voxels under a rotation
-//! (sform), both with the rays along index z. Times are the fastest of three runs; the
-//! volume is checked against the count of voxels times the voxel volume.
+//! (sform), both with the rays along index z; and an oblique frame at twice the voxel spacing
+//! (the DDA). Times are the fastest of three runs; the volume is checked against the count of
+//! voxels times the voxel volume.
 
 use std::time::Instant;
 
-use dexmorph::{GridStats, Progress};
+use dexmorph::{Frame, GridStats, Progress};
 use dexmorph_io::{read_voxels, VoxelOptions};
 
 const N: usize = 512;
@@ -103,6 +104,21 @@ fn main() {
         let (grid, _) = voxels.sample(&frame, &Progress::new()).expect("sampled");
         let volume = GridStats::of(&grid).volume;
         let exact = count * voxel;
+        // An oblique frame at twice the spacing: the DDA through the cells.
+        let spacing = 2.0 * voxels.spacing();
+        let oblique =
+            Frame::covering(&voxels.bbox(), [1.0, 2.0, 3.0], spacing, 0.0).expect("frame");
+        let dda = fastest(|| {
+            voxels.sample(&oblique, &Progress::new()).expect("sampled");
+        });
+        let (g, report) = voxels.sample(&oblique, &Progress::new()).expect("sampled");
+        let oblique_error = (GridStats::of(&g).volume - exact).abs() / exact;
+        println!(
+            "{name}: oblique (1,2,3) at spacing {spacing}: {} rays, {} cells, {dda:.3} s, \
+             volume relative error {oblique_error:.1e}",
+            oblique.rays(),
+            report.cells_visited
+        );
         println!(
             "{name}: read {read:.3} s, sample {sample:.3} s, read + sample {both:.3} s; \
              {} intervals, volume {volume:.3} (count x voxel {exact:.3}, relative error {:.1e})",

@@ -5,7 +5,8 @@
 //! Cubes: the lattice of voxel cubes (faces at half-integers); runs of inside cells become
 //! intervals. A line that keeps its cell along two axes over its whole crossing of the box
 //! runs down one column, whose runs are read directly (word by word for the `x` axis, along
-//! which bits are contiguous). Level set: the lattice of cells between voxel centres (faces at
+//! which bits are contiguous; a band of rays all down columns of `y` or `z` is swept layer by
+//! layer, so that neighbouring rays share each word). Level set: the lattice of cells between voxel centres (faces at
 //! integers); in each cell the trilinear interpolant restricted to the line is a cubic,
 //! expanded exactly from the cell's eight values and solved piece by monotone piece.
 //!
