@@ -46,12 +46,21 @@ pub enum VoxelMode {
 }
 
 /// The samples of a voxel solid, shared between its mapped copies.
-#[derive(Debug)]
 pub(crate) enum VoxelData {
     /// Occupancy bits: voxel `n` is inside when bit `n % 64` of word `n / 64` is set.
     Bits(Vec<u64>),
     /// Values at the voxel centres and the iso-value: inside where the interpolant is `>= iso`.
     Values(Vec<f32>, f32),
+}
+
+impl std::fmt::Debug for VoxelData {
+    /// The sizes, not the samples (a volume holds millions).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            VoxelData::Bits(b) => write!(f, "Bits({} words)", b.len()),
+            VoxelData::Values(v, iso) => write!(f, "Values({} values, iso {iso})", v.len()),
+        }
+    }
 }
 
 /// A point map `p -> l p + t` without the checks of [`Affine`] (the inverse of a checked one).
@@ -477,6 +486,7 @@ mod tests {
         let v = Voxels::cubes([3, 1, 1], vec![u64::MAX], id).unwrap();
         assert_eq!(v.inside_voxels(), 3);
         assert_eq!(v.mode(), VoxelMode::Cubes);
+        assert!(format!("{v:?}").contains("Bits(1 words)"));
     }
 
     #[test]
