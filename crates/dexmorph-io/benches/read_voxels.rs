@@ -8,21 +8,26 @@
 
 use std::time::Instant;
 
-use dexmorph::{Frame, GridStats, Progress};
+use dexmorph::{Frame, GridStats, Progress, VoxelMode};
 use dexmorph_io::{read_voxels, VoxelOptions};
 
 const N: usize = 512;
 
 /// A NIfTI-1 file of `u8` labels with the sform rows `srow`.
 fn nifti(labels: &[u8], srow: [[f32; 4]; 3]) -> Vec<u8> {
+    nifti_of(N as i16, 2, 8, labels, srow)
+}
+
+/// A NIfTI-1 file of an `n^3` volume of `datatype` (`bitpix` bits) holding `data`.
+fn nifti_of(n: i16, datatype: i16, bitpix: i16, data: &[u8], srow: [[f32; 4]; 3]) -> Vec<u8> {
     let mut b = vec![0u8; 352];
     let mut put = |at: usize, v: &[u8]| b[at..at + v.len()].copy_from_slice(v);
     put(0, &348i32.to_le_bytes());
-    for (k, d) in [3i16, N as i16, N as i16, N as i16, 1, 1, 1, 1].iter().enumerate() {
+    for (k, d) in [3i16, n, n, n, 1, 1, 1, 1].iter().enumerate() {
         put(40 + 2 * k, &d.to_le_bytes());
     }
-    put(70, &2i16.to_le_bytes());
-    put(72, &8i16.to_le_bytes());
+    put(70, &datatype.to_le_bytes());
+    put(72, &bitpix.to_le_bytes());
     for k in 0..8 {
         put(76 + 4 * k, &1f32.to_le_bytes());
     }
@@ -34,7 +39,7 @@ fn nifti(labels: &[u8], srow: [[f32; 4]; 3]) -> Vec<u8> {
         }
     }
     put(344, b"n+1\0");
-    b.extend_from_slice(labels);
+    b.extend_from_slice(data);
     b
 }
 
@@ -126,4 +131,38 @@ fn main() {
             (volume - exact).abs() / exact
         );
     }
+    // A level set: 256^3 f32 samples of the distance to a sphere of radius 100 voxels.
+    let m = 256usize;
+    let c = (m as f64 - 1.0) / 2.0;
+    let mut bytes = Vec::with_capacity(4 * m * m * m);
+    for k in 0..m {
+        for j in 0..m {
+            for i in 0..m {
+                let r = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2) + (k as f64 - c).powi(2))
+                    .sqrt();
+                bytes.extend(((100.0 - r) as f32).to_le_bytes());
+            }
+        }
+    }
+    let srow = [[0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, 0.5, 0.0]];
+    let path = dir.path().join("distance.nii");
+    std::fs::write(&path, nifti_of(m as i16, 16, 32, &bytes, srow)).expect("written");
+    let level = VoxelOptions { mode: VoxelMode::Levelset, threshold: Some(0.0), ..options };
+    let level = VoxelOptions { label: None, ..level };
+    let read = fastest(|| {
+        read_voxels(&path, &level).expect("read");
+    });
+    let voxels = read_voxels(&path, &level).expect("read");
+    let frame = voxels.native_frame().expect("a native frame");
+    let sample = fastest(|| {
+        voxels.sample(&frame, &Progress::new()).expect("sampled");
+    });
+    let (grid, _) = voxels.sample(&frame, &Progress::new()).expect("sampled");
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * 50f64.powi(3);
+    let volume = GridStats::of(&grid).volume;
+    println!(
+        "level set {m}^3 f32 (sphere of radius 50 at 0.5): read {read:.3} s, sample {sample:.3} s; \
+         volume relative error {:.1e}",
+        (volume - exact).abs() / exact
+    );
 }

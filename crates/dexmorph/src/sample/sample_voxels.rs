@@ -456,18 +456,27 @@ fn levelset_ray(
     let iso = f64::from(iso);
     traverse(line, box_cells.0, box_cells.1, |cell, ta, tb| {
         let n = cell[0] as usize + stride[1] * cell[1] as usize + stride[2] * cell[2] as usize;
+        let corners: [f64; 8] = std::array::from_fn(|c| {
+            f64::from(values[n + (c & 1) + (c >> 1 & 1) * stride[1] + (c >> 2 & 1) * stride[2]])
+        });
+        // The interpolant lies between the corners' values.
+        let lo = corners.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if hi < iso {
+            return;
+        }
+        if lo >= iso {
+            push_interval(out, before, ta, tb, domain);
+            return;
+        }
         // Local coordinates at ta and their rates along the line.
         let x = [0, 1, 2].map(|k| line.q0[k] + ta * line.d[k] - cell[k] as f64);
         let d = line.d;
         let mut g = [-iso, 0.0, 0.0, 0.0];
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for corner in 0..8 {
-            let o = [corner & 1, corner >> 1 & 1, corner >> 2 & 1];
-            let v = f64::from(values[n + o[0] + o[1] * stride[1] + o[2] * stride[2]]);
-            (lo, hi) = (lo.min(v), hi.max(v));
+        for (corner, &v) in corners.iter().enumerate() {
             let mut p = [v, 0.0, 0.0, 0.0];
             for k in 0..3 {
-                p = if o[k] == 1 {
+                p = if corner >> k & 1 == 1 {
                     times_linear(p, x[k], d[k])
                 } else {
                     times_linear(p, 1.0 - x[k], -d[k])
@@ -476,14 +485,6 @@ fn levelset_ray(
             for (gi, pi) in g.iter_mut().zip(p) {
                 *gi += pi;
             }
-        }
-        // The interpolant lies between the corners' values.
-        if hi < iso {
-            return;
-        }
-        if lo >= iso {
-            push_interval(out, before, ta, tb, domain);
-            return;
         }
         let len = tb - ta;
         let (splits, count) = quadratic_roots(3.0 * g[3], 2.0 * g[2], g[1], len);
