@@ -166,17 +166,6 @@ fn checked_maps(affine: &Affine) -> Result<Map> {
 fn bits_extent(dims: [usize; 3], bits: &[u64]) -> (u64, Option<[[usize; 3]; 2]>) {
     use rayon::prelude::*;
     let [nx, ny, nz] = dims;
-    type Extent = (u64, Option<[[usize; 3]; 2]>);
-    let merge = |a: Extent, b: Extent| -> Extent {
-        let range = match (a.1, b.1) {
-            (Some(p), Some(q)) => Some([
-                [0, 1, 2].map(|k| p[0][k].min(q[0][k])),
-                [0, 1, 2].map(|k| p[1][k].max(q[1][k])),
-            ]),
-            (p, q) => p.or(q),
-        };
-        (a.0 + b.0, range)
-    };
     (0..ny * nz)
         .into_par_iter()
         .map(|row| {
@@ -188,7 +177,42 @@ fn bits_extent(dims: [usize; 3], bits: &[u64]) -> (u64, Option<[[usize; 3]; 2]>)
             });
             (count, range)
         })
-        .reduce(|| (0, None), merge)
+        .reduce(|| (0, None), merge_extents)
+}
+
+/// The samples at least `iso` in `values` (a `dims` array): their count and index range, row
+/// by row in parallel, as [`bits_extent`].
+fn values_extent(dims: [usize; 3], values: &[f32], iso: f32) -> (u64, Option<[[usize; 3]; 2]>) {
+    use rayon::prelude::*;
+    let [nx, ny, _] = dims;
+    values
+        .par_chunks(nx)
+        .enumerate()
+        .map(|(row, v)| {
+            let first = v.iter().position(|&x| x >= iso);
+            let count = v.iter().filter(|&&x| x >= iso).count() as u64;
+            let range = first.map(|f| {
+                let last = v.iter().rposition(|&x| x >= iso).expect("one at least");
+                let (j, k) = (row % ny, row / ny);
+                [[f, j, k], [last, j, k]]
+            });
+            (count, range)
+        })
+        .reduce(|| (0, None), merge_extents)
+}
+
+/// Two `(count, index range)` pairs of [`bits_extent`] combined.
+fn merge_extents(
+    a: (u64, Option<[[usize; 3]; 2]>),
+    b: (u64, Option<[[usize; 3]; 2]>),
+) -> (u64, Option<[[usize; 3]; 2]>) {
+    let range = match (a.1, b.1) {
+        (Some(p), Some(q)) => {
+            Some([[0, 1, 2].map(|k| p[0][k].min(q[0][k])), [0, 1, 2].map(|k| p[1][k].max(q[1][k]))])
+        }
+        (p, q) => p.or(q),
+    };
+    (a.0 + b.0, range)
 }
 
 /// The bits set in `bits[start..end)`: their count, the first and the last.
@@ -294,16 +318,8 @@ impl Voxels {
             )));
         }
         let world_to_index = checked_maps(&index_to_world)?;
-        let [nx, ny, _] = dims;
-        let (mut lo, mut hi, mut inside) = ([usize::MAX; 3], [0usize; 3], 0u64);
-        for (at, _) in values.iter().enumerate().filter(|(_, &v)| v >= iso) {
-            let p = [at % nx, (at / nx) % ny, at / (nx * ny)];
-            inside += 1;
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
+        let (inside, range) = values_extent(dims, &values, iso);
+        let (lo, hi) = range.map_or(([0; 3], [0; 3]), |[lo, hi]| (lo, hi));
         // The interpolant is below iso in every cell with all eight corners below it: the
         // solid lies in the cells around the samples at least iso.
         let index_box = if inside == 0 {
@@ -487,6 +503,11 @@ mod tests {
         assert_eq!(v.inside_voxels(), 3);
         assert_eq!(v.mode(), VoxelMode::Cubes);
         assert!(format!("{v:?}").contains("Bits(1 words)"));
+        let values = vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let level = Voxels::levelset([2, 2, 3], values, 0.5, id).unwrap();
+        assert_eq!(level.inside_voxels(), 1);
+        // The cells around sample (0, 0, 2): the hull's last two layers of cells.
+        assert_eq!((level.bbox().min, level.bbox().max), ([0.0, 0.0, 1.0], [1.0, 1.0, 2.0]));
     }
 
     #[test]
