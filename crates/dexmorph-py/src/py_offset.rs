@@ -17,8 +17,10 @@ use crate::convert::{number_array, rows3, Direction};
 use crate::core_error;
 use crate::py_dex_file::this_tool;
 use crate::py_grid::PyDexelGrid;
+use crate::py_implicit::PyImplicit;
 use crate::py_mesh::PyMesh;
 use crate::py_scene::PyScene;
+use crate::py_voxels::PyVoxels;
 use crate::py_zonotope::{points_array, FitArg, PyZonotope};
 use crate::work::cancellable;
 
@@ -163,11 +165,12 @@ pub(crate) fn parse_max_memory(max_memory: Option<&Bound<'_, PyAny>>) -> PyResul
 }
 
 /// Applies `ops` (name, radius) pairs (tuples or lists; one pair alone is one operation) in
-/// order to `solid` (a Mesh, a DexelGrid or a Scene) by the zonotope `shape` (a name, a tool
-/// `g:X,Y,Z;...`, a Zonotope, a callable or generators) scaled to each radius; the result is a
-/// DexelGrid whose rays along `direction` ('z', '-z', ..., 'X,Y,Z' or three numbers) are
-/// `resolution` apart, covering the input grown by every dilation. With `report`, also returns
-/// the chain report, whose `error_bound` says how far the result may be from the exact offset.
+/// order to `solid` (a Mesh, a DexelGrid, an Implicit, a Voxels or a Scene) by the zonotope
+/// `shape` (a name, a tool `g:X,Y,Z;...`, a Zonotope, a callable or generators) scaled to each
+/// radius; the result is a DexelGrid whose rays along `direction` ('z', '-z', ..., 'X,Y,Z' or
+/// three numbers) are `resolution` apart, covering the input grown by every dilation. With
+/// `report`, also returns the chain report, whose `error_bound` says how far the result may be
+/// from the exact offset.
 /// `oversample` refines the lattice of the dexel steps by that factor; None (the default)
 /// chooses the smallest odd factor (up to 7, within the memory limit) that keeps every
 /// lattice rounding within a quarter of a ray spacing. A bound above its target (the ball's
@@ -223,6 +226,8 @@ pub fn offset<'py>(
     let mesh = solid.cast::<PyMesh>().ok();
     let grid = solid.cast::<PyDexelGrid>().ok();
     let scene = solid.cast::<PyScene>().ok();
+    let implicit = solid.cast::<PyImplicit>().ok();
+    let voxels = solid.cast::<PyVoxels>().ok();
     // The history starts with the input's, as the command line's does (see `history`).
     let (solid, mut history, input) = match (&mesh, &grid, &scene) {
         (Some(m), _, _) => {
@@ -251,12 +256,16 @@ pub fn offset<'py>(
                 DexMetadata { scene: Some(s.parsed.text.clone()), ..DexMetadata::default() };
             (s.solid(), start, None)
         }
-        (None, None, None) => {
-            return Err(PyTypeError::new_err(format!(
-                "solid must be a Mesh, a DexelGrid or a scene, got {}",
-                solid.get_type().name()?
-            )))
-        }
+        (None, None, None) => match (&implicit, &voxels) {
+            (Some(f), _) => (Solid::Implicit(&f.get().implicit), DexMetadata::default(), None),
+            (None, Some(v)) => (Solid::Voxels(&v.get().voxels), DexMetadata::default(), None),
+            (None, None) => {
+                return Err(PyTypeError::new_err(format!(
+                    "solid must be a Mesh, a DexelGrid, an Implicit, a Voxels or a scene, got {}",
+                    solid.get_type().name()?
+                )))
+            }
+        },
     };
     let mut options = OffsetOptions::new(resolution);
     options.direction = direction.0;
