@@ -156,26 +156,45 @@ fn resolve(
             f
         }
     };
-    for rec in records {
+    // A record clipped to the ray's span, if anything is left.
+    let clipped = |k: usize| {
+        let rec = records.get(k)?;
         let (a, b) = (rec.t0.max(ta), rec.t1.min(tb));
-        if a >= b {
-            continue;
+        (a < b).then_some((a, b, rec.kind))
+    };
+    // The side at `t` settled by the record `k`, when it is all inside or all outside and
+    // has `t` at its end (`at_end`) or start.
+    let settled_side = |k: Option<usize>, t: f64, at_end: bool| match k.and_then(clipped) {
+        Some((a, b, kind @ (Kind::Inside | Kind::Outside))) if t == if at_end { b } else { a } => {
+            Some(kind == Kind::Inside)
         }
-        match rec.kind {
+        _ => None,
+    };
+    for k in 0..records.len() {
+        let Some((a, b, kind)) = clipped(k) else { continue };
+        match kind {
             Kind::Inside => push_interval(found, a, b),
             Kind::Outside => {}
             Kind::Monotone => {
-                let (fa, fb) = (value(ray, a, effort), value(ray, b, effort));
-                match (inside(fa), inside(fb)) {
+                // The sides at the ends, from the neighbours where they settle them.
+                let side_a = settled_side(k.checked_sub(1), a, true);
+                let side_b = settled_side(Some(k + 1), b, false);
+                let fa = side_a.is_none().then(|| value(ray, a, effort));
+                let fb = side_b.is_none().then(|| value(ray, b, effort));
+                let sa = side_a.unwrap_or_else(|| fa.is_some_and(inside));
+                let sb = side_b.unwrap_or_else(|| fb.is_some_and(inside));
+                match (sa, sb) {
                     (true, true) => push_interval(found, a, b),
                     (false, false) => {}
-                    (true, false) => {
+                    _ => {
+                        let fa = fa.unwrap_or_else(|| value(ray, a, effort));
+                        let fb = fb.unwrap_or_else(|| value(ray, b, effort));
                         let r = newton(ray, (a, b), (fa, fb), tolerance, effort);
-                        push_interval(found, a, r);
-                    }
-                    (false, true) => {
-                        let r = newton(ray, (a, b), (fa, fb), tolerance, effort);
-                        push_interval(found, r, b);
+                        if sa {
+                            push_interval(found, a, r);
+                        } else {
+                            push_interval(found, r, b);
+                        }
                     }
                 }
             }
