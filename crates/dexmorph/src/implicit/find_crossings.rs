@@ -14,9 +14,10 @@
 //!
 //! A span no longer than `leaf` (the minimum feature) that none of these settles is
 //! *unresolved*: the ends' signs alone decide it. A span with ends of opposite sides holds a
-//! crossing, refined by the Illinois variant of regula falsi (bisection when the secant
-//! leaves the bracket or stalls) until both ends of the bracket round to one `f32`, or are
-//! closer than `tolerance`.
+//! crossing: in a monotone span it is refined by Newton's method ([`newton`]), elsewhere by
+//! the Illinois variant of regula falsi (bisection when the secant leaves the bracket or
+//! stalls), until both ends of the bracket round to one `f32` or are closer than
+//! `tolerance` (or, for Newton, a step inside the bracket is below a quarter `f32` step).
 //!
 //! Hence, along the ray: every crossing found lies in a bracket where the point values
 //! change side; in settled spans crossings are exact to the `f32` depth; only inside
