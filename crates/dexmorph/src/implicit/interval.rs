@@ -101,7 +101,8 @@ impl Iv {
 
     /// Widened by about 5 ulps each way, for library functions.
     fn widened(self) -> Iv {
-        let w = |x: f64| x.abs() * 1.2e-15 + f64::MIN_POSITIVE;
+        // Infinite bounds stay (`-inf + inf` would be NaN).
+        let w = |x: f64| if x.is_finite() { x.abs() * 1.2e-15 + f64::MIN_POSITIVE } else { 0.0 };
         Iv { lo: self.lo - w(self.lo), hi: self.hi + w(self.hi) }
     }
 
