@@ -230,17 +230,23 @@ pub fn scene_json(parsed: &dexmorph_io::ParsedScene, report: &dexmorph::SceneRep
         "nodes": parsed.scene.len(), "leaves": parsed.scene.leaves(),
         "evaluated": report.evaluated, "reused": report.reused, "offsets": report.offsets,
         "trimmed_intervals": report.trimmed_intervals,
+        "implicit": (report.evaluations > 0).then(|| json!({
+            "min_feature": report.min_feature, "unresolved_spans": report.unresolved_spans,
+            "evaluations": report.evaluations,
+        })),
     })
 }
 
 /// The key and value of what sampling an implicit solid (`implicit`: the smallest feature
-/// it is sure to find, its evaluations) or a voxel solid (`voxels`: the voxels inside)
+/// it is sure to find, the spans it could not settle, its evaluations) or a voxel solid (`voxels`: the voxels inside)
 /// reported; `None` for the other solids.
 pub fn sampling_json(how: &Sampling) -> Option<(&'static str, Value)> {
     match how {
-        Sampling::Found(r) => {
-            Some(("implicit", json!({"min_feature": r.min_feature, "evaluations": r.evaluations})))
-        }
+        Sampling::Found(r) => Some((
+            "implicit",
+            json!({"min_feature": r.min_feature,
+                "unresolved_spans": r.unresolved_spans, "evaluations": r.evaluations}),
+        )),
         Sampling::Traversed(r) => Some(("voxels", json!({"inside_voxels": r.inside_voxels}))),
         Sampling::Dexelized { .. } | Sampling::Resampled { .. } | Sampling::Evaluated(_) => None,
     }

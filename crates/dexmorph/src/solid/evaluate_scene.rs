@@ -54,6 +54,14 @@ pub struct SceneReport {
     /// Intervals of morphology results beyond their node's exact bounding box (the sampling
     /// slack of lattice steps), left out.
     pub trimmed_intervals: u64,
+    /// The largest [`crate::ImplicitReport::min_feature`] of the implicit leaves sampled (0
+    /// without any): intervals and gaps shorter than it may be missed, longer ones never.
+    pub min_feature: f64,
+    /// Spans the implicit leaves' sampling could not settle
+    /// ([`crate::ImplicitReport::unresolved_spans`]).
+    pub unresolved_spans: u64,
+    /// Function evaluations of the implicit leaves.
+    pub evaluations: u64,
     /// Warnings of the offsets (why the mesh path declined, oversampling cut short).
     pub warnings: Vec<String>,
 }
@@ -193,9 +201,17 @@ impl Evaluator<'_> {
     fn sample(&mut self, solid: Solid<'_>, frame: &Frame) -> Result<DexelGrid> {
         let options = SampleOptions { clip: true, ..*self.options };
         let sampled = solid.sample(frame, &options, self.progress)?;
-        if let Sampling::Dexelized { unbalanced_rays, negative_winding_rays, .. } = sampled.how {
-            self.report.unbalanced_rays += unbalanced_rays;
-            self.report.negative_winding_rays += negative_winding_rays;
+        match &sampled.how {
+            Sampling::Dexelized { unbalanced_rays, negative_winding_rays, .. } => {
+                self.report.unbalanced_rays += unbalanced_rays;
+                self.report.negative_winding_rays += negative_winding_rays;
+            }
+            Sampling::Found(r) => {
+                self.report.min_feature = self.report.min_feature.max(r.min_feature);
+                self.report.unresolved_spans += r.unresolved_spans;
+                self.report.evaluations += r.evaluations;
+            }
+            _ => {}
         }
         Ok(sampled.grid)
     }
