@@ -1,9 +1,9 @@
 """Implicit and voxel solids against the dense way of sampling them, side by side in one run.
 
-1. A gyroid lattice: the sheet 0.6 mm thick of a gyroid of period 5 mm in a 50 mm cube,
-   `dexmorph dexelize` of the scene at 0.05 mm along z on every core (the gyroid's crossings
-   found by interval arithmetic, then the sheet `(G + B(0.3)) \\ (G - B(0.3))` on dexels),
-   against the dense evaluation of the same field at every sample of the same rays
+1. A gyroid lattice: a gyroid of period 5 mm in a 50 mm cube, `dexmorph dexelize` of the
+   scene at 0.05 mm along z on every core (its crossings found by interval arithmetic), and
+   the sheet 0.6 mm thick of it (then `(G + B(0.3)) \\ (G - B(0.3))` on dexels; run once, as
+   it takes minutes), against the dense evaluation of the same field at every sample of the same rays
    (`bench/dense_field.py`: numpy, 1000 x 1000 rays of 1000 samples, run on a slab of SLAB
    rows and scaled to the whole frame, since the whole takes minutes). The peer only finds the
    gyroid's sign changes, to half a spacing; dexmorph also makes the sheet. The issue's goal:
@@ -59,6 +59,7 @@ def gyroid_scene() -> Path:
     scene = WORK / "gyroid-sheet.json"
     leaf = {"gyroid": PERIOD, "box": [[0, 0, 0], [SIZE, SIZE, SIZE]]}
     scene.write_text(json.dumps({"sheet": leaf, "thickness": WALL}))
+    scene.with_name("gyroid.json").write_text(json.dumps(leaf))
     return scene
 
 
@@ -92,13 +93,16 @@ def main() -> int:
     py = sys.executable
     scene, volume = gyroid_scene(), label_volume()
     ours = [str(BIN), "dexelize", str(scene), "-r", str(DELTA), "--json", "--quiet"]
+    leaf = [str(BIN), "dexelize", str(scene.with_name("gyroid.json")), "-r", str(DELTA),
+            "--json", "--quiet"]
     dense = [py, str(ROOT / "bench" / "dense_field.py"), "--size", str(SIZE), "--period",
              str(PERIOD), "--delta", str(DELTA), "--rows", str(SLAB)]
     voxels = [str(BIN), "dexelize", str(volume), "--label", "2", "--json", "--quiet"]
     numpy_runs = [py, "-c", RUNS_OF_LABEL, str(volume), "2"]
-    runs: dict[str, list[dict]] = {"sheet": [], "dense_slab": [], "voxels": [], "numpy": []}
+    runs: dict[str, list[dict]] = {"gyroid": [], "dense_slab": [], "voxels": [], "numpy": []}
+    runs["sheet"] = [timed(ours)]
     for _ in range(REPS):
-        runs["sheet"].append(timed(ours))
+        runs["gyroid"].append(timed(leaf))
         runs["dense_slab"].append(timed(dense))
         runs["voxels"].append(timed(voxels))
         runs["numpy"].append(timed(numpy_runs))
@@ -109,6 +113,9 @@ def main() -> int:
     vstats = json.loads(runs["voxels"][0]["stdout"])
     summary = {
         "gyroid_sheet": {
+            "gyroid_wall_s": median(runs["gyroid"], "wall"),
+            "gyroid_cpu_s": median(runs["gyroid"], "cpu"),
+            "gyroid_ratio": dense_whole / median(runs["gyroid"], "wall"),
             "dexmorph_wall_s": sheet, "dexmorph_cpu_s": median(runs["sheet"], "cpu"),
             "dexmorph_peak_mib": median(runs["sheet"], "peak_mib"),
             "dense_slab_rows": SLAB, "dense_slab_wall_s": median(runs["dense_slab"], "wall"),
@@ -128,6 +135,8 @@ def main() -> int:
     OUT.mkdir(exist_ok=True)
     (OUT / "tpms.json").write_text(json.dumps(summary, indent=2))
     g, v = summary["gyroid_sheet"], summary["label_volume"]
+    print(f"gyroid, dexmorph:                {g['gyroid_wall_s']:7.2f} s wall; ratio "
+          f"{g['gyroid_ratio']:.1f}")
     print(f"gyroid sheet, dexmorph:          {g['dexmorph_wall_s']:7.2f} s wall, "
           f"{g['dexmorph_peak_mib']:.0f} MiB")
     print(f"dense numpy, {SLAB} rows:          {g['dense_slab_wall_s']:7.2f} s "
