@@ -58,7 +58,10 @@ def _by_shape(draw: st.DrawFn, child: scene.Node) -> scene.Node:
     shape = draw(st.one_of(_names, _tools))
     named = isinstance(shape, str) and not shape.startswith("g:")
     fit = draw(st.sampled_from([None, "best", "inside", "outside"])) if named else None
-    tolerance = draw(st.one_of(st.none(), _positive)) if shape == "ball" else None
+    # A tolerance far below the radius needs more generators than a ball may have (an error
+    # when the node is made, not a parse failure): at least 1/20 of the radius.
+    relative = st.floats(0.05, 1.0).map(lambda f: round(length * f, 3) or 0.5)
+    tolerance = draw(st.one_of(st.none(), relative)) if shape == "ball" else None
     method = getattr(child, op)
     return method(length, shape=shape, fit=fit, tolerance=tolerance)  # type: ignore[no-any-return]
 
