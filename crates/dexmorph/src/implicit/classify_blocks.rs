@@ -44,6 +44,9 @@ pub(crate) struct Band<'a> {
     pub origins: &'a [[f64; 3]],
     /// Per ray of the band, its depth span inside the box.
     pub spans: &'a [Option<(f64, f64)>],
+    /// Per register of the tape, whether it varies along the rays ([`Tape::varying`]): the
+    /// others are the same over every depth span of a rectangle of rays.
+    pub varying: &'a [bool],
 }
 
 /// Settles the block `i0..i1` by `j0..j1` (rows of the band) over the depth span of its
@@ -66,19 +69,22 @@ pub(crate) fn classify(
         return 0;
     }
     let mut evaluations = 0;
-    settle(band, (i0, i1), (j0, j1), (t0, t1), records, regs, &mut evaluations);
+    settle(band, (i0, i1), (j0, j1), (t0, t1), records, (regs, false), &mut evaluations);
     evaluations
 }
 
+/// Settles a block; `kept` tells whether `regs` holds the registers that do not vary along
+/// the rays for this rectangle of rays (then only the others are evaluated). Returns
+/// whether they still do.
 fn settle(
     band: &Band,
     (i0, i1): (usize, usize),
     (j0, j1): (usize, usize),
     (t0, t1): (f64, f64),
     records: &mut [Vec<Record>],
-    regs: &mut Vec<Dual>,
+    (regs, kept): (&mut Vec<Dual>, bool),
     evaluations: &mut u64,
-) {
+) -> bool {
     let push = |kind: Kind, records: &mut [Vec<Record>]| {
         for j in j0..j1 {
             for i in i0..i1 {
@@ -88,33 +94,42 @@ fn settle(
             }
         }
     };
-    let e = band.tape.enclose(coordinates(band, (i0, i1), (j0, j1), (t0, t1)), regs);
+    let vars = coordinates(band, (i0, i1), (j0, j1), (t0, t1));
+    let e = band.tape.enclose(vars, regs, kept.then_some(band.varying));
     *evaluations += 1;
     if e.nan == 2 || e.v.lo > 0.0 {
-        return push(Kind::Outside, records);
+        push(Kind::Outside, records);
+        return true;
     }
     if e.nan == 0 && e.v.hi <= 0.0 {
-        return push(Kind::Inside, records);
+        push(Kind::Inside, records);
+        return true;
     }
     if e.nan == 0 && !e.d.holds_zero() {
-        return push(Kind::Monotone, records);
+        push(Kind::Monotone, records);
+        return true;
     }
     let (wi, wj) = (i1 - i0, j1 - j0);
     let width = wi.max(wj) as f64 * band.delta;
     if t1 - t0 > width {
         let m = 0.5 * (t0 + t1);
-        settle(band, (i0, i1), (j0, j1), (t0, m), records, regs, evaluations);
-        settle(band, (i0, i1), (j0, j1), (m, t1), records, regs, evaluations);
+        // The same rectangle: what does not vary along the rays is kept, unless the first
+        // half split across the rays.
+        let kept = settle(band, (i0, i1), (j0, j1), (t0, m), records, (regs, true), evaluations);
+        settle(band, (i0, i1), (j0, j1), (m, t1), records, (regs, kept), evaluations)
     } else if wi == 1 && wj == 1 {
         push(Kind::Search, records);
+        true
     } else if wi >= wj {
         let m = i0 + wi / 2;
-        settle(band, (i0, m), (j0, j1), (t0, t1), records, regs, evaluations);
-        settle(band, (m, i1), (j0, j1), (t0, t1), records, regs, evaluations);
+        settle(band, (i0, m), (j0, j1), (t0, t1), records, (regs, false), evaluations);
+        settle(band, (m, i1), (j0, j1), (t0, t1), records, (regs, false), evaluations);
+        false
     } else {
         let m = j0 + wj / 2;
-        settle(band, (i0, i1), (j0, m), (t0, t1), records, regs, evaluations);
-        settle(band, (i0, i1), (m, j1), (t0, t1), records, regs, evaluations);
+        settle(band, (i0, i1), (j0, m), (t0, t1), records, (regs, false), evaluations);
+        settle(band, (i0, i1), (m, j1), (t0, t1), records, (regs, false), evaluations);
+        false
     }
 }
 

@@ -84,7 +84,7 @@ pub(crate) fn find_intervals(
         let changes = inside(s.fa) != inside(s.fb);
         if e.nan == 0 && !e.d.holds_zero() {
             if changes {
-                out.push(newton(ray, (s.a, s.b), (s.fa, s.fb), tolerance, effort));
+                out.push(newton(ray, (s.a, s.b), (s.fa, s.fb), None, tolerance, effort));
             }
             continue;
         }
@@ -119,19 +119,21 @@ fn keeps_sign(fm: f64, d: Iv, h: f64, value: Iv) -> bool {
 }
 
 /// The crossing in `s`, a span where `f` is strictly monotone with ends on opposite sides:
-/// Newton's method from the secant's point, kept inside the bracket (bisection when a step
-/// leaves it), until a step is below a quarter of the `f32` step at the depth (or
-/// `tolerance`), or the bracket's ends round to one `f32`.
+/// Newton's method from the root of the cubic Hermite interpolant of the ends' values and
+/// slopes (`slopes`, when known; else from the secant's point), kept inside the bracket
+/// (bisection when a step leaves it), until a step is below a quarter of the `f32` step at
+/// the depth (or `tolerance`), or the bracket's ends round to one `f32`. The start only
+/// saves steps: the bracket and the stopping rule decide the crossing.
 pub(crate) fn newton(
     ray: &mut RayTape,
     (mut a, mut b): (f64, f64),
     (fa, fb): (f64, f64),
+    slopes: Option<(f64, f64)>,
     tolerance: f64,
     effort: &mut Effort,
 ) -> f64 {
     let side_a = inside(fa);
-    let secant = (a * fb - b * fa) / (fb - fa);
-    let mut x = if secant > a && secant < b { secant } else { 0.5 * (a + b) };
+    let mut x = start(a, b, fa, fb, slopes);
     for _ in 0..100 {
         let (fx, dx) = ray.point_slope(x);
         effort.evaluations += 1;
@@ -156,6 +158,39 @@ pub(crate) fn newton(
         }
     }
     0.5 * (a + b)
+}
+
+/// Where Newton's method starts in the bracket `[a, b]`: the root of the cubic Hermite
+/// interpolant of the ends' values and `slopes` (by Newton's method on the cubic from the
+/// secant's point), or the secant's point, or the midpoint, whichever is first strictly
+/// inside the bracket.
+fn start(a: f64, b: f64, fa: f64, fb: f64, slopes: Option<(f64, f64)>) -> f64 {
+    let inside_bracket = |x: f64| x > a && x < b;
+    let h = b - a;
+    let mut s = fa / (fa - fb);
+    if !(s > 0.0 && s < 1.0) {
+        return 0.5 * (a + b);
+    }
+    if let Some((da, db)) = slopes {
+        // p(s) = fa + c1 s + c2 s^2 + c3 s^3 on s in [0, 1].
+        let (c1, c2, c3) =
+            (h * da, 3.0 * (fb - fa) - h * (2.0 * da + db), 2.0 * (fa - fb) + h * (da + db));
+        let mut u = s;
+        for _ in 0..2 {
+            let p = fa + u * (c1 + u * (c2 + u * c3));
+            let dp = c1 + u * (2.0 * c2 + u * 3.0 * c3);
+            u -= p / dp;
+        }
+        if u > 0.0 && u < 1.0 {
+            s = u;
+        }
+    }
+    let x = a + s * h;
+    if inside_bracket(x) {
+        x
+    } else {
+        0.5 * (a + b)
+    }
 }
 
 /// The distance from `x` to the next `f32` away from zero.

@@ -69,6 +69,7 @@ pub(crate) fn sample_frame(
         [0, 1, 2].map(|i| m[i][0] * p[0] + m[i][1] * p[1] + m[i][2] * p[2] + m[i][3] * w)
     };
     let direction = apply(frame.direction(), 0.0);
+    let varying = setup.tape.varying(direction);
     progress.start("implicit", nw as u64);
     let results: Vec<(Vec<u32>, Vec<f32>, Effort)> = (0..bands)
         .into_par_iter()
@@ -89,8 +90,15 @@ pub(crate) fn sample_frame(
             }
             records.resize_with(rays.max(records.len()), Vec::new);
             records[..rays].iter_mut().for_each(Vec::clear);
-            let blocks =
-                Band { tape: setup.tape, direction, delta: frame.delta(), nu, origins, spans };
+            let blocks = Band {
+                tape: setup.tape,
+                direction,
+                delta: frame.delta(),
+                nu,
+                origins,
+                spans,
+                varying: &varying,
+            };
             for i0 in (0..nu).step_by(BLOCK) {
                 let cols = (i0, (i0 + BLOCK).min(nu));
                 effort.evaluations += classify(&blocks, cols, (0, rows.len()), records, regs);
@@ -145,15 +153,15 @@ fn resolve(
     found: &mut Vec<f64>,
     effort: &mut Effort,
 ) {
-    // The last end evaluated (consecutive records share their ends).
-    let mut last: Option<(f64, f64)> = None;
+    // The last end evaluated, its value and slope (consecutive records share their ends).
+    let mut last: Option<(f64, f64, f64)> = None;
     let mut value = |ray: &mut RayTape, t: f64, effort: &mut Effort| match last {
-        Some((s, f)) if s == t => f,
+        Some((s, f, d)) if s == t => (f, d),
         _ => {
             effort.evaluations += 1;
-            let f = ray.point(t);
-            last = Some((t, f));
-            f
+            let (f, d) = ray.point_slope(t);
+            last = Some((t, f, d));
+            (f, d)
         }
     };
     // A record clipped to the ray's span, if anything is left.
@@ -181,15 +189,16 @@ fn resolve(
                 let side_b = settled_side(Some(k + 1), b, false);
                 let fa = side_a.is_none().then(|| value(ray, a, effort));
                 let fb = side_b.is_none().then(|| value(ray, b, effort));
-                let sa = side_a.unwrap_or_else(|| fa.is_some_and(inside));
-                let sb = side_b.unwrap_or_else(|| fb.is_some_and(inside));
+                let sa = side_a.unwrap_or_else(|| fa.is_some_and(|(f, _)| inside(f)));
+                let sb = side_b.unwrap_or_else(|| fb.is_some_and(|(f, _)| inside(f)));
                 match (sa, sb) {
                     (true, true) => push_interval(found, a, b),
                     (false, false) => {}
                     _ => {
-                        let fa = fa.unwrap_or_else(|| value(ray, a, effort));
-                        let fb = fb.unwrap_or_else(|| value(ray, b, effort));
-                        let r = newton(ray, (a, b), (fa, fb), tolerance, effort);
+                        let (fa, da) = fa.unwrap_or_else(|| value(ray, a, effort));
+                        let (fb, db) = fb.unwrap_or_else(|| value(ray, b, effort));
+                        let slopes = Some((da, db));
+                        let r = newton(ray, (a, b), (fa, fb), slopes, tolerance, effort);
                         if sa {
                             push_interval(found, a, r);
                         } else {

@@ -277,21 +277,63 @@ impl Tape {
 }
 
 impl Tape {
+    /// Per register, whether it depends on a coordinate that varies along rays of
+    /// `direction` (one with a nonzero component).
+    pub(crate) fn varying(&self, direction: [f64; 3]) -> Vec<bool> {
+        let mut varies = vec![false; self.ops.len()];
+        for (r, op) in self.ops.iter().enumerate() {
+            varies[r] = match *op {
+                Op::Const(_) => false,
+                Op::Var(k) => direction[k as usize] != 0.0,
+                Op::Unary(_, a) | Op::Powi(a, _) => varies[a as usize],
+                Op::Binary(_, x, y) => varies[x as usize] || varies[y as usize],
+            };
+        }
+        varies
+    }
+
     /// An enclosure of the value and of the derivative along the rays over a region where
-    /// the coordinates range over `vars` (their derivatives along the rays in `vars[k].d`).
-    pub(crate) fn enclose(&self, vars: [Dual; 3], regs: &mut Vec<Dual>) -> Dual {
-        regs.clear();
-        for op in &self.ops {
-            let r = match *op {
+    /// the coordinates range over `vars` (their derivatives along the rays in `vars[k].d`);
+    /// `sin` and `cos` of one argument are enclosed together.
+    ///
+    /// With `only`, just the registers it marks are evaluated, the others kept from the last
+    /// call: the same result when those depend on nothing that changed since then.
+    pub(crate) fn enclose(
+        &self,
+        vars: [Dual; 3],
+        regs: &mut Vec<Dual>,
+        only: Option<&[bool]>,
+    ) -> Dual {
+        let n = self.ops.len();
+        if regs.len() != n {
+            regs.clear();
+            regs.resize(n, Dual::constant(0.0));
+        }
+        for (r, op) in self.ops.iter().enumerate() {
+            if only.is_some_and(|m| !m[r]) {
+                continue;
+            }
+            regs[r] = match *op {
                 Op::Const(bits) => Dual::constant(f64::from_bits(bits)),
                 Op::Var(k) => vars[k as usize],
+                Op::Unary(u @ (Unary::Sin | Unary::Cos), a) if self.partner[r] != u32::MAX => {
+                    let p = self.partner[r] as usize;
+                    if p < r {
+                        // Computed with its partner (which has the same argument, so was
+                        // evaluated in this pass too).
+                        continue;
+                    }
+                    let (sin, cos) = sin_cos(regs[a as usize]);
+                    let (this, other) = if u == Unary::Sin { (sin, cos) } else { (cos, sin) };
+                    regs[p] = other;
+                    this
+                }
                 Op::Unary(u, a) => eval_unary(u, regs[a as usize]),
                 Op::Binary(b, x, y) => Dual::binary(b, regs[x as usize], regs[y as usize]),
                 Op::Powi(a, n) => regs[a as usize].powi(n),
             };
-            regs.push(r);
         }
-        regs[regs.len() - 1]
+        regs[n - 1]
     }
 }
 

@@ -4,7 +4,7 @@ use std::f64::consts::PI;
 
 use proptest::prelude::*;
 
-use super::interval::Dual;
+use super::interval::{Dual, Iv};
 use super::parse::parse_expression;
 use super::tape::RayTape;
 use super::*;
@@ -304,6 +304,47 @@ proptest! {
                 }
             }
             last = Some((t, f));
+        }
+    }
+
+    #[test]
+    fn block_enclosures_keep_what_does_not_vary_and_enclose_the_points(
+        text in expression(),
+        o in prop::array::uniform3(-2.0..2.0f64),
+        w in prop::array::uniform3(1e-6..1.0f64),
+        axis in 0..3usize,
+        t0 in -2.0..2.0f64,
+        t1 in -2.0..2.0f64,
+    ) {
+        let tape = parse_expression(&text).unwrap();
+        let mut direction = [0.0; 3];
+        direction[axis] = 1.0;
+        let varying = tape.varying(direction);
+        let (t0, t1) = (t0.min(t1), t0.max(t1) + 1e-6);
+        let vars = |t0: f64, t1: f64| {
+            [0, 1, 2].map(|k| {
+                let (lo, hi) = if k == axis { (t0, t1) } else { (o[k], o[k] + w[k]) };
+                Dual { v: Iv { lo, hi }, d: Iv { lo: direction[k], hi: direction[k] }, nan: 0 }
+            })
+        };
+        let mut regs = Vec::new();
+        let mut fresh = Vec::new();
+        let m = 0.5 * (t0 + t1);
+        tape.enclose(vars(t0, t1), &mut regs, None);
+        // A depth half with only the varying registers evaluated: as if all were.
+        let kept = tape.enclose(vars(m, t1), &mut regs, Some(&varying));
+        let full = tape.enclose(vars(m, t1), &mut fresh, None);
+        prop_assert_eq!(format!("{kept:?}"), format!("{full:?}"), "{}", text);
+        for k in 0..=8 {
+            let mut p = [0, 1, 2].map(|i| o[i] + w[i] * f64::from(k) / 8.0);
+            p[axis] = (m + (t1 - m) * f64::from(k) / 8.0).min(t1);
+            let f = tape.eval(p);
+            if f.is_nan() {
+                prop_assert!(full.nan >= 1, "{text}: NaN at {p:?} outside {full:?}");
+            } else {
+                prop_assert!(full.nan < 2, "{text}: {f} at {p:?} in an all-NaN box");
+                prop_assert!(full.v.lo <= f && f <= full.v.hi, "{text}: {f} at {p:?} outside {full:?}");
+            }
         }
     }
 }
