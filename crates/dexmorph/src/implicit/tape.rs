@@ -329,11 +329,30 @@ impl Tape {
                     this
                 }
                 Op::Unary(u, a) => eval_unary(u, regs[a as usize]),
-                Op::Binary(b, x, y) => Dual::binary(b, regs[x as usize], regs[y as usize]),
+                // By a finite constant, the products and sums of the ray tapes (the same
+                // enclosures, fewer operations).
+                Op::Binary(b, x, y) => {
+                    match (b, self.finite_constant(x), self.finite_constant(y)) {
+                        (Binary::Mul, Some(c), _) => regs[y as usize].scaled(c),
+                        (Binary::Mul, _, Some(c)) => regs[x as usize].scaled(c),
+                        (Binary::Add, Some(c), _) => regs[y as usize].offset(c),
+                        (Binary::Add, _, Some(c)) => regs[x as usize].offset(c),
+                        (Binary::Sub, _, Some(c)) => regs[x as usize].offset(-c),
+                        _ => Dual::binary(b, regs[x as usize], regs[y as usize]),
+                    }
+                }
                 Op::Powi(a, n) => regs[a as usize].powi(n),
             };
         }
         regs[n - 1]
+    }
+
+    /// The value of register `r` when it is a finite constant.
+    fn finite_constant(&self, r: u32) -> Option<f64> {
+        match self.ops[r as usize] {
+            Op::Const(bits) => Some(f64::from_bits(bits)).filter(|c| c.is_finite()),
+            _ => None,
+        }
     }
 }
 
