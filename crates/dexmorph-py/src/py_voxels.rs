@@ -234,6 +234,14 @@ impl PyVoxels {
         self.sample(py, &frame)
     }
 
+    /// The frame whose rays run along one lattice axis through the voxel centres, at the
+    /// spacing of the other two (the longest axis when two are equal, z when all three are),
+    /// where a grid of cubes holds exactly the inside voxels' volume; None when no two voxel
+    /// sides are equal or the lattice is sheared.
+    fn native_frame(&self) -> Option<PyFrame> {
+        self.voxels.native_frame().map(|frame| PyFrame { frame })
+    }
+
     /// Samples the solid along the rays of `frame`. Runs without the GIL; Ctrl-C cancels it.
     fn dexelize_in(&self, py: Python<'_>, frame: &PyFrame) -> PyResult<PyDexelGrid> {
         self.sample(py, &frame.frame)

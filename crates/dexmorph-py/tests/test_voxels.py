@@ -163,6 +163,13 @@ def test_a_rotated_nifti_image_lands_where_nibabel_maps_its_voxels(tmp_path: Pat
     assert np.allclose(solid.affine, affine, atol=1e-5)
     assert np.allclose(solid.spacing, (0.5, 0.5, 1.2), atol=1e-6)
     check_against_oracle(solid, affine, data == 3)
+    # In its own frame (rays through the voxel centres along the 1.2 side, 0.5 apart) the grid
+    # holds the voxels' volume to float precision.
+    native = solid.native_frame()
+    assert native is not None
+    assert native.delta == pytest.approx(0.5)
+    exact = volume(solid.dexelize_in(native))
+    assert exact == pytest.approx(int(np.count_nonzero(data == 3)) * 0.3, rel=1e-6)
     # Uncompressed too, read through a scene leaf.
     plain = tmp_path / "segmentation.nii"
     nib.save(nib.Nifti1Image(data, affine), str(plain))

@@ -502,6 +502,8 @@ class Voxels:
         margin: float | None = None,
     ) -> DexelGrid:
         """Sample the solid at `resolution` (default: its smallest voxel side)."""
+    def native_frame(self) -> Frame | None:
+        """The frame of rays through the voxel centres along a lattice axis, or None."""
     def dexelize_in(self, frame: Frame) -> DexelGrid:
         """Sample the solid along the rays of `frame`."""
 
