@@ -97,7 +97,8 @@ def main() -> int:
             "--json", "--quiet"]
     dense = [py, str(ROOT / "bench" / "dense_field.py"), "--size", str(SIZE), "--period",
              str(PERIOD), "--delta", str(DELTA), "--rows", str(SLAB)]
-    voxels = [str(BIN), "dexelize", str(volume), "--label", "2", "--json", "--quiet"]
+    voxels = [str(BIN), "dexelize", str(volume), "--label", "2", "-r", "0.5", "--json",
+              "--quiet"]
     numpy_runs = [py, "-c", RUNS_OF_LABEL, str(volume), "2"]
     runs: dict[str, list[dict]] = {"gyroid": [], "dense_slab": [], "voxels": [], "numpy": []}
     runs["sheet"] = [timed(ours)]
