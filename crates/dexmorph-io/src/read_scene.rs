@@ -1056,12 +1056,17 @@ fn describe(value: &Json) -> String {
 }
 
 #[cfg(test)]
+#[path = "../tests/common/write_npy.rs"]
+mod test_npy;
+
+#[cfg(test)]
 mod tests {
     use std::cell::Cell;
 
     use dexmorph::mesh::primitives::cuboid;
     use dexmorph::{dexelize, DexelizeOptions, Frame, Progress};
 
+    use super::test_npy::write_npy;
     use super::*;
 
     fn block(min: [f64; 3], max: [f64; 3]) -> Arc<Mesh> {
@@ -1415,24 +1420,6 @@ mod tests {
             assert!(error(&unknown).starts_with("/union/0: a node is a JSON object"));
         };
         std::thread::Builder::new().stack_size(256 * 1024).spawn(run).unwrap().join().unwrap();
-    }
-
-    /// A `.npy` file (version 1.0) of unsigned bytes of `shape`, its data in C order
-    /// (`[i, j, k]`, k fastest).
-    fn write_npy(path: &Path, shape: [usize; 3], data: &[u8]) {
-        let mut header = format!(
-            "{{'descr': '|u1', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
-            shape[0], shape[1], shape[2]
-        );
-        while (10 + header.len() + 1) % 64 != 0 {
-            header.push(' ');
-        }
-        header.push('\n');
-        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-        bytes.extend((header.len() as u16).to_le_bytes());
-        bytes.extend(header.as_bytes());
-        bytes.extend(data);
-        std::fs::write(path, bytes).unwrap();
     }
 
     #[test]

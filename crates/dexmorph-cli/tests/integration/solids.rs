@@ -8,6 +8,9 @@ use serde_json::Value;
 
 use crate::support::{assert_bad_input, dexmorph};
 
+#[path = "../../../dexmorph-io/tests/common/write_npy.rs"]
+mod test_npy;
+
 fn json_of(out: &std::process::Output) -> Value {
     assert_eq!(out.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
@@ -28,28 +31,13 @@ fn scene(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
     path
 }
 
-/// A `.npy` file (version 1.0) of unsigned bytes, indexed `[i, j, k]` (x, y, z), its data
-/// in C order (k fastest).
+/// A `.npy` file of unsigned bytes, indexed `[i, j, k]` (x, y, z), by `value`.
 fn write_npy(path: &Path, shape: [usize; 3], value: impl Fn(usize, usize, usize) -> u8) {
-    let mut header = format!(
-        "{{'descr': '|u1', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
-        shape[0], shape[1], shape[2]
-    );
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-    bytes.extend((header.len() as u16).to_le_bytes());
-    bytes.extend(header.as_bytes());
-    for i in 0..shape[0] {
-        for j in 0..shape[1] {
-            for k in 0..shape[2] {
-                bytes.push(value(i, j, k));
-            }
-        }
-    }
-    std::fs::write(path, bytes).unwrap();
+    let data: Vec<u8> = (0..shape[0])
+        .flat_map(|i| (0..shape[1]).flat_map(move |j| (0..shape[2]).map(move |k| (i, j, k))))
+        .map(|(i, j, k)| value(i, j, k))
+        .collect();
+    test_npy::write_npy(path, shape, &data);
 }
 
 /// An L of voxels in a 3 x 4 x 5 array: the slab i = 0 and the slab k < 2 (label 1), the
