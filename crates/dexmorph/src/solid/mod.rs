@@ -2,8 +2,9 @@
 //!
 //! Every command reaches a dexel grid through [`Solid::sample`]: a mesh is dexelized, its
 //! memory bound checked first; a grid is resampled exactly, and a frame that would clip it is
-//! an error; a scene ([`scene`]) is evaluated ([`evaluate_scene`]), its leaves sampled through
-//! this same call. Callers that can use a grid as it is (a frame they accept) do not sample it.
+//! an error; an implicit solid ([`crate::implicit`]) has its crossings found along the rays, a
+//! voxel solid ([`voxels`]) its cells traversed; a scene ([`scene`]) is evaluated
+//! ([`evaluate_scene`]), its leaves sampled through this same call. Callers that can use a grid as it is (a frame they accept) do not sample it.
 
 pub mod evaluate_scene;
 pub mod scene;
