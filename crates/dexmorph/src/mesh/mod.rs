@@ -1,6 +1,7 @@
 //! Triangle meshes: the plain buffer at the edge of the library, and the validated, welded
 //! [`Mesh`] that every algorithm takes.
 
+pub(crate) mod boundary_loops;
 pub(crate) mod mesh_closure;
 pub mod mesh_topology;
 pub mod primitives;
