@@ -30,6 +30,7 @@ pub use grid::frame::{parse_direction, Axis, Frame};
 pub use grid::stats::GridStats;
 pub use implicit::{Implicit, ImplicitReport, Primitive, Tpms};
 pub use mesh::mesh_topology::MeshInfo;
+pub use mesh::repair_mesh::{repair_mesh, RepairReport};
 pub use mesh::{Mesh, MeshBuffer};
 pub use progress::Progress;
 pub use sample::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};

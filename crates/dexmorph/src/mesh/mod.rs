@@ -5,6 +5,7 @@ pub(crate) mod boundary_loops;
 pub(crate) mod mesh_closure;
 pub mod mesh_topology;
 pub mod primitives;
+pub mod repair_mesh;
 mod weld_vertices;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
