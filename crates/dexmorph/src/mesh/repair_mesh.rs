@@ -147,10 +147,10 @@ fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Option<Vec<u32>>, usize)
         })
         .collect();
     by_set.par_sort_unstable();
-    let runs: Vec<&[([u32; 3], u32)]> = by_set.chunk_by(|x, y| x.0 == y.0).collect();
-    if runs.len() == triangles.len() {
+    if !by_set.par_windows(2).any(|w| w[0].0 == w[1].0) {
         return (None, 0);
     }
+    let runs: Vec<&[([u32; 3], u32)]> = by_set.chunk_by(|x, y| x.0 == y.0).collect();
     // The distinct sets joined by shared edges.
     let mut edges: Vec<(u64, u32)> = runs
         .par_iter()
@@ -492,6 +492,9 @@ fn nesting_depths(
     depth
 }
 
+/// The most entries per triangle and cell a [`ShellRays`] grid may hold before it is coarsened.
+const BIN_FILL: usize = 8;
+
 /// A closed shell's triangles binned over their `(y, z)` projection, for exact ray parity
 /// tests along `+x`.
 struct ShellRays<'a> {
@@ -506,31 +509,56 @@ struct ShellRays<'a> {
 }
 
 impl<'a> ShellRays<'a> {
+    /// Bins `own` (triangles of `tris`) over a grid of about one cell per triangle, coarsened
+    /// while the triangles' cell ranges add up to more than [`BIN_FILL`] entries per triangle
+    /// and cell (long slivers across the shell would otherwise fill most of the grid each).
     fn new(vertices: &'a [Vec3], tris: &'a [[u32; 3]], own: &[u32], bbox: &Aabb) -> ShellRays<'a> {
-        let side = ((own.len() as f64).sqrt().ceil() as usize).clamp(1, 2048);
         let lo = [bbox.min[1], bbox.min[2]];
         let extent = [bbox.max[1] - lo[0], bbox.max[2] - lo[1]];
-        let cells = extent.map(|e| if e > 0.0 { side } else { 1 });
-        let scale = [0, 1].map(|k| if extent[k] > 0.0 { cells[k] as f64 / extent[k] } else { 0.0 });
-        let mut rays =
-            ShellRays { vertices, tris, lo, scale, cells, start: Vec::new(), binned: Vec::new() };
-        let ranges: Vec<[[usize; 2]; 2]> = own
-            .iter()
-            .map(|&t| {
-                let ps = tris[t as usize].map(|v| vertices[v as usize]);
-                let (mut a, mut b) = ([usize::MAX; 2], [0; 2]);
-                for p in ps {
-                    let c = rays.cell(p);
-                    (0..2).for_each(|k| {
-                        a[k] = a[k].min(c[k]);
-                        b[k] = b[k].max(c[k]);
-                    });
-                }
-                [a, b]
-            })
-            .collect();
+        let mut side = ((own.len() as f64).sqrt().ceil() as usize).clamp(1, 2048);
+        loop {
+            let cells = extent.map(|e| if e > 0.0 { side } else { 1 });
+            let scale =
+                [0, 1].map(|k| if extent[k] > 0.0 { cells[k] as f64 / extent[k] } else { 0.0 });
+            let rays = ShellRays {
+                vertices,
+                tris,
+                lo,
+                scale,
+                cells,
+                start: Vec::new(),
+                binned: Vec::new(),
+            };
+            let ranges: Vec<[[usize; 2]; 2]> = own
+                .iter()
+                .map(|&t| {
+                    let ps = tris[t as usize].map(|v| vertices[v as usize]);
+                    let (mut a, mut b) = ([usize::MAX; 2], [0; 2]);
+                    for p in ps {
+                        let c = rays.cell(p);
+                        (0..2).for_each(|k| {
+                            a[k] = a[k].min(c[k]);
+                            b[k] = b[k].max(c[k]);
+                        });
+                    }
+                    [a, b]
+                })
+                .collect();
+            let entries: usize =
+                ranges.iter().map(|[a, b]| (b[0] - a[0] + 1) * (b[1] - a[1] + 1)).sum();
+            if side > 1 && entries > BIN_FILL * (own.len() + cells[0] * cells[1]) {
+                side /= 2;
+                continue;
+            }
+            return rays.binned_by(own, &ranges);
+        }
+    }
+
+    /// This grid with `own`'s triangles entered in the cells of their `ranges`.
+    fn binned_by(mut self, own: &[u32], ranges: &[[[usize; 2]; 2]]) -> ShellRays<'a> {
+        let cells = self.cells;
         let mut start = vec![0usize; cells[0] * cells[1] + 1];
-        for [a, b] in &ranges {
+        for [a, b] in ranges {
             for i in a[0]..=b[0] {
                 for j in a[1]..=b[1] {
                     start[i * cells[1] + j + 1] += 1;
@@ -540,7 +568,7 @@ impl<'a> ShellRays<'a> {
         (0..cells[0] * cells[1]).for_each(|i| start[i + 1] += start[i]);
         let mut binned = vec![0u32; start[cells[0] * cells[1]]];
         let mut fill = start.clone();
-        for (&t, [a, b]) in own.iter().zip(&ranges) {
+        for (&t, [a, b]) in own.iter().zip(ranges) {
             for i in a[0]..=b[0] {
                 for j in a[1]..=b[1] {
                     binned[fill[i * cells[1] + j]] = t;
@@ -548,9 +576,9 @@ impl<'a> ShellRays<'a> {
                 }
             }
         }
-        rays.start = start;
-        rays.binned = binned;
-        rays
+        self.start = start;
+        self.binned = binned;
+        self
     }
 
     /// The grid cell of `p`'s projection (clamped into the grid).
@@ -701,6 +729,46 @@ mod tests {
         assert_eq!(rays.contains([1.5, 0.5, 0.5]), Some(false));
         assert_eq!(rays.contains([0.5, 1.0 + 1e-12, 0.5]), Some(false));
         assert_eq!(rays.contains([0.5, 1.0 - 1e-12, 1.0 - 1e-12]), Some(true));
+    }
+
+    #[test]
+    fn the_ray_test_on_a_drum_of_slivers_with_a_coarsened_grid() {
+        // A drum along x whose caps are fans of 200 slivers from their centres.
+        let n = 200u32;
+        let mut vertices = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
+        for i in 0..n {
+            let a = std::f64::consts::TAU * f64::from(i) / f64::from(n);
+            vertices.push([0.0, a.cos(), a.sin()]);
+            vertices.push([1.0, a.cos(), a.sin()]);
+        }
+        let rim = |i: u32, top: u32| 2 + 2 * (i % n) + top;
+        let mut tris = Vec::new();
+        for i in 0..n {
+            tris.push([0, rim(i + 1, 0), rim(i, 0)]);
+            tris.push([1, rim(i, 1), rim(i + 1, 1)]);
+            tris.push([rim(i, 0), rim(i + 1, 0), rim(i + 1, 1)]);
+            tris.push([rim(i, 0), rim(i + 1, 1), rim(i, 1)]);
+        }
+        let own: Vec<u32> = (0..tris.len() as u32).collect();
+        let mut bbox = Aabb::empty();
+        vertices.iter().for_each(|&p| bbox.add(p));
+        let rays = ShellRays::new(&vertices, &tris, &own, &bbox);
+        assert!(rays.cells[0] < 29, "{:?}", rays.cells);
+        assert!(rays.binned.len() <= BIN_FILL * (own.len() + rays.cells[0] * rays.cells[1]));
+        for k in 0..500 {
+            let a = f64::from(k) * 2.399_963;
+            let r = f64::from(k % 50) / 49.0 * 1.2;
+            let x = [0.5, -0.2, 1.3][k as usize % 3];
+            let p = [x, r * a.cos(), r * a.sin()];
+            let want = x == 0.5 && r < 0.999;
+            if x != 0.5 || (r - 1.0).abs() > 1e-3 {
+                assert_eq!(rays.contains(p), Some(want), "{p:?}");
+            }
+        }
+        // On a cap, at its centre and on a rim vertex.
+        assert_eq!(rays.contains([0.0, 0.0, 0.0]), None);
+        assert_eq!(rays.contains([1.0, 0.2, 0.1]), None);
+        assert_eq!(rays.contains([0.4, 1.0, 0.0]), None);
     }
 
     #[test]
