@@ -2,6 +2,7 @@
 //! [`Mesh`] that every algorithm takes.
 
 pub(crate) mod boundary_loops;
+pub mod inside_rule;
 pub(crate) mod mesh_closure;
 pub mod mesh_topology;
 pub mod primitives;
@@ -31,6 +32,7 @@ pub struct Mesh {
     triangles: Vec<[u32; 3]>,
     input_vertices: usize,
     dropped_triangles: usize,
+    winding: bool,
 }
 
 /// The checks every mesh passes: at least one triangle, at most 2^32 vertices, finite
@@ -99,6 +101,7 @@ impl Mesh {
             triangles: kept,
             input_vertices: n,
             dropped_triangles: dropped,
+            winding: false,
         })
     }
 
@@ -120,7 +123,13 @@ impl Mesh {
             return Err(Error::InvalidMesh(format!("all {before} triangles are degenerate")));
         }
         let dropped = before - kept.len();
-        Ok(Mesh { vertices, triangles: kept, input_vertices: n, dropped_triangles: dropped })
+        Ok(Mesh {
+            vertices,
+            triangles: kept,
+            input_vertices: n,
+            dropped_triangles: dropped,
+            winding: false,
+        })
     }
 
     /// Vertex positions (welded, unless built by [`Mesh::from_surface`]).
@@ -159,12 +168,23 @@ impl Mesh {
 
     /// The same mesh with every vertex mapped by `f` (for instance a scale or a rigid motion).
     ///
-    /// The result is validated and welded again, since `f` may merge or break vertices.
+    /// The result is validated and welded again, since `f` may merge or break vertices; it
+    /// keeps the mesh's inside rule.
     pub fn map_vertices(&self, f: impl Fn(Vec3) -> Vec3) -> Result<Mesh> {
-        Mesh::new(MeshBuffer {
+        let mut mapped = Mesh::new(MeshBuffer {
             vertices: self.vertices.iter().map(|&p| f(p)).collect(),
             triangles: self.triangles.clone(),
-        })
+        })?;
+        mapped.winding = self.winding;
+        Ok(mapped)
+    }
+
+    /// Whether the solid of this mesh is where its generalized winding number is at least
+    /// 1/2 ([`crate::sample::dexelize_winding`]), as [`Mesh::with_inside_rule`] decides for an
+    /// open or inconsistently oriented mesh; otherwise (a mesh from [`Mesh::new`]) where its
+    /// winding count is positive, with unbalanced rays an error.
+    pub fn uses_winding_rule(&self) -> bool {
+        self.winding
     }
 }
 

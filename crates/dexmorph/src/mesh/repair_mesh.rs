@@ -124,6 +124,7 @@ pub fn repair_mesh(mesh: &Mesh) -> (Mesh, RepairReport) {
         triangles,
         input_vertices: mesh.input_vertices,
         dropped_triangles: mesh.dropped_triangles,
+        winding: mesh.winding,
     };
     // The boundary of the result from the edges sorted already; `boundary_loops` on it agrees.
     let chain = net_chains(&edges, 1, |_| 0, flipped).remove(0);

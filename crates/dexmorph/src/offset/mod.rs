@@ -1052,6 +1052,13 @@ fn mesh_run(
     chain: &mut Chain<'_>,
     whole: bool,
 ) -> Result<(Mesh, MemoryEstimate)> {
+    if mesh.uses_winding_rule() {
+        return Err(Error::InvalidMesh(
+            "the mesh path needs a closed, consistently oriented mesh, and this one takes the \
+             winding rule (it is open or its orientation could not be repaired)"
+                .into(),
+        ));
+    }
     let kind = run[0].0;
     let (output, progress) = (chain.output, chain.progress);
     let (along, generators): (Vec<Vec3>, Vec<Vec3>) = run

@@ -31,6 +31,7 @@ use crate::grid::frame::Frame;
 use crate::mesh::Mesh;
 use crate::offset::segment_morphology::{dilate_ray, erode_ray};
 use crate::progress::Progress;
+use crate::sample::dexelize_winding::{WindingReport, WindingRule};
 use crate::sample::memory_estimate::{try_reserve, try_reserve_exact};
 
 /// Options of [`dexelize`].
@@ -56,6 +57,8 @@ pub struct Dexelization {
     /// Rays whose winding count rose above one somewhere (overlapping or nested shells of
     /// one orientation); kept, as the union.
     pub overlapping_rays: u64,
+    /// What the winding rule did, for a mesh that takes it ([`Mesh::uses_winding_rule`]).
+    pub winding: Option<WindingReport>,
 }
 
 /// `f32` bits mapped to an unsigned integer of the same order: integer order is depth order.
@@ -67,7 +70,7 @@ fn depth_key(depth: f32) -> u32 {
 }
 
 /// The depth of a [`depth_key`].
-fn key_depth(key: u32) -> f32 {
+pub(crate) fn key_depth(key: u32) -> f32 {
     // The sign bit of `key` is set for depths >= 0, whose sign bit alone was flipped.
     f32::from_bits(key ^ ((!(key as i32 >> 31) as u32) | 0x8000_0000))
 }
@@ -75,7 +78,9 @@ fn key_depth(key: u32) -> f32 {
 /// A projected vertex: `x, y` in ray units, `z` the depth.
 type Projected = [f64; 3];
 
-/// Samples `mesh` along every ray of `frame` (see the module documentation).
+/// Samples `mesh` along every ray of `frame` (see the module documentation); a mesh that takes
+/// the winding rule ([`Mesh::uses_winding_rule`]) is closed by caps and corrected near them
+/// ([`crate::sample::dexelize_winding`]).
 ///
 /// Fails with [`Error::Unbalanced`] when a ray ends unbalanced, unless
 /// `options.allow_unbalanced`; with [`Error::Cancelled`] when `progress` is cancelled.
@@ -106,6 +111,24 @@ pub(crate) fn dexelize_along(
     progress: &Progress,
     along: &AlongRays,
 ) -> Result<Dexelization> {
+    if mesh.uses_winding_rule() {
+        let (capped, rule) = WindingRule::new(mesh, frame)?;
+        let mut d = dexelize_rays(&capped, frame, options, progress, along, Some(&rule))?;
+        d.winding = Some(rule.report());
+        return Ok(d);
+    }
+    dexelize_rays(mesh, frame, options, progress, along, None)
+}
+
+/// [`dexelize_along`] of a mesh under the strict rule, or of a capped mesh with its `rule`.
+fn dexelize_rays(
+    mesh: &Mesh,
+    frame: &Frame,
+    options: &DexelizeOptions,
+    progress: &Progress,
+    along: &AlongRays,
+    rule: Option<&WindingRule>,
+) -> Result<Dexelization> {
     let (nu, nw) = (frame.nu(), frame.nw());
     let projected: Vec<Projected> = mesh
         .vertices()
@@ -134,6 +157,7 @@ pub(crate) fn dexelize_along(
         }
     }
 
+    let how = Resolve { along, rule };
     progress.start("dexelize", nw as u64);
     let results: Vec<Band> = (0..bands)
         .into_par_iter()
@@ -141,7 +165,7 @@ pub(crate) fn dexelize_along(
             progress.check()?;
             let rows = b * rows_per_band..((b + 1) * rows_per_band).min(nw);
             let tris = &binned.triangles[binned.starts[b]..binned.starts[b + 1]];
-            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu, along, scratch)?;
+            let band = rasterize_band(mesh, &projected, tris, rows.clone(), nu, how, scratch)?;
             progress.advance("dexelize", rows.len() as u64)?;
             Ok(band)
         })
@@ -165,6 +189,7 @@ pub(crate) fn dexelize_along(
         negative_winding_rays,
         clipped_triangles,
         overlapping_rays,
+        winding: None,
     })
 }
 
@@ -306,6 +331,10 @@ struct Scratch {
     keys: Vec<u32>,
     /// A ray's intervals moved by [`AlongRays`].
     moved: Vec<f32>,
+    /// A ray's crossing depths and the winding count after each, for the winding rule.
+    levels: Vec<(f32, i32)>,
+    /// A ray's depth ranges near a cap, for the winding rule.
+    near: Vec<[f64; 2]>,
 }
 
 /// The resolved rays of one band of rows.
@@ -319,6 +348,14 @@ struct Band {
     overlapping: u64,
 }
 
+/// How a band's rays are resolved: the segments along them, and the winding rule's
+/// correction when the mesh is a capped one.
+#[derive(Clone, Copy)]
+struct Resolve<'a> {
+    along: &'a AlongRays,
+    rule: Option<&'a WindingRule>,
+}
+
 /// Rasterizes the band's triangles on `rows` and resolves each ray of the band into intervals.
 ///
 /// Fails with [`Error::ResourceLimit`] when the band has more fragments than its 2^32 slots,
@@ -329,7 +366,7 @@ fn rasterize_band(
     triangles: &[u32],
     rows: std::ops::Range<usize>,
     nu: usize,
-    along: &AlongRays,
+    how: Resolve<'_>,
     scratch: &mut Scratch,
 ) -> Result<Band> {
     let rays = rows.len() * nu;
@@ -339,7 +376,7 @@ fn rasterize_band(
         rasterize_triangle(tri, &rows, nu, &mut scratch.spans)?;
     }
     group_by_ray(scratch, rays)?;
-    resolve_rays(scratch, rays, along)
+    resolve_rays(scratch, rays, how.along, how.rule.map(|r| (r, rows.start, nu)))
 }
 
 /// Writes the spans' fragments into [`Scratch::keys`], grouped by ray (a counting sort), each
@@ -571,10 +608,16 @@ fn interpolate_depth(a: &Projected, b: &Projected, c: &Projected, x: f64, y: f64
 }
 
 /// Orders each ray's entries and exits by depth, keeps the stretches of positive winding
-/// (entries first at equal depth), and applies `along` to them. The band's result is reserved
-/// fallibly ([`Error::OutOfMemory`]).
-fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Result<Band> {
-    let Scratch { counts: per_ray, entries, keys, moved, .. } = scratch;
+/// (entries first at equal depth) or, with a winding `rule` (and the band's first row and the
+/// rays per row), the rule's stretches, and applies `along` to them. The band's result is
+/// reserved fallibly ([`Error::OutOfMemory`]).
+fn resolve_rays(
+    scratch: &mut Scratch,
+    rays: usize,
+    along: &AlongRays,
+    rule: Option<(&WindingRule, usize, usize)>,
+) -> Result<Band> {
+    let Scratch { counts: per_ray, entries, keys, moved, levels, near, .. } = scratch;
     let mut counts = Vec::new();
     try_reserve_exact(&mut counts, rays, "a band's endpoint counts")?;
     let mut depths = Vec::new();
@@ -597,6 +640,13 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Result
         let (e, x) = ray.split_at_mut(ne);
         e.sort_unstable();
         x.sort_unstable();
+        if let Some((rule, row, nu)) = rule {
+            winding_levels(e, x, levels);
+            rule.resolve(r % nu, row + r / nu, levels, near, &mut depths);
+            apply_along(&mut depths, before, along, moved);
+            counts.push((depths.len() - before) as u32);
+            continue;
+        }
         let (mut i, mut count, mut start, mut dipped, mut above) = (0, 0i32, 0f32, false, false);
         // Balanced: the entries left after the last exit only bring the count back to zero.
         for &exit in x.iter() {
@@ -618,23 +668,52 @@ fn resolve_rays(scratch: &mut Scratch, rays: usize, along: &AlongRays) -> Result
         }
         negative += u64::from(dipped);
         overlapping += u64::from(above);
-        for &d in &along.half_lengths {
-            if depths.len() == before {
-                break;
-            }
-            moved.clear();
-            let ray = &depths[before..];
-            if along.dilate {
-                dilate_ray(ray, d, moved);
-            } else {
-                erode_ray(ray, d, moved);
-            }
-            depths.truncate(before);
-            depths.extend_from_slice(moved);
-        }
+        apply_along(&mut depths, before, along, moved);
         counts.push((depths.len() - before) as u32);
     }
     Ok(Band { counts, depths, unbalanced, negative, overlapping })
+}
+
+/// Applies `along`'s segments to the ray's intervals `depths[before..]`.
+fn apply_along(depths: &mut Vec<f32>, before: usize, along: &AlongRays, moved: &mut Vec<f32>) {
+    for &d in &along.half_lengths {
+        if depths.len() == before {
+            break;
+        }
+        moved.clear();
+        let ray = &depths[before..];
+        if along.dilate {
+            dilate_ray(ray, d, moved);
+        } else {
+            erode_ray(ray, d, moved);
+        }
+        depths.truncate(before);
+        depths.extend_from_slice(moved);
+    }
+}
+
+/// A ray's sorted entry and exit keys as its distinct crossing depths, each with the winding
+/// count after it.
+fn winding_levels(entries: &[u32], exits: &[u32], levels: &mut Vec<(f32, i32)>) {
+    levels.clear();
+    let (mut i, mut k, mut count) = (0, 0, 0i32);
+    while i < entries.len() || k < exits.len() {
+        let key = match (entries.get(i), exits.get(k)) {
+            (Some(&e), Some(&x)) => e.min(x),
+            (Some(&e), None) => e,
+            (None, Some(&x)) => x,
+            (None, None) => break,
+        };
+        while i < entries.len() && entries[i] == key {
+            count += 1;
+            i += 1;
+        }
+        while k < exits.len() && exits[k] == key {
+            count -= 1;
+            k += 1;
+        }
+        levels.push((key_depth(key), count));
+    }
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@ pub mod voxels;
 use crate::implicit::{Implicit, ImplicitReport};
 use crate::offset::Method;
 use crate::sample::dexelize_mesh::{dexelize, Dexelization, DexelizeOptions};
+use crate::sample::dexelize_winding::WindingReport;
 use crate::sample::memory_estimate::check_dexelization;
 use crate::sample::resample::{resample, ResampleMethod};
 use crate::{Aabb, DexelGrid, Error, Frame, GridStats, Mesh, Progress, Result};
@@ -91,6 +92,8 @@ pub enum Sampling {
         negative_winding_rays: u64,
         /// Triangles reaching outside the frame's cells.
         clipped_triangles: u64,
+        /// What the winding rule did, for a mesh that takes it.
+        winding: Option<WindingReport>,
     },
     /// A grid, resampled exactly.
     Resampled {
@@ -114,6 +117,7 @@ impl Sampled {
             unbalanced_rays: d.unbalanced_rays,
             negative_winding_rays: d.negative_winding_rays,
             clipped_triangles: d.clipped_triangles,
+            winding: d.winding,
         };
         Sampled { grid: d.grid, how }
     }
