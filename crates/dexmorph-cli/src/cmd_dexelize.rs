@@ -60,6 +60,8 @@ pub struct Common {
     pub scale: model::Scale,
     #[command(flatten)]
     pub voxels: model::VoxelArgs,
+    #[command(flatten)]
+    pub inside: model::InsideArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -163,8 +165,12 @@ pub fn sample_solid(
         explain(path, dexmorph::sample::memory_estimate::name_limit(e, "--max-memory"))
     })?;
     warn_about(ui, path, &sampled.how);
-    if matches!(solid, dexmorph::Solid::Scene(..)) {
-        warn_if_empty(ui, path, &sampled.grid);
+    match solid {
+        dexmorph::Solid::Scene(..) => warn_if_empty(ui, path, &sampled.grid),
+        dexmorph::Solid::Mesh(m) if m.uses_winding_rule() => {
+            warn_if_no_interior(ui, path, &sampled.grid)
+        }
+        _ => {}
     }
     Ok(sampled)
 }
@@ -174,6 +180,17 @@ pub fn sample_solid(
 pub fn warn_if_empty(ui: &Ui, path: &Path, grid: &DexelGrid) {
     if grid.fragments() == 0 {
         ui.warn(format!("{}: the scene is empty: no ray of the grid crosses it", path.display()));
+    }
+}
+
+/// Warns (through `ui`) when `grid`, the result of the mesh at `path` under the winding rule,
+/// holds no interval: a flat or open sheet bounds nothing, which is no error.
+pub fn warn_if_no_interior(ui: &Ui, path: &Path, grid: &DexelGrid) {
+    if grid.fragments() == 0 {
+        ui.warn(format!(
+            "{}: the mesh encloses no interior (an open or flat sheet): the grid is empty",
+            path.display()
+        ));
     }
 }
 
@@ -248,6 +265,7 @@ pub fn sampling_json(how: &Sampling) -> Option<(&'static str, Value)> {
                 "unresolved_spans": r.unresolved_spans, "evaluations": r.evaluations}),
         )),
         Sampling::Traversed(r) => Some(("voxels", json!({"inside_voxels": r.inside_voxels}))),
+        Sampling::Dexelized { winding: Some(w), .. } => Some(("winding", json!(w))),
         Sampling::Dexelized { .. } | Sampling::Resampled { .. } | Sampling::Evaluated(_) => None,
     }
 }
@@ -256,9 +274,9 @@ pub fn sampling_json(how: &Sampling) -> Option<(&'static str, Value)> {
 /// had to leave out or interpret.
 fn warn_about(ui: &Ui, path: &Path, how: &Sampling) {
     let (unbalanced_rays, negative_winding_rays, clipped_triangles) = match how {
-        Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } => {
-            (*unbalanced_rays, *negative_winding_rays, *clipped_triangles)
-        }
+        Sampling::Dexelized {
+            unbalanced_rays, negative_winding_rays, clipped_triangles, ..
+        } => (*unbalanced_rays, *negative_winding_rays, *clipped_triangles),
         Sampling::Resampled { .. } | Sampling::Found(_) | Sampling::Traversed(_) => return,
         Sampling::Evaluated(report) => {
             for w in &report.warnings {
@@ -328,16 +346,16 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let scale = args.common.scale;
 
     let mut timer = Timer::start();
-    let solid = model::load_solid(&args.model, scale, &args.common.voxels)?;
+    let solid = model::load_solid(&args.model, scale, &args.common.voxels, args.common.inside)?;
     timer.lap("load");
     let sampled =
         sample(&args.model, &solid, direction, args.resolution, margin, &args.common, ui)?;
     timer.lap(phase(&sampled));
     let Sampled { mut grid, how } = sampled;
     let (counts, resample_method) = match &how {
-        Sampling::Dexelized { unbalanced_rays, clipped_triangles, negative_winding_rays } => {
-            ([*unbalanced_rays, *clipped_triangles, *negative_winding_rays], None)
-        }
+        Sampling::Dexelized {
+            unbalanced_rays, clipped_triangles, negative_winding_rays, ..
+        } => ([*unbalanced_rays, *clipped_triangles, *negative_winding_rays], None),
         Sampling::Resampled { method, .. } => ([0; 3], Some(method.as_str())),
         Sampling::Found(_) | Sampling::Traversed(_) => ([0; 3], None),
         Sampling::Evaluated(report) => {
@@ -378,6 +396,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     out.insert("dropped_triangles".into(), json!(dropped));
     if let Some(method) = resample_method {
         out.insert("resample_method".into(), json!(method));
+    }
+    if let Some(inside) = solid.inside_json() {
+        out.insert("inside".into(), inside);
     }
     if let (Solid::Scene(parsed), Sampling::Evaluated(report)) = (&solid, &how) {
         out.insert("scene".into(), scene_json(parsed, report));

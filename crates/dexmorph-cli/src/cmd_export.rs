@@ -40,6 +40,8 @@ pub struct Args {
     pub scale: model::Scale,
     #[command(flatten)]
     pub voxels: model::VoxelArgs,
+    #[command(flatten)]
+    pub inside: model::InsideArgs,
 }
 
 /// The solid named on the command line as a grid, and its count of unbalanced rays: a mesh
@@ -49,7 +51,7 @@ fn load_grid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(DexelGrid, u64)
     if let Some(r) = args.resolution {
         check_length("resolution", r, true)?;
     }
-    let file = model::load_solid(&args.solid, args.scale, &args.voxels)?;
+    let file = model::load_solid(&args.solid, args.scale, &args.voxels, args.inside)?;
     timer.lap("load");
     let file = match (file, args.resolution) {
         (model::Solid::Grid(f), None) => return Ok((f.grid, 0)),

@@ -3,22 +3,35 @@
 use std::path::Path;
 
 use anyhow::Result;
-use dexmorph::{GridStats, MeshInfo, VoxelMode, Voxels};
+use dexmorph::{GridStats, InsideReport, InsideRule, MeshInfo, VoxelMode, Voxels};
 use dexmorph_io::{DexFile, ParsedScene};
 use serde_json::{json, Value};
 
 use crate::cmd_dexelize::stats_json;
-use crate::model::{self, Contents, LoadedMeta, Model, Scale, Solid, VoxelArgs};
+use crate::model::{self, Contents, InsideArgs, LoadedMeta, Model, Scale, Solid, VoxelArgs};
 use crate::output::{fixed, fixed3, unsigned_zero, Timer, Ui};
 
-pub fn run(path: &Path, json: bool, scale: Scale, voxels: &VoxelArgs, ui: &Ui) -> Result<()> {
+pub fn run(
+    path: &Path,
+    json: bool,
+    scale: Scale,
+    voxels: &VoxelArgs,
+    inside: InsideArgs,
+    ui: &Ui,
+) -> Result<()> {
     let mut timer = Timer::start();
-    let contents = model::read(path, scale, voxels)?;
+    // A mesh is described as the file has it (or as --inside leaves it), with what the rule
+    // asked for (auto by default) would do to it.
+    let asked = inside.inside.unwrap_or_default();
+    let read_as =
+        InsideArgs { inside: Some(inside.inside.unwrap_or(InsideRule::Strict)), ..inside };
+    let contents = model::read(path, scale, voxels, read_as)?;
     timer.lap("load");
     match contents {
         Contents::Solid(Solid::Mesh(model)) => {
             model::warn_about_units(ui, path, &model.mesh.bbox(), None, model::Rescale::Option);
-            describe_mesh(path, &model, timer, json, ui);
+            let (_, rule) = model.mesh.clone().with_inside_rule(asked, None)?;
+            describe_mesh(path, &model, &rule, timer, json, ui);
         }
         Contents::Solid(Solid::Grid(file)) => describe_grid(path, &file, timer, json, ui),
         Contents::Solid(Solid::Scene(parsed)) => describe_scene(path, &parsed, timer, json, ui),
@@ -190,7 +203,14 @@ fn describe_grid(path: &Path, file: &DexFile, mut timer: Timer, json: bool, ui: 
     println!("  written by  {}", if meta.tool.is_empty() { "-" } else { &meta.tool });
 }
 
-fn describe_mesh(path: &Path, model: &Model, mut timer: Timer, json: bool, ui: &Ui) {
+fn describe_mesh(
+    path: &Path,
+    model: &Model,
+    rule: &InsideReport,
+    mut timer: Timer,
+    json: bool,
+    ui: &Ui,
+) {
     let info = MeshInfo::of(&model.mesh);
     timer.lap("analyse");
     if json {
@@ -210,6 +230,7 @@ fn describe_mesh(path: &Path, model: &Model, mut timer: Timer, json: bool, ui: &
             "non_manifold_edges": info.non_manifold_edges,
             "misoriented_edges": info.misoriented_edges,
             "volume": info.volume,
+            "inside": rule,
             "seconds": timer.to_json(),
         });
         ui.print_json(v.as_object().cloned().unwrap_or_default());
@@ -236,7 +257,34 @@ fn describe_mesh(path: &Path, model: &Model, mut timer: Timer, json: bool, ui: &
             Some(v) => println!("  volume      {}", fixed(v, 6)),
             None => println!("  volume      - (not a closed, oriented surface)"),
         }
+        println!("  inside      {}", describe_rule(rule));
     }
+}
+
+/// What the inside rule does to a mesh, in a line: the rule that runs and the repair.
+fn describe_rule(r: &InsideReport) -> String {
+    let repair = &r.repair;
+    let mut done = Vec::new();
+    for (n, what) in [
+        (repair.triangles_flipped, "triangles flipped"),
+        (repair.components_flipped, "shells turned outward"),
+        (repair.duplicated_shells, "duplicated shells removed"),
+    ] {
+        if n > 0 {
+            done.push(format!("{n} {what}"));
+        }
+    }
+    let open = if repair.boundary_loops > 0 {
+        format!(", {} boundary loops capped", repair.boundary_loops)
+    } else {
+        String::new()
+    };
+    let repaired = if done.is_empty() {
+        String::new()
+    } else {
+        format!(" after repair ({})", done.join(", "))
+    };
+    format!("{} runs the {} rule{repaired}{open}", r.asked, r.ran)
 }
 
 /// Whether the mesh is consistently oriented and, when not, why: the edges two triangles use

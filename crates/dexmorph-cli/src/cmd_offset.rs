@@ -135,7 +135,7 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let scale = args.common.scale;
 
     let mut timer = Timer::start();
-    let input = model::load_solid(&args.model, scale, &args.common.voxels)?;
+    let input = model::load_solid(&args.model, scale, &args.common.voxels, args.common.inside)?;
     timer.lap("load");
     input.warn_about_units(ui, &args.model, Some([args.resolution; 3]));
     let result = offset(input.core(), &ops, &|r| shape.zonotope(r), &options, ui.progress());
@@ -151,6 +151,13 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     }
     let grid = result.grid;
     timer.lap_parts("offset", &result.seconds);
+    // A dilation of a solid is never empty: an empty one comes from an empty input.
+    let dilations = ops.iter().all(|op| matches!(op, Operation::Dilate(_) | Operation::Close(_)));
+    if let (model::Solid::Mesh(m), true) = (&input, dilations) {
+        if m.mesh.uses_winding_rule() {
+            crate::cmd_dexelize::warn_if_no_interior(ui, &args.model, &grid);
+        }
+    }
     if let Some(path) = &args.common.depth_map {
         write_depth_map(path, &grid)?;
         timer.lap("write");
@@ -175,6 +182,9 @@ pub fn run(args: &Args, matches: &ArgMatches, ui: &Ui) -> Result<()> {
     let s = dexmorph::GridStats::of(&grid);
     let mut out = stats_json(&grid, &s, report.unbalanced_rays);
     out.insert("model".into(), json!(args.model.display().to_string()));
+    if let Some(inside) = input.inside_json() {
+        out.insert("inside".into(), inside);
+    }
     if let Some(path) = &args.common.output {
         out.insert("output".into(), json!(path.display().to_string()));
     }

@@ -62,6 +62,8 @@ pub struct Args {
     pub scale: model::Scale,
     #[command(flatten)]
     pub voxels: model::VoxelArgs,
+    #[command(flatten)]
+    pub inside: model::InsideArgs,
 }
 
 /// The largest picture side accepted on the command line.
@@ -144,7 +146,7 @@ impl Loaded {
 /// as it is, with the operations its file records; a scene evaluated into such a grid (it
 /// needs the resolution). The one place that turns a file into a solid.
 fn load_solid(path: &Path, args: &Args, ui: &Ui) -> Result<(Loaded, Vec<String>)> {
-    let solid = match model::load_solid(path, args.scale, &args.voxels)? {
+    let solid = match model::load_solid(path, args.scale, &args.voxels, args.inside)? {
         model::Solid::Grid(file) => {
             let history = file.metadata.operations.iter().map(describe_operation).collect();
             return Ok((Loaded::Grid(file.grid), history));

@@ -52,6 +52,8 @@ pub struct Args {
     pub scale: model::Scale,
     #[command(flatten)]
     pub voxels: model::VoxelArgs,
+    #[command(flatten)]
+    pub inside: model::InsideArgs,
 }
 
 /// The solid to slice, sampled in the frame of its slice stack.
@@ -67,7 +69,7 @@ struct Solid {
 /// spacing and to [`DEFAULT_PIXEL`] for a mesh. The one place that turns the file into a grid.
 fn load_solid(args: &Args, ui: &Ui, timer: &mut Timer) -> Result<(Solid, SliceOptions)> {
     let path = &args.model;
-    let file = model::load_solid(path, args.scale, &args.voxels)?;
+    let file = model::load_solid(path, args.scale, &args.voxels, args.inside)?;
     timer.lap("load");
     let pixel = args.pixel.unwrap_or(match &file {
         model::Solid::Grid(f) => f.grid.frame().delta(),

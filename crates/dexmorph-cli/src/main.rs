@@ -48,6 +48,8 @@ enum Command {
         scale: model::Scale,
         #[command(flatten)]
         voxels: model::VoxelArgs,
+        #[command(flatten)]
+        inside: model::InsideArgs,
     },
     /// Sample a mesh (or resample a dexel grid) along a grid of parallel rays; optionally dilate
     /// or erode along the rays.
@@ -75,8 +77,8 @@ enum Command {
 fn run(cli: Cli, matches: &ArgMatches) -> anyhow::Result<()> {
     let ui = output::Ui::new(cli.quiet);
     match cli.command {
-        Command::Info { model, json, scale, voxels } => {
-            cmd_info::run(&model, json, scale, &voxels, &ui)
+        Command::Info { model, json, scale, voxels, inside } => {
+            cmd_info::run(&model, json, scale, &voxels, inside, &ui)
         }
         Command::Dexelize(args) => {
             let sub = matches.subcommand_matches("dexelize").unwrap_or(matches);

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use dexmorph::{Aabb, Affine, Mesh, VoxelMode, Voxels};
+use dexmorph::{Aabb, Affine, InsideReport, InsideRule, Mesh, VoxelMode, Voxels};
 use dexmorph_io::{
     DexFile, DexMetadata, DexOperation, Format, LoadedMesh, ParsedScene, VoxelOptions,
 };
@@ -17,6 +17,8 @@ pub struct Model {
     pub mesh: Mesh,
     /// What the file reader reported (format, 3MF unit, objects).
     pub loaded: LoadedMeta,
+    /// The inside rule's findings: which rule runs, what the repair found and did.
+    pub inside: InsideReport,
 }
 
 /// The reader's findings besides the triangles.
@@ -52,6 +54,34 @@ impl Scale {
     /// The operation a `.dex` file's history records for the scaling, if any.
     pub fn record(&self) -> Option<DexOperation> {
         self.scale.map(|f| DexOperation { op: "scale".into(), radius: f, generators: Vec::new() })
+    }
+}
+
+/// How a mesh file becomes a solid: the inside rule and the welding tolerance, taken by every
+/// command that reads a model.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct InsideArgs {
+    /// Meshes: which points the mesh bounds. `strict`: a positive winding count, an open or
+    /// inconsistently oriented mesh is an error; `winding`: a generalized winding number of at
+    /// least 1/2, after orientation repair; `auto`: strict for a closed, oriented mesh,
+    /// otherwise repaired, then the winding rule where it stays open [default: auto].
+    #[arg(long, value_name = "RULE", value_parser = parse_inside)]
+    pub inside: Option<InsideRule>,
+    /// Meshes: merge vertices closer than TOL (model units, before --scale) before anything
+    /// else, for polygon soups [default: only vertices at one position].
+    #[arg(long, value_name = "TOL")]
+    pub weld: Option<f64>,
+}
+
+/// `--inside`: [`InsideRule`]'s names, its error as clap wants it.
+fn parse_inside(s: &str) -> std::result::Result<InsideRule, String> {
+    s.parse().map_err(|e: dexmorph::Error| e.to_string())
+}
+
+impl InsideArgs {
+    /// Whether `--inside` or `--weld` is given.
+    fn any(&self) -> bool {
+        self.inside.is_some() || self.weld.is_some()
     }
 }
 
@@ -156,9 +186,10 @@ pub enum Contents {
     NoTriangles(LoadedMeta),
 }
 
-/// Reads the mesh at `path`, its coordinates multiplied by `scale`, and validates it; a file
-/// that holds no triangle is told apart. Errors name the file.
-fn read_mesh_file(path: &Path, scale: Scale) -> Result<Contents> {
+/// Reads the mesh at `path`, multiplies its coordinates by `scale`, welds it by `inside.weld`
+/// and makes it ready for its inside rule; a file that holds no triangle is told apart. Errors
+/// name the file.
+fn read_mesh_file(path: &Path, scale: Scale, inside: InsideArgs) -> Result<Contents> {
     scale.check()?;
     let LoadedMesh { mut buffer, format, unit, objects } =
         dexmorph_io::load_mesh(path).with_context(|| path.display().to_string())?;
@@ -169,8 +200,13 @@ fn read_mesh_file(path: &Path, scale: Scale) -> Result<Contents> {
     if let Some(f) = scale.scale {
         buffer.vertices.iter_mut().flatten().for_each(|c| *c *= f);
     }
-    let mesh = Mesh::new(buffer).with_context(|| path.display().to_string())?;
-    Ok(Contents::Solid(Solid::Mesh(Model { mesh, loaded })))
+    let name = || path.display().to_string();
+    let mesh = Mesh::new(buffer).with_context(name)?;
+    // The tolerance is in the file's units.
+    let weld = inside.weld.map(|t| t * scale.scale.unwrap_or(1.0));
+    let rule = inside.inside.unwrap_or_default();
+    let (mesh, report) = mesh.with_inside_rule(rule, weld).with_context(name)?;
+    Ok(Contents::Solid(Solid::Mesh(Model { mesh, loaded, inside: report })))
 }
 
 /// Reads and validates a mesh held in memory (the built-in models).
@@ -231,6 +267,15 @@ impl Solid {
         }
     }
 
+    /// A mesh's inside rule and repair, as the `inside` key of a JSON report (`None` for the
+    /// other solids).
+    pub fn inside_json(&self) -> Option<serde_json::Value> {
+        match self {
+            Solid::Mesh(model) => serde_json::to_value(&model.inside).ok(),
+            Solid::Grid(_) | Solid::Scene(_) | Solid::Voxels(_) => None,
+        }
+    }
+
     /// The triangles a mesh's validation dropped as degenerate (0 for a grid or a scene).
     pub fn dropped_triangles(&self) -> usize {
         match self {
@@ -246,8 +291,19 @@ impl Solid {
 /// its coordinates multiplied by `scale` (which a grid and a scene refuse), or a mesh file
 /// without triangles. Errors name the file (and a scene's node); the voxel options are an
 /// error for any other file.
-pub fn read(path: &Path, scale: Scale, voxels: &VoxelArgs) -> Result<Contents> {
+pub fn read(path: &Path, scale: Scale, voxels: &VoxelArgs, inside: InsideArgs) -> Result<Contents> {
+    let meshes_only = || {
+        if inside.any() {
+            bail!(
+                "{}: --inside and --weld apply to mesh files (a scene's mesh leaves take \
+                 \"inside\" and \"weld\")",
+                path.display()
+            );
+        }
+        Ok(())
+    };
     if is_voxel_file(path) {
+        meshes_only()?;
         scale.check()?;
         let options = voxels.options(path)?;
         let read =
@@ -266,6 +322,7 @@ pub fn read(path: &Path, scale: Scale, voxels: &VoxelArgs) -> Result<Contents> {
         );
     }
     if dexmorph_io::is_scene(path) {
+        meshes_only()?;
         if scale.scale.is_some() {
             bail!(
                 "{}: --scale applies to meshes; scale the parts of a scene with a transform                  node",
@@ -275,8 +332,9 @@ pub fn read(path: &Path, scale: Scale, voxels: &VoxelArgs) -> Result<Contents> {
         return Ok(Contents::Solid(Solid::Scene(dexmorph_io::read_scene(path)?)));
     }
     if !is_dex(path)? {
-        return read_mesh_file(path, scale);
+        return read_mesh_file(path, scale, inside);
     }
+    meshes_only()?;
     if scale.scale.is_some() {
         bail!(
             "{}: --scale applies to meshes; a .dex grid keeps the lengths it was sampled in",
@@ -288,8 +346,13 @@ pub fn read(path: &Path, scale: Scale, voxels: &VoxelArgs) -> Result<Contents> {
 }
 
 /// Reads the solid at `path` (see [`read`]); a mesh file without triangles is an error.
-pub fn load_solid(path: &Path, scale: Scale, voxels: &VoxelArgs) -> Result<Solid> {
-    match read(path, scale, voxels)? {
+pub fn load_solid(
+    path: &Path,
+    scale: Scale,
+    voxels: &VoxelArgs,
+    inside: InsideArgs,
+) -> Result<Solid> {
+    match read(path, scale, voxels, inside)? {
         Contents::Solid(solid) => Ok(solid),
         Contents::NoTriangles(_) => {
             Err(anyhow::Error::new(dexmorph::Error::InvalidMesh("no triangles".into()))

@@ -17,8 +17,8 @@ use std::sync::Arc;
 
 use dexmorph::offset::Operation;
 use dexmorph::{
-    Aabb, Affine, DexelGrid, Fit, Implicit, Mesh, NodeId, Primitive, Scene, SetKind, Shape, Tpms,
-    VoxelMode, Voxels,
+    Aabb, Affine, DexelGrid, Fit, Implicit, InsideRule, Mesh, NodeId, Primitive, Scene, SetKind,
+    Shape, Tpms, VoxelMode, Voxels,
 };
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 
@@ -354,7 +354,8 @@ impl Kind {
     /// The parameters the kind takes besides its first key.
     fn parameters(self) -> &'static [&'static str] {
         match self {
-            Kind::Mesh | Kind::Grid | Kind::Set(_) => &[],
+            Kind::Mesh => &["inside", "weld"],
+            Kind::Grid | Kind::Set(_) => &[],
             Kind::Complement => &["box"],
             Kind::Transform => &["scale", "rotate", "translate", "matrix"],
             Kind::Morphology(_) => &["radius", "shape", "fit", "tolerance"],
@@ -406,7 +407,7 @@ struct Builder<'a> {
     /// What `given` answered, by reference.
     offered: HashMap<String, Option<SceneLeaf>>,
     /// The files read, by kind and path.
-    files: HashMap<(Leaf, PathBuf), SceneLeaf>,
+    files: HashMap<(Leaf, PathBuf, InsideRule, Option<u64>), SceneLeaf>,
     /// The voxel files read, by path and the options they were read with.
     volumes: HashMap<(PathBuf, String), Arc<Voxels>>,
     /// The path of the node being built.
@@ -524,8 +525,24 @@ impl<'a> Builder<'a> {
         }
         let parameters = Parameters { entries: rest };
         match kind {
-            Kind::Mesh => self.leaf(Leaf::Mesh, name, child),
-            Kind::Grid => self.leaf(Leaf::Grid, name, child),
+            Kind::Mesh => {
+                let rule = match parameters.get("inside") {
+                    None => InsideRule::Auto,
+                    Some(Json::String(s)) => s.parse().map_err(|e| self.core(e))?,
+                    Some(other) => {
+                        return Err(self.fail(format!(
+                            "inside must be \"auto\", \"strict\" or \"winding\", not {}",
+                            describe(other)
+                        )))
+                    }
+                };
+                let weld = self.optional_number(&parameters, "weld")?;
+                if let Some(w) = weld.filter(|w| !(*w > 0.0 && w.is_finite())) {
+                    return Err(self.fail(format!("weld {w} must be a positive length")));
+                }
+                self.leaf(Leaf::Mesh, name, child, (rule, weld))
+            }
+            Kind::Grid => self.leaf(Leaf::Grid, name, child, (InsideRule::Auto, None)),
             Kind::Set(set) => {
                 let items = match child {
                     Json::Array(items) if !items.is_empty() => items,
@@ -809,8 +826,15 @@ impl<'a> Builder<'a> {
         self.fail(format!("'{reference}' is {what}: name it with '{kind}'"))
     }
 
-    /// A `mesh` or `grid` leaf: what `given` offers for its reference, else the file.
-    fn leaf(&mut self, kind: Leaf, name: &str, value: &Json) -> Result<NodeId, Failure> {
+    /// A `mesh` or `grid` leaf: what `given` offers for its reference, else the file (a mesh
+    /// file welded and made ready for its inside rule by `inside`).
+    fn leaf(
+        &mut self,
+        kind: Leaf,
+        name: &str,
+        value: &Json,
+        inside: (InsideRule, Option<f64>),
+    ) -> Result<NodeId, Failure> {
         let reference = match value {
             Json::String(s) if !s.is_empty() => s,
             other => {
@@ -818,13 +842,19 @@ impl<'a> Builder<'a> {
             }
         };
         let leaf = match self.offer(reference) {
+            Some(_) if inside != (InsideRule::Auto, None) => {
+                return Err(self.fail(format!(
+                    "'{reference}' is a mesh held in memory: its inside rule and welding were \
+                     chosen when it was made; inside and weld apply to mesh files"
+                )))
+            }
             Some(leaf) => leaf,
             None if is_voxel_file(reference) => {
                 return Err(
                     self.fail(format!("'{reference}' is a voxel file: name it with 'voxels'"))
                 )
             }
-            None => self.read_leaf(kind, reference)?,
+            None => self.read_leaf(kind, reference, inside)?,
         };
         match (kind, leaf) {
             (Leaf::Mesh, SceneLeaf::Mesh(mesh)) => Ok(self.scene.mesh(mesh)),
@@ -833,20 +863,32 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// The file `reference` (relative to the base folder) read as a mesh or a grid, once.
-    fn read_leaf(&mut self, kind: Leaf, reference: &str) -> Result<SceneLeaf, Failure> {
+    /// The file `reference` (relative to the base folder) read as a mesh or a grid, once for
+    /// each inside rule and welding.
+    fn read_leaf(
+        &mut self,
+        kind: Leaf,
+        reference: &str,
+        (rule, weld): (InsideRule, Option<f64>),
+    ) -> Result<SceneLeaf, Failure> {
         let path = self.base.join(reference);
         if let Err(source) = std::fs::metadata(&path) {
             let e = IoError::Read { path: path.clone(), source };
             return Err(self.unreadable(e, &path));
         }
-        let key = (kind, std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone()));
+        let key = (
+            kind,
+            std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone()),
+            rule,
+            weld.map(f64::to_bits),
+        );
         if let Some(leaf) = self.files.get(&key) {
             return Ok(leaf.clone());
         }
         let leaf = if kind == Leaf::Mesh {
             let loaded = crate::load_mesh(&path).map_err(|e| self.unreadable(e, &path))?;
-            let mesh = Mesh::new(loaded.buffer)
+            let (mesh, _) = Mesh::new(loaded.buffer)
+                .and_then(|m| m.with_inside_rule(rule, weld))
                 .map_err(|e| self.fail(format!("{}: {e}", path.display())))?;
             SceneLeaf::Mesh(Arc::new(mesh))
         } else {

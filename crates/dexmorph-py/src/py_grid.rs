@@ -42,14 +42,17 @@ impl PyDexelGrid {
     /// dexelization's counts of what was left out, or the resampling's method.
     pub(crate) fn from_sampled(s: Sampled) -> Self {
         match s.how {
-            Sampling::Dexelized { unbalanced_rays, negative_winding_rays, clipped_triangles } => {
-                Self {
-                    unbalanced_rays,
-                    negative_winding_rays,
-                    clipped_triangles,
-                    ..Self::derived(s.grid)
-                }
-            }
+            Sampling::Dexelized {
+                unbalanced_rays,
+                negative_winding_rays,
+                clipped_triangles,
+                ..
+            } => Self {
+                unbalanced_rays,
+                negative_winding_rays,
+                clipped_triangles,
+                ..Self::derived(s.grid)
+            },
             Sampling::Resampled { method, clipped_intervals } => Self {
                 resample_method: Some(method.as_str()),
                 clipped_intervals,

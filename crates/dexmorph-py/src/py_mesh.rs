@@ -3,7 +3,10 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use dexmorph::{DexelizeOptions, Error, Frame, Mesh, MeshBuffer, MeshInfo, SampleOptions, Solid};
+use dexmorph::{
+    DexelizeOptions, Error, Frame, InsideReport, InsideRule, Mesh, MeshBuffer, MeshInfo,
+    SampleOptions, Solid,
+};
 use numpy::ndarray::ArrayView2;
 use numpy::PyArray2;
 use pyo3::prelude::*;
@@ -30,24 +33,39 @@ pub struct PyMesh {
     pub(crate) source: Option<String>,
     /// The unit of its lengths when the file names one (3MF: millimetres).
     pub(crate) units: Option<String>,
+    /// What its inside rule found and did (`None` for a mesh the core made, such as a grid's
+    /// closed mesh).
+    pub(crate) inside: Option<InsideReport>,
 }
 
 impl PyMesh {
     /// Wraps a validated core mesh.
     pub(crate) fn from_mesh(mesh: Mesh) -> Self {
-        Self { mesh: Arc::new(mesh), source: None, units: None }
+        Self { mesh: Arc::new(mesh), source: None, units: None, inside: None }
     }
+}
+
+/// `inside`: `auto`, `strict` or `winding`, as an `InvalidParameterError`.
+fn parse_rule(inside: &str) -> PyResult<InsideRule> {
+    inside.parse().map_err(|e: Error| crate::core_error(e))
 }
 
 #[pymethods]
 impl PyMesh {
-    /// Validates and welds a mesh given as vertex positions (n, 3) and triangles (m, 3).
+    /// Validates and welds a mesh given as vertex positions (n, 3) and triangles (m, 3), welds
+    /// vertices closer than `weld` when given, and readies it for its `inside` rule: `auto`
+    /// (strict for a closed, oriented mesh, else repaired, then the winding rule where it
+    /// stays open), `strict` or `winding`.
     #[new]
+    #[pyo3(signature = (vertices, faces, inside = "auto", weld = None))]
     fn new(
         py: Python<'_>,
         vertices: &Bound<'_, PyAny>,
         faces: &Bound<'_, PyAny>,
+        inside: &str,
+        weld: Option<f64>,
     ) -> PyResult<Self> {
+        let rule = parse_rule(inside)?;
         let vertices = rows3(&number_array::<f64>(vertices)?, "vertices")?;
         let faces = rows3(&integer_array(faces, "faces")?, "faces")?;
         let n = vertices.len();
@@ -67,7 +85,26 @@ impl PyMesh {
             })
             .collect::<PyResult<Vec<_>>>()?;
         let mesh = detached(py, || Mesh::new(MeshBuffer { vertices, triangles }))?;
-        Ok(Self::from_mesh(mesh))
+        let (mesh, report) = detached(py, || mesh.with_inside_rule(rule, weld))?;
+        Ok(Self { inside: Some(report), ..Self::from_mesh(mesh) })
+    }
+
+    /// What the inside rule found and did, as `dexmorph dexelize --json` reports it under
+    /// `inside`: the rule asked for and the one that runs, whether the mesh was repaired, its
+    /// boundary, and the triangles and shells flipped or removed; `None` for a mesh made by
+    /// dexmorph (a grid's closed mesh).
+    fn inside_report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let Some(report) = &self.inside else { return Ok(None) };
+        let text = serde_json::to_string(report)
+            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        Ok(Some(py.import("json")?.call_method1("loads", (text,))?))
+    }
+
+    /// Whether the mesh's samplings take the generalized winding number (it is open, or its
+    /// orientation could not be repaired), rather than the strict winding count.
+    #[getter]
+    fn uses_winding_rule(&self) -> bool {
+        self.mesh.uses_winding_rule()
     }
 
     /// Welded vertex positions, (n, 3) float64, a read-only view on the mesh's memory.
@@ -202,14 +239,22 @@ impl PyMesh {
 /// with the message the command line prints after its `dexmorph: error: ` prefix: the path, a
 /// colon, and the reader's or the core's one line; a file that cannot be opened or read raises
 /// the OSError of the reason (FileNotFoundError, PermissionError, ...). Runs without the GIL.
+/// `inside` and `weld` as for `Mesh`.
 #[pyfunction]
-pub fn load_mesh(py: Python<'_>, path: PathBuf) -> PyResult<PyMesh> {
+#[pyo3(signature = (path, inside = "auto", weld = None))]
+pub fn load_mesh(
+    py: Python<'_>,
+    path: PathBuf,
+    inside: &str,
+    weld: Option<f64>,
+) -> PyResult<PyMesh> {
+    let rule = parse_rule(inside)?;
     let loaded = py.detach(|| dexmorph_io::load_mesh(&path)).map_err(|e| io_error(&path, e))?;
-    let mesh = py
-        .detach(|| Mesh::new(loaded.buffer))
+    let (mesh, report) = py
+        .detach(|| Mesh::new(loaded.buffer).and_then(|m| m.with_inside_rule(rule, weld)))
         .map_err(|e| kind_error(&e, format!("{}: {e}", path.display())))?;
     let source = path.file_name().unwrap_or(path.as_os_str()).to_string_lossy().into_owned();
     // 3MF coordinates are converted to millimetres; other formats name no unit.
     let units = loaded.unit.map(|_| "millimeter".to_owned());
-    Ok(PyMesh { mesh: Arc::new(mesh), source: Some(source), units })
+    Ok(PyMesh { mesh: Arc::new(mesh), source: Some(source), units, inside: Some(report) })
 }

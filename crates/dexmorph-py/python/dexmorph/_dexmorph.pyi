@@ -21,6 +21,7 @@ from dexmorph._types import (
 _Vec3: TypeAlias = tuple[float, float, float]
 _Direction: TypeAlias = str | Iterable[float]
 _BBox: TypeAlias = list[list[float]]
+_InsideRule: TypeAlias = Literal["auto", "strict", "winding"]
 _Shape: TypeAlias = ShapeName | str | Zonotope | Callable[[float], Zonotope] | npt.ArrayLike
 _Ops: TypeAlias = Sequence[OperationPair] | OperationPair
 _Layer: TypeAlias = tuple[float, npt.NDArray[np.uint8]]
@@ -78,8 +79,12 @@ class UnbalancedRaysError(DexmorphError):
 class ResourceLimitError(DexmorphError):
     """Work that would exceed a limit (memory, index width)."""
 
-def load_mesh(path: str | os.PathLike[str]) -> Mesh:
+def load_mesh(
+    path: str | os.PathLike[str], inside: _InsideRule = "auto", weld: float | None = None
+) -> Mesh:
     """Read a mesh file (STL, OBJ, PLY or 3MF, by extension) and validate it as a Mesh.
+
+    `inside` and `weld` as for `Mesh`.
 
     Reader and validation errors raise DexmorphError (InvalidMeshError for validation) with
     the message the command line prints; a file that cannot be opened or read raises the
@@ -104,8 +109,30 @@ class Mesh:
     corners at one position; failures raise DexmorphError with the core's message.
     """
 
-    def __new__(cls, vertices: npt.ArrayLike, faces: npt.ArrayLike) -> Mesh:
-        """Validate and weld a mesh given as vertex positions (n, 3) and triangles (m, 3)."""
+    def __new__(
+        cls,
+        vertices: npt.ArrayLike,
+        faces: npt.ArrayLike,
+        inside: _InsideRule = "auto",
+        weld: float | None = None,
+    ) -> Mesh:
+        """Validate and weld a mesh given as vertex positions (n, 3) and triangles (m, 3).
+
+        Vertices closer than `weld` (when given) are merged first. `inside` says which points
+        the mesh bounds: "strict" a positive winding count (an open mesh's unbalanced rays are
+        an error), "winding" a generalized winding number of at least 1/2 after orientation
+        repair, "auto" strict for a closed, oriented mesh and otherwise repaired, then the
+        winding rule where it stays open.
+        """
+    def inside_report(self) -> dict[str, object] | None:
+        """What the inside rule found and did, as `dexmorph dexelize --json` reports it under
+        `inside` (asked, ran, repaired, components, boundary_edges, boundary_loops,
+        non_manifold_edges, triangles_flipped, components_flipped, inverted_shells,
+        duplicated_shells, welded_vertices); None for a mesh dexmorph made."""
+    @property
+    def uses_winding_rule(self) -> bool:
+        """Whether the mesh's samplings take the generalized winding number rather than the
+        strict winding count."""
     @property
     def vertices(self) -> npt.NDArray[np.float64]:
         """Welded vertex positions, (n, 3) float64, a read-only view on the mesh's memory."""
