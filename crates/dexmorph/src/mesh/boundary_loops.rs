@@ -8,37 +8,51 @@
 //! boundaries, each a cycle, so every vertex has as many chain edges in as out, and the chain
 //! splits into closed loops.
 //!
-//! Cost: one parallel sort of the `3 T` directed edges by their undirected key (as
-//! [`crate::mesh::mesh_topology::MeshInfo::of`] does), then work linear in the chain's length
-//! (plus a sort of the chain) to walk the loops.
+//! Cost: the `3 T` directed edges grouped by their undirected key ([`sorted_edges`]: a
+//! counting sort by the smaller vertex, then a parallel sort of each vertex's few edges), then
+//! work linear in the chain's length (plus a sort of the chain) to walk the loops.
 
 use rayon::prelude::*;
 
 use crate::mesh::Mesh;
 
-/// The undirected key of edge `a -> b` (smaller index in the high word) and its direction:
-/// `1` when it runs from the smaller index to the larger, `-1` otherwise.
-fn signed_edge(a: u32, b: u32) -> (u64, i8) {
-    if a < b {
-        ((u64::from(a) << 32) | u64::from(b), 1)
-    } else {
-        ((u64::from(b) << 32) | u64::from(a), -1)
+/// The directed edges of `triangles` (indices below `vertices`), sorted: for each, the
+/// undirected key (smaller index in the high word, larger in the low), the triangle, and
+/// whether the triangle runs from the smaller index to the larger. Equal keys are adjacent,
+/// so `chunk_by` on the key gives each undirected edge's uses.
+///
+/// A counting sort by the smaller index (two linear passes) and a parallel sort of each
+/// index's run, a handful of entries: several times faster than a comparison sort of the
+/// whole array.
+pub(crate) fn sorted_edges(triangles: &[[u32; 3]], vertices: usize) -> Vec<(u64, u32, bool)> {
+    let mut start = vec![0usize; vertices + 1];
+    for t in triangles {
+        for k in 0..3 {
+            start[t[k].min(t[(k + 1) % 3]) as usize + 1] += 1;
+        }
     }
+    (0..vertices).for_each(|v| start[v + 1] += start[v]);
+    let mut edges = vec![(0u64, 0u32, false); 3 * triangles.len()];
+    for (i, t) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            let (lo, hi) = (a.min(b), a.max(b));
+            let at = &mut start[lo as usize];
+            edges[*at] = ((u64::from(lo) << 32) | u64::from(hi), i as u32, a < b);
+            *at += 1;
+        }
+    }
+    edges.par_chunk_by_mut(|x, y| x.0 >> 32 == y.0 >> 32).for_each(|run| run.sort_unstable());
+    edges
 }
 
 /// The net use of every undirected edge with net use `!= 0`: its key and the net count
 /// `n(lo -> hi) - n(hi -> lo)`, in increasing key order.
-fn net_uses(triangles: &[[u32; 3]]) -> Vec<(u64, i64)> {
-    let mut edges: Vec<(u64, i8)> = triangles
-        .par_iter()
-        .flat_map_iter(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .map(|(a, b)| signed_edge(a, b))
-        .collect();
-    edges.par_sort_unstable_by_key(|e| e.0);
-    edges
+fn net_uses(mesh: &Mesh) -> Vec<(u64, i64)> {
+    sorted_edges(mesh.triangles(), mesh.vertices().len())
         .chunk_by(|x, y| x.0 == y.0)
         .filter_map(|run| {
-            let net: i64 = run.iter().map(|e| i64::from(e.1)).sum();
+            let net: i64 = run.iter().map(|e| if e.2 { 1 } else { -1 }).sum();
             (net != 0).then_some((run[0].0, net))
         })
         .collect()
@@ -46,9 +60,9 @@ fn net_uses(triangles: &[[u32; 3]]) -> Vec<(u64, i64)> {
 
 /// The boundary chain of `triangles`: each edge with net use `k != 0`, `|k|` times, directed
 /// as the majority, sorted by (source, target).
-pub(crate) fn boundary_chain(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
+fn boundary_chain(mesh: &Mesh) -> Vec<[u32; 2]> {
     let mut chain: Vec<[u32; 2]> = Vec::new();
-    for (key, net) in net_uses(triangles) {
+    for (key, net) in net_uses(mesh) {
         let (lo, hi) = ((key >> 32) as u32, key as u32);
         let edge = if net > 0 { [lo, hi] } else { [hi, lo] };
         chain.extend(std::iter::repeat_n(edge, net.unsigned_abs() as usize));
@@ -127,13 +141,13 @@ pub(crate) fn chain_loops(chain: &[[u32; 2]]) -> Vec<Vec<u32>> {
 /// twice. Non-manifold and misoriented edges are handled by the net counts (an edge used
 /// twice in one direction has net 2). Empty for a closed, consistently oriented mesh.
 pub(crate) fn boundary_loops(mesh: &Mesh) -> Vec<Vec<u32>> {
-    chain_loops(&boundary_chain(mesh.triangles()))
+    chain_loops(&boundary_chain(mesh))
 }
 
 /// Number of undirected edges with net use `!= 0`, counted with multiplicity `|net|`: the
 /// length of the boundary chain of [`boundary_loops`].
 pub(crate) fn boundary_edge_count(mesh: &Mesh) -> usize {
-    net_uses(mesh.triangles()).iter().map(|e| e.1.unsigned_abs() as usize).sum()
+    net_uses(mesh).iter().map(|e| e.1.unsigned_abs() as usize).sum()
 }
 
 #[cfg(test)]
@@ -156,8 +170,27 @@ mod tests {
             }
         }
         edges.sort_unstable();
-        assert_eq!(edges, boundary_chain(mesh.triangles()));
+        assert_eq!(edges, boundary_chain(mesh));
         assert_eq!(edges.len(), boundary_edge_count(mesh));
+    }
+
+    #[test]
+    fn edges_come_sorted_as_a_comparison_sort_leaves_them() {
+        let m = Mesh::new(icosphere([0.0; 3], 1.0, 3)).unwrap();
+        let edges = sorted_edges(m.triangles(), m.vertices().len());
+        let mut want: Vec<(u64, u32, bool)> = m
+            .triangles()
+            .iter()
+            .enumerate()
+            .flat_map(|(i, t)| {
+                (0..3).map(move |k| {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    ((u64::from(a.min(b)) << 32) | u64::from(a.max(b)), i as u32, a < b)
+                })
+            })
+            .collect();
+        want.sort_unstable();
+        assert_eq!(edges, want);
     }
 
     #[test]

@@ -3,12 +3,14 @@
 //!
 //! [`repair_mesh`] runs four passes.
 //!
-//! 1. **Duplicated shells.** Triangles are grouped by their vertex set (order and orientation
-//!    ignored). When some set is used more than once, the distinct sets are joined into
-//!    components by shared edges; a component all of whose sets are used at least twice is a
-//!    shell given more than once (two copies welded onto the same vertices), and only the
-//!    first copy of each of its triangles is kept. A component that shares a face with another
-//!    shell (two boxes touching) is left alone.
+//! 1. **Duplicated shells.** The directed edges are grouped by undirected edge once (a
+//!    counting sort); two triangles with one vertex set share an edge and the vertex opposite
+//!    it, so the edges' uses show whether any set is used twice. Only then are the triangles
+//!    grouped by their vertex set (order and orientation ignored) and the distinct sets
+//!    joined into components by shared edges; a component all of whose sets are used at least
+//!    twice is a shell given more than once (two copies welded onto the same vertices), and
+//!    only the first copy of each of its triangles is kept. A component that shares a face
+//!    with another shell (two boxes touching) is left alone.
 //! 2. **Consistent orientation.** Triangles are joined into *patches* across manifold edges
 //!    (edges of exactly two triangles) by a union-find that also records, per triangle,
 //!    whether it must flip to agree with its root (the two triangles of an edge agree when
@@ -17,13 +19,14 @@
 //!    is a patch of its own. In each patch the orientation of the majority of its triangles
 //!    is kept (on a tie, that of its first triangle). On a non-orientable patch (a Möbius
 //!    band) the constraints that close a cycle against the others are dropped.
-//! 3. **Outward.** A patch is closed when its own boundary chain
-//!    (`boundary_loops`) is empty. A closed patch is reversed when the sign of
-//!    its enclosed volume (divergence theorem) disagrees with its nesting depth: it must face
-//!    outward when it lies inside an even number of other closed patches and inward when
-//!    inside an odd number (a cavity stays a cavity, an island in it is solid again). An open
-//!    patch is reversed when the volume of it closed by a fan from each boundary loop's
-//!    centroid is negative.
+//! 3. **Outward.** A patch is closed when its own boundary chain (as `boundary_loops`
+//!    defines it) is empty. A closed patch is reversed when the sign of its enclosed volume
+//!    (divergence theorem) disagrees with its nesting depth: it must face outward when it
+//!    lies inside an even number of other closed patches and inward when inside an odd number
+//!    (a cavity stays a cavity, an island in it is solid again). An open patch is reversed
+//!    when the volume of it closed by a fan from each boundary loop's centroid is negative.
+//!    A volume within rounding of zero (a flat patch, a lone triangle) leaves the patch as
+//!    it is.
 //! 4. **The report**, on the repaired mesh.
 //!
 //! The nesting test: a point of a patch `A` (the centroid of one of its triangles) is inside
@@ -40,14 +43,17 @@
 //! triangle), and each point then tests only the triangles of its cell. So the nesting costs
 //! `O(T)` for the binning plus, per point and containing box, the triangles of one cell.
 //!
-//! The rest is a sort of the triangles by vertex set, a sort of the `3 T` directed edges
-//! (both in parallel), two union-finds over the edges and a parallel sum of volumes.
+//! The rest is the grouping of the `3 T` directed edges (a counting sort by vertex, then a
+//! parallel sort of each vertex's few edges), a union-find over the manifold edges (and one
+//! over the patches for the non-manifold ones), two linear passes over the edges for the
+//! boundary chains and a parallel sum of volumes; with duplicated triangles, also a parallel
+//! sort of the triangles by vertex set and the edges grouped again once they are removed.
 
 use rayon::prelude::*;
 use robust::{orient2d, orient3d, Coord, Coord3D};
 
 use crate::geometry::{sub, Aabb, Vec3};
-use crate::mesh::boundary_loops::{boundary_edge_count, boundary_loops, chain_loops};
+use crate::mesh::boundary_loops::{boundary_edge_count, boundary_loops, chain_loops, sorted_edges};
 use crate::mesh::Mesh;
 
 /// What [`repair_mesh`] found and changed.
@@ -87,13 +93,17 @@ pub struct RepairReport {
 /// with its vertices (possibly in reversed order), in the input's order.
 pub fn repair_mesh(mesh: &Mesh) -> (Mesh, RepairReport) {
     let mut report = RepairReport::default();
-    let (kept, duplicated) = remove_duplicated_shells(mesh.triangles());
-    report.duplicated_shells = duplicated;
-    let tris: Vec<[u32; 3]> = match &kept {
-        Some(kept) => kept.iter().map(|&t| mesh.triangles[t as usize]).collect(),
-        None => mesh.triangles.clone(),
-    };
-    let edges = sorted_edges(&tris);
+    let n = mesh.vertices.len();
+    let mut tris = mesh.triangles.clone();
+    let mut edges = sorted_edges(&tris, n);
+    if has_duplicated_triangles(&tris, &edges) {
+        let (kept, duplicated) = remove_duplicated_shells(&tris);
+        report.duplicated_shells = duplicated;
+        if duplicated > 0 {
+            tris = kept.iter().map(|&t| tris[t as usize]).collect();
+            edges = sorted_edges(&tris, n);
+        }
+    }
     let topology = orient_patches(&tris, &edges);
     report.non_manifold_edges = topology.non_manifold_edges;
     report.components = topology.components;
@@ -134,9 +144,26 @@ pub fn repair_mesh(mesh: &Mesh) -> (Mesh, RepairReport) {
     (repaired, report)
 }
 
+/// The vertex of `tri` that is not an end of the undirected edge `key`.
+fn opposite(tri: [u32; 3], key: u64) -> u32 {
+    let [lo, hi] = key_ends(key);
+    (tri.iter().map(|&v| u64::from(v)).sum::<u64>() - u64::from(lo) - u64::from(hi)) as u32
+}
+
+/// Whether two triangles have the same vertex set: they then share every edge, and one edge's
+/// uses show it (their opposite vertices agree).
+fn has_duplicated_triangles(tris: &[[u32; 3]], edges: &[(u64, u32, bool)]) -> bool {
+    edges.par_chunk_by(|x, y| x.0 == y.0).any(|run| {
+        run.iter().enumerate().any(|(i, x)| {
+            let far = opposite(tris[x.1 as usize], x.0);
+            run[i + 1..].iter().any(|y| opposite(tris[y.1 as usize], y.0) == far)
+        })
+    })
+}
+
 /// Pass 1: the indices of the triangles to keep (in order) and the number of shell copies
-/// removed; `None` when no two triangles share their vertex set.
-fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Option<Vec<u32>>, usize) {
+/// removed.
+fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Vec<u32>, usize) {
     let mut by_set: Vec<([u32; 3], u32)> = triangles
         .par_iter()
         .enumerate()
@@ -147,9 +174,6 @@ fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Option<Vec<u32>>, usize)
         })
         .collect();
     by_set.par_sort_unstable();
-    if !by_set.par_windows(2).any(|w| w[0].0 == w[1].0) {
-        return (None, 0);
-    }
     let runs: Vec<&[([u32; 3], u32)]> = by_set.chunk_by(|x, y| x.0 == y.0).collect();
     // The distinct sets joined by shared edges.
     let mut edges: Vec<(u64, u32)> = runs
@@ -187,24 +211,7 @@ fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Option<Vec<u32>>, usize)
         }
     }
     kept.par_sort_unstable();
-    (Some(kept), duplicated)
-}
-
-/// The directed edges of `tris`: (undirected key with the smaller index high, triangle,
-/// whether the triangle runs from the smaller index to the larger), sorted.
-fn sorted_edges(tris: &[[u32; 3]]) -> Vec<(u64, u32, bool)> {
-    let mut edges: Vec<(u64, u32, bool)> = tris
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(t, tri)| {
-            [(tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])].map(|(a, b)| {
-                let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
-                (key, t as u32, a < b)
-            })
-        })
-        .collect();
-    edges.par_sort_unstable();
-    edges
+    (kept, duplicated)
 }
 
 /// The ends of an undirected edge key.
@@ -276,22 +283,14 @@ struct Topology {
 fn orient_patches(tris: &[[u32; 3]], edges: &[(u64, u32, bool)]) -> Topology {
     let n = tris.len();
     let mut orient = DisjointSets::new(n);
-    let mut connect = DisjointSets::new(n);
-    let mut non_manifold_edges = 0;
+    // The uses of the non-manifold edges, which join patches into components.
+    let mut non_manifold: Vec<&[(u64, u32, bool)]> = Vec::new();
     for run in edges.chunk_by(|x, y| x.0 == y.0) {
         match run {
             [_] => {}
-            [x, y] => {
-                // Agreeing triangles use the edge in opposite directions.
-                orient.union(x.1, y.1, x.2 == y.2);
-                connect.union(x.1, y.1, false);
-            }
-            _ => {
-                non_manifold_edges += 1;
-                for w in run.windows(2) {
-                    connect.union(w[0].1, w[1].1, false);
-                }
-            }
+            // Agreeing triangles use the edge in opposite directions.
+            [x, y] => orient.union(x.1, y.1, x.2 == y.2),
+            _ => non_manifold.push(run),
         }
     }
     let mut patch_of_root = vec![u32::MAX; n];
@@ -319,8 +318,15 @@ fn orient_patches(tris: &[[u32; 3]], edges: &[(u64, u32, bool)]) -> Topology {
         .map(|&(all, odd, first)| if 2 * odd == all { first } else { 2 * odd > all })
         .collect();
     let flip = (0..n).map(|t| parity[t] != keep_odd[patch[t] as usize]).collect();
-    let components = (0..n as u32).filter(|&t| connect.find(t).0 == t).count();
-    Topology { patch, flip, origin, patches: counts.len(), components, non_manifold_edges }
+    let patches = counts.len();
+    let mut connect = DisjointSets::new(patches);
+    for run in &non_manifold {
+        for w in run.windows(2) {
+            connect.union(patch[w[0].1 as usize], patch[w[1].1 as usize], false);
+        }
+    }
+    let components = (0..patches as u32).filter(|&p| connect.find(p).0 == p).count();
+    Topology { patch, flip, origin, patches, components, non_manifold_edges: non_manifold.len() }
 }
 
 /// The boundary chain of each group of triangles (`group(t)` in `0..groups`) with the
@@ -335,11 +341,15 @@ fn net_chains(
 ) -> Vec<Vec<[u32; 2]>> {
     let mut chains: Vec<Vec<[u32; 2]>> = vec![Vec::new(); groups];
     let mut uses: Vec<(u32, i64)> = Vec::new();
+    let sign = |&(_, t, up): &(u64, u32, bool)| if up != flipped(t as usize) { 1 } else { -1 };
     for run in edges.chunk_by(|x, y| x.0 == y.0) {
+        if let [x, y] = run {
+            if sign(x) != sign(y) && group(x.1 as usize) == group(y.1 as usize) {
+                continue;
+            }
+        }
         uses.clear();
-        uses.extend(run.iter().map(|&(_, t, up)| {
-            (group(t as usize), if up != flipped(t as usize) { 1 } else { -1 })
-        }));
+        uses.extend(run.iter().map(|e| (group(e.1 as usize), sign(e))));
         uses.sort_unstable_by_key(|u| u.0);
         let [lo, hi] = key_ends(run[0].0);
         for same in uses.chunk_by(|x, y| x.0 == y.0) {
