@@ -97,7 +97,7 @@ pub fn repair_mesh(mesh: &Mesh) -> (Mesh, RepairReport) {
     let mut tris = mesh.triangles.clone();
     let mut edges = sorted_edges(&tris, n);
     if has_duplicated_triangles(&tris, &edges) {
-        let (kept, duplicated) = remove_duplicated_shells(&tris);
+        let (kept, duplicated) = remove_duplicated_shells(&tris, n);
         report.duplicated_shells = duplicated;
         if duplicated > 0 {
             tris = kept.iter().map(|&t| tris[t as usize]).collect();
@@ -163,29 +163,24 @@ fn has_duplicated_triangles(tris: &[[u32; 3]], edges: &[(u64, u32, bool)]) -> bo
 
 /// Pass 1: the indices of the triangles to keep (in order) and the number of shell copies
 /// removed.
-fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Vec<u32>, usize) {
-    let mut by_set: Vec<([u32; 3], u32)> = triangles
-        .par_iter()
-        .enumerate()
-        .map(|(t, tri)| {
-            let mut s = *tri;
-            s.sort_unstable();
-            (s, t as u32)
-        })
-        .collect();
-    by_set.par_sort_unstable();
+fn remove_duplicated_shells(triangles: &[[u32; 3]], vertices: usize) -> (Vec<u32>, usize) {
+    // The triangles by vertex set: a counting sort by the smallest vertex, then each run sorted.
+    let mut start = vec![0usize; vertices + 1];
+    triangles.iter().for_each(|t| start[t.iter().min().map_or(0, |&v| v as usize) + 1] += 1);
+    (0..vertices).for_each(|v| start[v + 1] += start[v]);
+    let mut by_set = vec![([0u32; 3], 0u32); triangles.len()];
+    for (t, tri) in triangles.iter().enumerate() {
+        let mut set = *tri;
+        set.sort_unstable();
+        let at = &mut start[set[0] as usize];
+        by_set[*at] = (set, t as u32);
+        *at += 1;
+    }
+    by_set.par_chunk_by_mut(|x, y| x.0[0] == y.0[0]).for_each(|run| run.sort_unstable());
     let runs: Vec<&[([u32; 3], u32)]> = by_set.chunk_by(|x, y| x.0 == y.0).collect();
     // The distinct sets joined by shared edges.
-    let mut edges: Vec<(u64, u32)> = runs
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(s, run)| {
-            let [a, b, c] = run[0].0;
-            [(a, b), (b, c), (a, c)]
-                .map(|(lo, hi)| ((u64::from(lo) << 32) | u64::from(hi), s as u32))
-        })
-        .collect();
-    edges.par_sort_unstable();
+    let sets_once: Vec<[u32; 3]> = runs.iter().map(|run| run[0].0).collect();
+    let edges = sorted_edges(&sets_once, vertices);
     let mut sets = DisjointSets::new(runs.len());
     for run in edges.chunk_by(|x, y| x.0 == y.0) {
         for w in run.windows(2) {
@@ -832,6 +827,27 @@ mod tests {
     }
 
     #[test]
+    fn many_cavities_in_a_sphere_all_face_inward() {
+        use crate::mesh::mesh_topology::enclosed_volume;
+        // 27 small spheres in a big one, given in alternating orientations, and one outside.
+        let big = icosphere([0.0; 3], 10.0, 3);
+        let mut parts = vec![big.clone()];
+        let mut want = enclosed_volume(&big);
+        for k in 0..27 {
+            let c = [k % 3, k / 3 % 3, k / 9].map(|i| 4.0 * (f64::from(i) - 1.0));
+            let small = icosphere(c, 1.5, 1);
+            want -= enclosed_volume(&small);
+            parts.push(if k % 2 == 0 { inside_out(small) } else { small });
+        }
+        let outside = icosphere([20.0, 0.0, 0.0], 1.0, 1);
+        want += enclosed_volume(&outside);
+        parts.push(inside_out(outside));
+        let (m, r) = repair_mesh(&mesh(merge(&parts)));
+        assert!((closed_volume(&m) - want).abs() < 1e-9 * want, "{r:?}");
+        assert_eq!((r.components, r.components_flipped, r.inverted_shells), (29, 14, 14));
+    }
+
+    #[test]
     fn a_second_copy_of_a_shell_is_removed() {
         let cube = cuboid([0.0; 3], [1.0; 3]);
         for copy in [cube.clone(), inside_out(cube.clone())] {
@@ -942,19 +958,30 @@ mod tests {
     #[test]
     #[ignore]
     fn repair_timing() {
+        let time = |name: &str, b: MeshBuffer| {
+            let m = mesh(b);
+            let start = std::time::Instant::now();
+            let (out, r) = repair_mesh(&m);
+            let took = start.elapsed();
+            println!("{name}: {} triangles in {took:?}: {r:?}", out.triangles().len());
+            let start = std::time::Instant::now();
+            let info = MeshInfo::of(&m);
+            println!("  MeshInfo::of (for scale): {:?}, closed {}", start.elapsed(), info.closed);
+        };
         let mut b = icosphere([0.0; 3], 1.0, 8);
         for (t, tri) in b.triangles.iter_mut().enumerate() {
             if t % 7 == 0 {
                 tri.swap(0, 1);
             }
         }
-        let m = mesh(b);
-        let start = std::time::Instant::now();
-        let (out, r) = repair_mesh(&m);
-        let took = start.elapsed();
-        println!("repair_mesh: {} triangles in {took:?}: {r:?}", out.triangles().len());
-        let start = std::time::Instant::now();
-        let info = MeshInfo::of(&m);
-        println!("MeshInfo::of (for scale): {:?}, closed {}", start.elapsed(), info.closed);
+        time("icosphere, every 7th triangle flipped", b.clone());
+        time("the same, twice", merge(&[b.clone(), b]));
+        // A sphere of 330k triangles holding 4096 inside-out spheres of 320 each.
+        let mut parts = vec![icosphere([0.0; 3], 100.0, 7)];
+        for k in 0..4096 {
+            let c = [k % 16, k / 16 % 16, k / 256].map(|i| 7.0 * f64::from(i) - 52.5);
+            parts.push(inside_out(icosphere(c, 2.0, 2)));
+        }
+        time("a sphere with 4096 cavities", merge(&parts));
     }
 }
