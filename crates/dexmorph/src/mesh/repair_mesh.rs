@@ -29,19 +29,21 @@
 //!    it is.
 //! 4. **The report**, on the repaired mesh.
 //!
-//! The nesting test: a point of a patch `A` (the centroid of one of its triangles) is inside
-//! a closed patch `S` when a ray from it along `+x` crosses `S` an odd number of times. The
-//! parity is exact: projected onto the `(y, z)` plane, a triangle is hit by the ray when the
-//! point lies inside its projection, decided by Shewchuk's `orient2d` with the point
-//! symbolically perturbed by `(eps, eps^2)` (so a ray through an edge or a vertex counts each
-//! crossing once), and the hit is ahead of the point when `orient3d` says so. A point that
-//! lies on `S` itself (touching shells) is replaced by the centroid of the next triangle of
-//! `A`, up to 8 of them; a patch all of whose tried points lie on `S` counts as outside it.
-//! Cost: closed patches whose bounding box contains the point are found by a sort of the
-//! points along `x` and a binary search per patch; each patch `S` with at least one such point
-//! bins its triangles once into a grid over its `(y, z)` projection (about one cell per
-//! triangle), and each point then tests only the triangles of its cell. So the nesting costs
-//! `O(T)` for the binning plus, per point and containing box, the triangles of one cell.
+//! The nesting test: a closed patch `A` is inside a closed patch `S` when its bounding box is
+//! inside `S`'s and its test points (the centroids of its first triangle and of its triangles
+//! with the least and the greatest centroid along each axis, at most 7) are inside `S` or on
+//! it, at least one inside: a shell that only overlaps `S` has extreme points outside it and
+//! does not count as nested. A point is inside `S` when a ray from it along `+x` crosses `S` an
+//! odd number of times. The parity is exact: projected onto the `(y, z)` plane, a triangle is
+//! hit by the ray when the point lies inside its projection, decided by Shewchuk's `orient2d`
+//! with the point symbolically perturbed by `(eps, eps^2)` (so a ray through an edge or a
+//! vertex counts each crossing once), and the hit is ahead of the point when `orient3d` says
+//! so; a point that lies on `S` itself (touching shells) decides nothing. Cost: the closed
+//! patches whose boxes lie in `S`'s are found by a sort of the boxes along `x` and a binary
+//! search per patch; each patch `S` with at least one such candidate bins its triangles once
+//! into a grid over its `(y, z)` projection (about one cell per triangle), and each test
+//! point then tests only the triangles of its cell. So the nesting costs `O(T)` for the test
+//! points and the binning plus, per candidate pair, 7 points times the triangles of a cell.
 //!
 //! The rest is the grouping of the `3 T` directed edges (a counting sort by vertex, then a
 //! parallel sort of each vertex's few edges), a union-find over the manifold edges (and one
@@ -421,11 +423,13 @@ fn patch_volumes(
     (volume, magnitude)
 }
 
-/// How many points a patch offers to the nesting test before it counts as outside a shell
-/// it touches.
-const NESTING_TRIES: usize = 8;
-
 /// For each patch, how many closed patches other than itself contain it (0 for open ones).
+///
+/// Closed patch `A` is inside closed patch `S` when its bounding box is inside `S`'s and its
+/// test points, the centroids of its first triangle and of the triangles with the least and
+/// the greatest centroid along each axis, are all inside `S` or on it, at least one inside.
+/// Points on `S` (touching shells) decide nothing; a shell that only overlaps `S` has some
+/// of its extreme points outside it.
 fn nesting_depths(
     vertices: &[Vec3],
     tris: &[[u32; 3]],
@@ -452,42 +456,69 @@ fn nesting_depths(
         [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0)
     };
     let shells: Vec<u32> = (0..patches as u32).filter(|&p| closed[p as usize]).collect();
-    // The first point of each closed patch, sorted along x.
-    let mut points: Vec<(f64, u32)> =
-        shells.iter().map(|&p| (centroid(members[first[p as usize]])[0], p)).collect();
-    points.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let inside: Vec<Vec<u32>> = shells
+    // Each closed patch's bounding box and test triangles.
+    let boxes: Vec<(Aabb, Vec<u32>)> = shells
         .par_iter()
-        .map(|&s| {
-            let own = &members[first[s as usize]..first[s as usize + 1]];
+        .map(|&p| {
+            let own = &members[first[p as usize]..first[p as usize + 1]];
             let mut bbox = Aabb::empty();
-            own.iter().for_each(|&t| {
-                tris[t as usize].iter().for_each(|&v| bbox.add(vertices[v as usize]))
-            });
-            let from = points.partition_point(|q| q.0 < bbox.min[0]);
-            let to = points.partition_point(|q| q.0 <= bbox.max[0]);
-            let candidates: Vec<u32> = points[from..to]
+            let mut extreme =
+                [(f64::INFINITY, own[0]); 3].map(|x| [x, (f64::NEG_INFINITY, own[0])]);
+            for &t in own {
+                tris[t as usize].iter().for_each(|&v| bbox.add(vertices[v as usize]));
+                let c = centroid(t);
+                for k in 0..3 {
+                    if c[k] < extreme[k][0].0 {
+                        extreme[k][0] = (c[k], t);
+                    }
+                    if c[k] > extreme[k][1].0 {
+                        extreme[k][1] = (c[k], t);
+                    }
+                }
+            }
+            let mut tests: Vec<u32> = std::iter::once(own[0])
+                .chain(extreme.iter().flat_map(|e| [e[0].1, e[1].1]))
+                .collect();
+            tests.sort_unstable();
+            tests.dedup();
+            (bbox, tests)
+        })
+        .collect();
+    // The closed patches by the low x of their boxes.
+    let mut by_x: Vec<(f64, usize)> =
+        boxes.iter().enumerate().map(|(i, b)| (b.0.min[0], i)).collect();
+    by_x.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let within = |a: &Aabb, s: &Aabb| (0..3).all(|k| s.min[k] <= a.min[k] && a.max[k] <= s.max[k]);
+    let inside: Vec<Vec<u32>> = (0..shells.len())
+        .into_par_iter()
+        .map(|i| {
+            let bbox = &boxes[i].0;
+            let from = by_x.partition_point(|q| q.0 < bbox.min[0]);
+            let to = by_x.partition_point(|q| q.0 <= bbox.max[0]);
+            let candidates: Vec<usize> = by_x[from..to]
                 .iter()
                 .map(|q| q.1)
-                .filter(|&a| {
-                    let c = centroid(members[first[a as usize]]);
-                    a != s && (1..3).all(|k| bbox.min[k] <= c[k] && c[k] <= bbox.max[k])
-                })
+                .filter(|&a| a != i && within(&boxes[a].0, bbox))
                 .collect();
             if candidates.is_empty() {
-                return candidates;
+                return Vec::new();
             }
-            let rays = ShellRays::new(vertices, tris, own, &bbox);
+            let s = shells[i] as usize;
+            let rays = ShellRays::new(vertices, tris, &members[first[s]..first[s + 1]], bbox);
             candidates
                 .into_iter()
                 .filter(|&a| {
-                    let theirs = &members[first[a as usize]..first[a as usize + 1]];
-                    theirs
-                        .iter()
-                        .take(NESTING_TRIES)
-                        .find_map(|&t| rays.contains(centroid(t)))
-                        .unwrap_or(false)
+                    let mut any = false;
+                    for &t in &boxes[a].1 {
+                        match rays.contains(centroid(t)) {
+                            Some(false) => return false,
+                            Some(true) => any = true,
+                            None => {}
+                        }
+                    }
+                    any
                 })
+                .map(|a| shells[a])
                 .collect()
         })
         .collect();
@@ -845,6 +876,26 @@ mod tests {
         let (m, r) = repair_mesh(&mesh(merge(&parts)));
         assert!((closed_volume(&m) - want).abs() < 1e-9 * want, "{r:?}");
         assert_eq!((r.components, r.components_flipped, r.inverted_shells), (29, 14, 14));
+    }
+
+    #[test]
+    fn overlapping_shells_are_not_nested() {
+        use crate::mesh::mesh_topology::enclosed_volume;
+        // A small sphere poking out of a big one (its box inside the big one's), given
+        // inside-out: both end up outward.
+        let big = icosphere([0.0; 3], 2.0, 2);
+        let small = icosphere([1.3, 1.3, 0.0], 0.4, 2);
+        let want = enclosed_volume(&big) + enclosed_volume(&small);
+        let (m, r) = repair_mesh(&mesh(merge(&[big, inside_out(small)])));
+        assert!(
+            (enclosed_volume(&MeshBuffer {
+                vertices: m.vertices().to_vec(),
+                triangles: m.triangles().to_vec()
+            }) - want)
+                .abs()
+                < 1e-9
+        );
+        assert_eq!((r.components, r.components_flipped, r.inverted_shells), (2, 1, 1));
     }
 
     #[test]
