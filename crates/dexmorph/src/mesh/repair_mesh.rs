@@ -3,12 +3,14 @@
 //!
 //! [`repair_mesh`] runs four passes.
 //!
-//! 1. **Duplicated shells.** Triangles are grouped by their vertex set (order and orientation
-//!    ignored). When some set is used more than once, the distinct sets are joined into
-//!    components by shared edges; a component all of whose sets are used at least twice is a
-//!    shell given more than once (two copies welded onto the same vertices), and only the
-//!    first copy of each of its triangles is kept. A component that shares a face with another
-//!    shell (two boxes touching) is left alone.
+//! 1. **Duplicated shells.** The directed edges are grouped by undirected edge once (a
+//!    counting sort); two triangles with one vertex set share an edge and the vertex opposite
+//!    it, so the edges' uses show whether any set is used twice. Only then are the triangles
+//!    grouped by their vertex set (order and orientation ignored) and the distinct sets
+//!    joined into components by shared edges; a component all of whose sets are used at least
+//!    twice is a shell given more than once (two copies welded onto the same vertices), and
+//!    only the first copy of each of its triangles is kept. A component that shares a face
+//!    with another shell (two boxes touching) is left alone.
 //! 2. **Consistent orientation.** Triangles are joined into *patches* across manifold edges
 //!    (edges of exactly two triangles) by a union-find that also records, per triangle,
 //!    whether it must flip to agree with its root (the two triangles of an edge agree when
@@ -17,37 +19,43 @@
 //!    is a patch of its own. In each patch the orientation of the majority of its triangles
 //!    is kept (on a tie, that of its first triangle). On a non-orientable patch (a Möbius
 //!    band) the constraints that close a cycle against the others are dropped.
-//! 3. **Outward.** A patch is closed when its own boundary chain
-//!    (`boundary_loops`) is empty. A closed patch is reversed when the sign of
-//!    its enclosed volume (divergence theorem) disagrees with its nesting depth: it must face
-//!    outward when it lies inside an even number of other closed patches and inward when
-//!    inside an odd number (a cavity stays a cavity, an island in it is solid again). An open
-//!    patch is reversed when the volume of it closed by a fan from each boundary loop's
-//!    centroid is negative.
+//! 3. **Outward.** A patch is closed when its own boundary chain (as `boundary_loops`
+//!    defines it) is empty. A closed patch is reversed when the sign of its enclosed volume
+//!    (divergence theorem) disagrees with its nesting depth: it must face outward when it
+//!    lies inside an even number of other closed patches and inward when inside an odd number
+//!    (a cavity stays a cavity, an island in it is solid again). An open patch is reversed
+//!    when the volume of it closed by a fan from each boundary loop's centroid is negative.
+//!    A volume within rounding of zero (a flat patch, a lone triangle) leaves the patch as
+//!    it is.
 //! 4. **The report**, on the repaired mesh.
 //!
-//! The nesting test: a point of a patch `A` (the centroid of one of its triangles) is inside
-//! a closed patch `S` when a ray from it along `+x` crosses `S` an odd number of times. The
-//! parity is exact: projected onto the `(y, z)` plane, a triangle is hit by the ray when the
-//! point lies inside its projection, decided by Shewchuk's `orient2d` with the point
-//! symbolically perturbed by `(eps, eps^2)` (so a ray through an edge or a vertex counts each
-//! crossing once), and the hit is ahead of the point when `orient3d` says so. A point that
-//! lies on `S` itself (touching shells) is replaced by the centroid of the next triangle of
-//! `A`, up to 8 of them; a patch all of whose tried points lie on `S` counts as outside it.
-//! Cost: closed patches whose bounding box contains the point are found by a sort of the
-//! points along `x` and a binary search per patch; each patch `S` with at least one such point
-//! bins its triangles once into a grid over its `(y, z)` projection (about one cell per
-//! triangle), and each point then tests only the triangles of its cell. So the nesting costs
-//! `O(T)` for the binning plus, per point and containing box, the triangles of one cell.
+//! The nesting test: a closed patch `A` is inside a closed patch `S` when its bounding box is
+//! inside `S`'s and its test points (the centroids of its first triangle and of its triangles
+//! with the least and the greatest centroid along each axis, at most 7) are inside `S` or on
+//! it, at least one inside: a shell that only overlaps `S` has extreme points outside it and
+//! does not count as nested. A point is inside `S` when a ray from it along `+x` crosses `S` an
+//! odd number of times. The parity is exact: projected onto the `(y, z)` plane, a triangle is
+//! hit by the ray when the point lies inside its projection, decided by Shewchuk's `orient2d`
+//! with the point symbolically perturbed by `(eps, eps^2)` (so a ray through an edge or a
+//! vertex counts each crossing once), and the hit is ahead of the point when `orient3d` says
+//! so; a point that lies on `S` itself (touching shells) decides nothing. Cost: the closed
+//! patches whose boxes lie in `S`'s are found by a sort of the boxes along `x` and a binary
+//! search per patch; each patch `S` with at least one such candidate bins its triangles once
+//! into a grid over its `(y, z)` projection (about one cell per triangle), and each test
+//! point then tests only the triangles of its cell. So the nesting costs `O(T)` for the test
+//! points and the binning plus, per candidate pair, 7 points times the triangles of a cell.
 //!
-//! The rest is a sort of the triangles by vertex set, a sort of the `3 T` directed edges
-//! (both in parallel), two union-finds over the edges and a parallel sum of volumes.
+//! The rest is the grouping of the `3 T` directed edges (a counting sort by vertex, then a
+//! parallel sort of each vertex's few edges), a union-find over the manifold edges (and one
+//! over the patches for the non-manifold ones), two linear passes over the edges for the
+//! boundary chains and a parallel sum of volumes; with duplicated triangles, also a parallel
+//! sort of the triangles by vertex set and the edges grouped again once they are removed.
 
 use rayon::prelude::*;
 use robust::{orient2d, orient3d, Coord, Coord3D};
 
 use crate::geometry::{sub, Aabb, Vec3};
-use crate::mesh::boundary_loops::{boundary_edge_count, boundary_loops, chain_loops};
+use crate::mesh::boundary_loops::{boundary_edge_count, boundary_loops, chain_loops, sorted_edges};
 use crate::mesh::Mesh;
 
 /// What [`repair_mesh`] found and changed.
@@ -87,13 +95,17 @@ pub struct RepairReport {
 /// with its vertices (possibly in reversed order), in the input's order.
 pub fn repair_mesh(mesh: &Mesh) -> (Mesh, RepairReport) {
     let mut report = RepairReport::default();
-    let (kept, duplicated) = remove_duplicated_shells(mesh.triangles());
-    report.duplicated_shells = duplicated;
-    let tris: Vec<[u32; 3]> = match &kept {
-        Some(kept) => kept.iter().map(|&t| mesh.triangles[t as usize]).collect(),
-        None => mesh.triangles.clone(),
-    };
-    let edges = sorted_edges(&tris);
+    let n = mesh.vertices.len();
+    let mut tris = mesh.triangles.clone();
+    let mut edges = sorted_edges(&tris, n);
+    if has_duplicated_triangles(&tris, &edges) {
+        let (kept, duplicated) = remove_duplicated_shells(&tris, n);
+        report.duplicated_shells = duplicated;
+        if duplicated > 0 {
+            tris = kept.iter().map(|&t| tris[t as usize]).collect();
+            edges = sorted_edges(&tris, n);
+        }
+    }
     let topology = orient_patches(&tris, &edges);
     report.non_manifold_edges = topology.non_manifold_edges;
     report.components = topology.components;
@@ -135,34 +147,43 @@ pub fn repair_mesh(mesh: &Mesh) -> (Mesh, RepairReport) {
     (repaired, report)
 }
 
-/// Pass 1: the indices of the triangles to keep (in order) and the number of shell copies
-/// removed; `None` when no two triangles share their vertex set.
-fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Option<Vec<u32>>, usize) {
-    let mut by_set: Vec<([u32; 3], u32)> = triangles
-        .par_iter()
-        .enumerate()
-        .map(|(t, tri)| {
-            let mut s = *tri;
-            s.sort_unstable();
-            (s, t as u32)
+/// The vertex of `tri` that is not an end of the undirected edge `key`.
+fn opposite(tri: [u32; 3], key: u64) -> u32 {
+    let [lo, hi] = key_ends(key);
+    (tri.iter().map(|&v| u64::from(v)).sum::<u64>() - u64::from(lo) - u64::from(hi)) as u32
+}
+
+/// Whether two triangles have the same vertex set: they then share every edge, and one edge's
+/// uses show it (their opposite vertices agree).
+fn has_duplicated_triangles(tris: &[[u32; 3]], edges: &[(u64, u32, bool)]) -> bool {
+    edges.par_chunk_by(|x, y| x.0 == y.0).any(|run| {
+        run.iter().enumerate().any(|(i, x)| {
+            let far = opposite(tris[x.1 as usize], x.0);
+            run[i + 1..].iter().any(|y| opposite(tris[y.1 as usize], y.0) == far)
         })
-        .collect();
-    by_set.par_sort_unstable();
-    if !by_set.par_windows(2).any(|w| w[0].0 == w[1].0) {
-        return (None, 0);
+    })
+}
+
+/// Pass 1: the indices of the triangles to keep (in order) and the number of shell copies
+/// removed.
+fn remove_duplicated_shells(triangles: &[[u32; 3]], vertices: usize) -> (Vec<u32>, usize) {
+    // The triangles by vertex set: a counting sort by the smallest vertex, then each run sorted.
+    let mut start = vec![0usize; vertices + 1];
+    triangles.iter().for_each(|t| start[t.iter().min().map_or(0, |&v| v as usize) + 1] += 1);
+    (0..vertices).for_each(|v| start[v + 1] += start[v]);
+    let mut by_set = vec![([0u32; 3], 0u32); triangles.len()];
+    for (t, tri) in triangles.iter().enumerate() {
+        let mut set = *tri;
+        set.sort_unstable();
+        let at = &mut start[set[0] as usize];
+        by_set[*at] = (set, t as u32);
+        *at += 1;
     }
+    by_set.par_chunk_by_mut(|x, y| x.0[0] == y.0[0]).for_each(|run| run.sort_unstable());
     let runs: Vec<&[([u32; 3], u32)]> = by_set.chunk_by(|x, y| x.0 == y.0).collect();
     // The distinct sets joined by shared edges.
-    let mut edges: Vec<(u64, u32)> = runs
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(s, run)| {
-            let [a, b, c] = run[0].0;
-            [(a, b), (b, c), (a, c)]
-                .map(|(lo, hi)| ((u64::from(lo) << 32) | u64::from(hi), s as u32))
-        })
-        .collect();
-    edges.par_sort_unstable();
+    let sets_once: Vec<[u32; 3]> = runs.iter().map(|run| run[0].0).collect();
+    let edges = sorted_edges(&sets_once, vertices);
     let mut sets = DisjointSets::new(runs.len());
     for run in edges.chunk_by(|x, y| x.0 == y.0) {
         for w in run.windows(2) {
@@ -188,24 +209,7 @@ fn remove_duplicated_shells(triangles: &[[u32; 3]]) -> (Option<Vec<u32>>, usize)
         }
     }
     kept.par_sort_unstable();
-    (Some(kept), duplicated)
-}
-
-/// The directed edges of `tris`: (undirected key with the smaller index high, triangle,
-/// whether the triangle runs from the smaller index to the larger), sorted.
-fn sorted_edges(tris: &[[u32; 3]]) -> Vec<(u64, u32, bool)> {
-    let mut edges: Vec<(u64, u32, bool)> = tris
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(t, tri)| {
-            [(tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])].map(|(a, b)| {
-                let key = (u64::from(a.min(b)) << 32) | u64::from(a.max(b));
-                (key, t as u32, a < b)
-            })
-        })
-        .collect();
-    edges.par_sort_unstable();
-    edges
+    (kept, duplicated)
 }
 
 /// The ends of an undirected edge key.
@@ -277,22 +281,14 @@ struct Topology {
 fn orient_patches(tris: &[[u32; 3]], edges: &[(u64, u32, bool)]) -> Topology {
     let n = tris.len();
     let mut orient = DisjointSets::new(n);
-    let mut connect = DisjointSets::new(n);
-    let mut non_manifold_edges = 0;
+    // The uses of the non-manifold edges, which join patches into components.
+    let mut non_manifold: Vec<&[(u64, u32, bool)]> = Vec::new();
     for run in edges.chunk_by(|x, y| x.0 == y.0) {
         match run {
             [_] => {}
-            [x, y] => {
-                // Agreeing triangles use the edge in opposite directions.
-                orient.union(x.1, y.1, x.2 == y.2);
-                connect.union(x.1, y.1, false);
-            }
-            _ => {
-                non_manifold_edges += 1;
-                for w in run.windows(2) {
-                    connect.union(w[0].1, w[1].1, false);
-                }
-            }
+            // Agreeing triangles use the edge in opposite directions.
+            [x, y] => orient.union(x.1, y.1, x.2 == y.2),
+            _ => non_manifold.push(run),
         }
     }
     let mut patch_of_root = vec![u32::MAX; n];
@@ -320,8 +316,15 @@ fn orient_patches(tris: &[[u32; 3]], edges: &[(u64, u32, bool)]) -> Topology {
         .map(|&(all, odd, first)| if 2 * odd == all { first } else { 2 * odd > all })
         .collect();
     let flip = (0..n).map(|t| parity[t] != keep_odd[patch[t] as usize]).collect();
-    let components = (0..n as u32).filter(|&t| connect.find(t).0 == t).count();
-    Topology { patch, flip, origin, patches: counts.len(), components, non_manifold_edges }
+    let patches = counts.len();
+    let mut connect = DisjointSets::new(patches);
+    for run in &non_manifold {
+        for w in run.windows(2) {
+            connect.union(patch[w[0].1 as usize], patch[w[1].1 as usize], false);
+        }
+    }
+    let components = (0..patches as u32).filter(|&p| connect.find(p).0 == p).count();
+    Topology { patch, flip, origin, patches, components, non_manifold_edges: non_manifold.len() }
 }
 
 /// The boundary chain of each group of triangles (`group(t)` in `0..groups`) with the
@@ -336,11 +339,15 @@ fn net_chains(
 ) -> Vec<Vec<[u32; 2]>> {
     let mut chains: Vec<Vec<[u32; 2]>> = vec![Vec::new(); groups];
     let mut uses: Vec<(u32, i64)> = Vec::new();
+    let sign = |&(_, t, up): &(u64, u32, bool)| if up != flipped(t as usize) { 1 } else { -1 };
     for run in edges.chunk_by(|x, y| x.0 == y.0) {
+        if let [x, y] = run {
+            if sign(x) != sign(y) && group(x.1 as usize) == group(y.1 as usize) {
+                continue;
+            }
+        }
         uses.clear();
-        uses.extend(run.iter().map(|&(_, t, up)| {
-            (group(t as usize), if up != flipped(t as usize) { 1 } else { -1 })
-        }));
+        uses.extend(run.iter().map(|e| (group(e.1 as usize), sign(e))));
         uses.sort_unstable_by_key(|u| u.0);
         let [lo, hi] = key_ends(run[0].0);
         for same in uses.chunk_by(|x, y| x.0 == y.0) {
@@ -417,11 +424,13 @@ fn patch_volumes(
     (volume, magnitude)
 }
 
-/// How many points a patch offers to the nesting test before it counts as outside a shell
-/// it touches.
-const NESTING_TRIES: usize = 8;
-
 /// For each patch, how many closed patches other than itself contain it (0 for open ones).
+///
+/// Closed patch `A` is inside closed patch `S` when its bounding box is inside `S`'s and its
+/// test points, the centroids of its first triangle and of the triangles with the least and
+/// the greatest centroid along each axis, are all inside `S` or on it, at least one inside.
+/// Points on `S` (touching shells) decide nothing; a shell that only overlaps `S` has some
+/// of its extreme points outside it.
 fn nesting_depths(
     vertices: &[Vec3],
     tris: &[[u32; 3]],
@@ -448,42 +457,69 @@ fn nesting_depths(
         [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0)
     };
     let shells: Vec<u32> = (0..patches as u32).filter(|&p| closed[p as usize]).collect();
-    // The first point of each closed patch, sorted along x.
-    let mut points: Vec<(f64, u32)> =
-        shells.iter().map(|&p| (centroid(members[first[p as usize]])[0], p)).collect();
-    points.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let inside: Vec<Vec<u32>> = shells
+    // Each closed patch's bounding box and test triangles.
+    let boxes: Vec<(Aabb, Vec<u32>)> = shells
         .par_iter()
-        .map(|&s| {
-            let own = &members[first[s as usize]..first[s as usize + 1]];
+        .map(|&p| {
+            let own = &members[first[p as usize]..first[p as usize + 1]];
             let mut bbox = Aabb::empty();
-            own.iter().for_each(|&t| {
-                tris[t as usize].iter().for_each(|&v| bbox.add(vertices[v as usize]))
-            });
-            let from = points.partition_point(|q| q.0 < bbox.min[0]);
-            let to = points.partition_point(|q| q.0 <= bbox.max[0]);
-            let candidates: Vec<u32> = points[from..to]
+            let mut extreme =
+                [(f64::INFINITY, own[0]); 3].map(|x| [x, (f64::NEG_INFINITY, own[0])]);
+            for &t in own {
+                tris[t as usize].iter().for_each(|&v| bbox.add(vertices[v as usize]));
+                let c = centroid(t);
+                for k in 0..3 {
+                    if c[k] < extreme[k][0].0 {
+                        extreme[k][0] = (c[k], t);
+                    }
+                    if c[k] > extreme[k][1].0 {
+                        extreme[k][1] = (c[k], t);
+                    }
+                }
+            }
+            let mut tests: Vec<u32> = std::iter::once(own[0])
+                .chain(extreme.iter().flat_map(|e| [e[0].1, e[1].1]))
+                .collect();
+            tests.sort_unstable();
+            tests.dedup();
+            (bbox, tests)
+        })
+        .collect();
+    // The closed patches by the low x of their boxes.
+    let mut by_x: Vec<(f64, usize)> =
+        boxes.iter().enumerate().map(|(i, b)| (b.0.min[0], i)).collect();
+    by_x.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let within = |a: &Aabb, s: &Aabb| (0..3).all(|k| s.min[k] <= a.min[k] && a.max[k] <= s.max[k]);
+    let inside: Vec<Vec<u32>> = (0..shells.len())
+        .into_par_iter()
+        .map(|i| {
+            let bbox = &boxes[i].0;
+            let from = by_x.partition_point(|q| q.0 < bbox.min[0]);
+            let to = by_x.partition_point(|q| q.0 <= bbox.max[0]);
+            let candidates: Vec<usize> = by_x[from..to]
                 .iter()
                 .map(|q| q.1)
-                .filter(|&a| {
-                    let c = centroid(members[first[a as usize]]);
-                    a != s && (1..3).all(|k| bbox.min[k] <= c[k] && c[k] <= bbox.max[k])
-                })
+                .filter(|&a| a != i && within(&boxes[a].0, bbox))
                 .collect();
             if candidates.is_empty() {
-                return candidates;
+                return Vec::new();
             }
-            let rays = ShellRays::new(vertices, tris, own, &bbox);
+            let s = shells[i] as usize;
+            let rays = ShellRays::new(vertices, tris, &members[first[s]..first[s + 1]], bbox);
             candidates
                 .into_iter()
                 .filter(|&a| {
-                    let theirs = &members[first[a as usize]..first[a as usize + 1]];
-                    theirs
-                        .iter()
-                        .take(NESTING_TRIES)
-                        .find_map(|&t| rays.contains(centroid(t)))
-                        .unwrap_or(false)
+                    let mut any = false;
+                    for &t in &boxes[a].1 {
+                        match rays.contains(centroid(t)) {
+                            Some(false) => return false,
+                            Some(true) => any = true,
+                            None => {}
+                        }
+                    }
+                    any
                 })
+                .map(|a| shells[a])
                 .collect()
         })
         .collect();
@@ -823,6 +859,47 @@ mod tests {
     }
 
     #[test]
+    fn many_cavities_in_a_sphere_all_face_inward() {
+        use crate::mesh::mesh_topology::enclosed_volume;
+        // 27 small spheres in a big one, given in alternating orientations, and one outside.
+        let big = icosphere([0.0; 3], 10.0, 3);
+        let mut parts = vec![big.clone()];
+        let mut want = enclosed_volume(&big);
+        for k in 0..27 {
+            let c = [k % 3, k / 3 % 3, k / 9].map(|i| 4.0 * (f64::from(i) - 1.0));
+            let small = icosphere(c, 1.5, 1);
+            want -= enclosed_volume(&small);
+            parts.push(if k % 2 == 0 { inside_out(small) } else { small });
+        }
+        let outside = icosphere([20.0, 0.0, 0.0], 1.0, 1);
+        want += enclosed_volume(&outside);
+        parts.push(inside_out(outside));
+        let (m, r) = repair_mesh(&mesh(merge(&parts)));
+        assert!((closed_volume(&m) - want).abs() < 1e-9 * want, "{r:?}");
+        assert_eq!((r.components, r.components_flipped, r.inverted_shells), (29, 14, 14));
+    }
+
+    #[test]
+    fn overlapping_shells_are_not_nested() {
+        use crate::mesh::mesh_topology::enclosed_volume;
+        // A small sphere poking out of a big one (its box inside the big one's), given
+        // inside-out: both end up outward.
+        let big = icosphere([0.0; 3], 2.0, 2);
+        let small = icosphere([1.3, 1.3, 0.0], 0.4, 2);
+        let want = enclosed_volume(&big) + enclosed_volume(&small);
+        let (m, r) = repair_mesh(&mesh(merge(&[big, inside_out(small)])));
+        assert!(
+            (enclosed_volume(&MeshBuffer {
+                vertices: m.vertices().to_vec(),
+                triangles: m.triangles().to_vec()
+            }) - want)
+                .abs()
+                < 1e-9
+        );
+        assert_eq!((r.components, r.components_flipped, r.inverted_shells), (2, 1, 1));
+    }
+
+    #[test]
     fn a_second_copy_of_a_shell_is_removed() {
         let cube = cuboid([0.0; 3], [1.0; 3]);
         for copy in [cube.clone(), inside_out(cube.clone())] {
@@ -933,19 +1010,30 @@ mod tests {
     #[test]
     #[ignore]
     fn repair_timing() {
+        let time = |name: &str, b: MeshBuffer| {
+            let m = mesh(b);
+            let start = std::time::Instant::now();
+            let (out, r) = repair_mesh(&m);
+            let took = start.elapsed();
+            println!("{name}: {} triangles in {took:?}: {r:?}", out.triangles().len());
+            let start = std::time::Instant::now();
+            let info = MeshInfo::of(&m);
+            println!("  MeshInfo::of (for scale): {:?}, closed {}", start.elapsed(), info.closed);
+        };
         let mut b = icosphere([0.0; 3], 1.0, 8);
         for (t, tri) in b.triangles.iter_mut().enumerate() {
             if t % 7 == 0 {
                 tri.swap(0, 1);
             }
         }
-        let m = mesh(b);
-        let start = std::time::Instant::now();
-        let (out, r) = repair_mesh(&m);
-        let took = start.elapsed();
-        println!("repair_mesh: {} triangles in {took:?}: {r:?}", out.triangles().len());
-        let start = std::time::Instant::now();
-        let info = MeshInfo::of(&m);
-        println!("MeshInfo::of (for scale): {:?}, closed {}", start.elapsed(), info.closed);
+        time("icosphere, every 7th triangle flipped", b.clone());
+        time("the same, twice", merge(&[b.clone(), b]));
+        // A sphere of 330k triangles holding 4096 inside-out spheres of 320 each.
+        let mut parts = vec![icosphere([0.0; 3], 100.0, 7)];
+        for k in 0..4096 {
+            let c = [k % 16, k / 16 % 16, k / 256].map(|i| 7.0 * f64::from(i) - 52.5);
+            parts.push(inside_out(icosphere(c, 2.0, 2)));
+        }
+        time("a sphere with 4096 cavities", merge(&parts));
     }
 }
