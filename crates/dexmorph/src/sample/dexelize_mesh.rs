@@ -168,6 +168,40 @@ pub(crate) fn dexelize_along(
     })
 }
 
+/// The fragments [`dexelize`] of `mesh` in `frame` produces: its (triangle, ray) crossings,
+/// before the rays resolve them, counted by the same rasterization without the rest (no
+/// depths, no sorting). What [`crate::sample::memory_estimate::estimate_dexelization`]
+/// bounds, for measuring how closely.
+///
+/// Fails with [`Error::OutOfMemory`] when a band's spans cannot be held.
+pub fn count_fragments(mesh: &Mesh, frame: &Frame) -> Result<u64> {
+    let (nu, nw) = (frame.nu(), frame.nw());
+    let projected: Vec<Projected> = mesh
+        .vertices()
+        .par_iter()
+        .map(|&p| {
+            let (x, y, z) = frame.to_local(p);
+            [x, y, z]
+        })
+        .collect();
+    let rows_per_band = band_rows(nu, nw);
+    let bands = nw.div_ceil(rows_per_band);
+    let binned = bin_triangles(mesh, &projected, nw, rows_per_band, bands);
+    let per_band: Vec<u64> = (0..bands)
+        .into_par_iter()
+        .map_init(Vec::new, |spans, b| {
+            let rows = b * rows_per_band..((b + 1) * rows_per_band).min(nw);
+            spans.clear();
+            for &t in &binned.triangles[binned.starts[b]..binned.starts[b + 1]] {
+                let tri = mesh.triangles()[t as usize].map(|v| projected[v as usize]);
+                rasterize_triangle(tri, &rows, nu, spans)?;
+            }
+            Ok(spans.iter().map(|s| s.len() as u64).sum())
+        })
+        .collect::<Result<_>>()?;
+    Ok(per_band.iter().sum())
+}
+
 /// Rays in one band must fit the 31 bits a [`Span`] gives its length.
 const MAX_BAND_RAYS: usize = (1 << 31) - 1;
 
@@ -238,7 +272,7 @@ fn bin_triangles(
 
 /// `x.floor()` without a library call for the magnitudes of ray coordinates (the baseline
 /// x86-64 target has no rounding instruction, and this runs several times per row).
-fn floor(x: f64) -> f64 {
+pub(crate) fn floor(x: f64) -> f64 {
     if x.abs() < 4.5e15 {
         let t = x as i64 as f64;
         if t > x {
@@ -252,7 +286,7 @@ fn floor(x: f64) -> f64 {
 }
 
 /// `x.ceil()`, as [`floor`].
-fn ceil(x: f64) -> f64 {
+pub(crate) fn ceil(x: f64) -> f64 {
     -floor(-x)
 }
 

@@ -3,17 +3,24 @@
 //! of fragments, paper Table 2), and running out must be a clear error, not an allocation
 //! failure.
 //!
-//! The fragments of a triangle are the ray centres its projection covers: lattice points of a
-//! triangle of area `A` and perimeter `P` in ray units. For a convex set, the count of lattice
-//! points is at most `A + P / 2 + 1` (Nosarzewska 1948), and at most the rays of its bounding
-//! box inside the frame; the smaller of the two bounds each triangle. The dexelization
-//! ([`crate::dexelize`]) holds, besides the mesh and its projected vertices: per band of
-//! rows in flight (one per thread), the band's spans (a triangle's fragments on one row, 24
-//! bytes each: at most one per fragment and per row of the triangle), its fragments (4 bytes
-//! each) and four counters per ray; for every band, its resolved endpoints (4 bytes each, at
-//! most one per fragment), and the assembled grid, a copy of them, with its offsets. The
-//! estimate adds these up from the bounds, with each triangle's bounds counted in every band
-//! its rows reach.
+//! The fragments of a triangle are the ray centres its projection covers. The estimate counts
+//! them row by row: on each row of rays, the lattice points of the triangle's closed x-span at
+//! the row, widened by the rounding of the crossings (1e-9 ray units relative), so that it is
+//! an upper bound of what the dexelizer's exact test keeps and at most one point above it at
+//! each end of a row. Long thin triangles (the silhouette quads of offset surfaces, paper
+//! Section 4) are counted as tightly as compact ones, in time linear in their rows (the
+//! dexelizer's rasterization visits the same rows, then sorts the fragments). Triangles of
+//! zero projected area (exact `orient2d`) cover nothing, as in the dexelizer.
+//!
+//! The dexelization ([`crate::dexelize`]) holds, besides the mesh and its projected vertices,
+//! its row spans and its bins of triangles per band of rows: per band in flight (one per
+//! thread), the band's spans (24 bytes each, one per row a triangle covers, in a vector that
+//! grows geometrically: up to twice that), its fragments (4 bytes each), the intervals of one
+//! ray being moved along it (at most twice its fragments) and four counters per ray; for every
+//! band, its resolved endpoints (4 bytes each, at most one per fragment, in a vector that grows
+//! geometrically: up to 8 bytes per fragment) and one count per ray; and the assembled grid, a
+//! copy of the endpoints, with its offsets. The estimate adds these up, with each row's counts
+//! in the band that holds it, the bands in flight the largest ones.
 //!
 //! The limit an estimate is checked against is, by default, a part of what the process may
 //! still take: the machine's available memory, its address-space limit and its control
@@ -22,11 +29,13 @@
 //! still ends in [`Error::OutOfMemory`], not an abort.
 
 use rayon::prelude::*;
+use robust::{orient2d, Coord};
 
 use crate::error::{Error, Result};
 use crate::grid::frame::Frame;
 use crate::mesh::Mesh;
-use crate::sample::dexelize_mesh::band_rows;
+pub use crate::sample::dexelize_mesh::count_fragments;
+use crate::sample::dexelize_mesh::{band_rows, ceil, floor};
 use crate::sample::memory_limits;
 
 /// An upper bound of what dexelizing a mesh in a frame takes.
@@ -52,49 +61,156 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
             [x, y]
         })
         .collect();
-    // Per triangle: its fragment and span bounds and the bands it reaches.
-    let per_triangle: Vec<(u64, u64, usize, usize)> = mesh
+    let per_band = mesh
         .triangles()
         .par_iter()
-        .filter_map(|t| {
-            let [a, b, c] = t.map(|i| projected[i as usize]);
-            let lo = |k: usize| a[k].min(b[k]).min(c[k]).ceil().max(0.0);
-            let hi = |k: usize, n: usize| a[k].max(b[k]).max(c[k]).floor().min(n as f64 - 1.0);
-            let (x0, x1, y0, y1) = (lo(0), hi(0, nu), lo(1), hi(1, nw));
-            if x0 > x1 || y0 > y1 {
-                return None;
-            }
-            let in_box = (x1 - x0 + 1.0) * (y1 - y0 + 1.0);
-            let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).abs();
-            let side = |p: [f64; 2], q: [f64; 2]| {
-                let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
-                (dx * dx + dy * dy).sqrt()
-            };
-            let perimeter = side(a, b) + side(b, c) + side(c, a);
-            let bound = in_box.min((area + 0.5 * perimeter + 1.0).floor());
-            let spans = bound.min(y1 - y0 + 1.0);
-            Some((bound as u64, spans as u64, y0 as usize / rows, y1 as usize / rows))
-        })
-        .collect();
-    // Per band: the bytes of its fragments and spans.
-    let mut band_bytes = vec![0u64; bands];
-    let mut binned = 0u64;
-    let mut fragments = 0u64;
-    for &(f, s, b0, b1) in &per_triangle {
-        fragments += f;
-        binned += (b1 - b0 + 1) as u64;
-        band_bytes[b0..=b1].iter_mut().for_each(|x| *x += 4 * f + 24 * s);
-    }
-    band_bytes.sort_unstable_by(|x, y| y.cmp(x));
+        .fold(
+            || vec![BandCount::default(); bands],
+            |mut counts, t| {
+                let tri = t.map(|i| projected[i as usize]);
+                if let Some((first, last)) = rows_reached(&tri, nw) {
+                    let rasterized = Rasterized::of(&tri, nu);
+                    let b0 = first / rows;
+                    for (k, band) in counts[b0..=last / rows].iter_mut().enumerate() {
+                        band.triangles += 1;
+                        if let Some(r) = &rasterized {
+                            let start = (b0 + k) * rows;
+                            let (f, s) = r.count(first.max(start)..=last.min(start + rows - 1));
+                            band.fragments += f;
+                            band.spans += s;
+                        }
+                    }
+                }
+                counts
+            },
+        )
+        .reduce(
+            || vec![BandCount::default(); bands],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    x.fragments += y.fragments;
+                    x.spans += y.spans;
+                    x.triangles += y.triangles;
+                }
+                a
+            },
+        );
+    let fragments: u64 = per_band.iter().map(|b| b.fragments).sum();
+    let binned: u64 = per_band.iter().map(|b| b.triangles).sum();
+    // The bands in flight: each thread's buffers are as large as the largest band it ran, and
+    // a band runs on one thread, so the largest bands bound them, each buffer on its own.
     let threads = rayon::current_num_threads().max(1);
-    let in_flight: u64 = band_bytes.iter().take(threads).sum();
+    let largest = |mut v: Vec<u64>| {
+        v.sort_unstable_by(|x, y| y.cmp(x));
+        v.iter().take(threads).sum::<u64>()
+    };
+    let keys = largest(per_band.iter().map(|b| 4 * b.fragments).collect());
+    let moved = largest(per_band.iter().map(|b| 8 * b.fragments).collect());
+    let spans = largest(per_band.iter().map(|b| 2 * SPAN_BYTES * b.spans).collect());
     let (v, t, rays) = (mesh.vertices().len() as u64, mesh.triangles().len() as u64, frame.rays());
+    let (rays, bands, band_rays) = (rays as u64, bands as u64, (rows * nu) as u64);
     let bytes = 24 * v + 12 * t // the mesh
-        + 24 * v + 24 * t + 4 * binned // projected vertices, row spans, bins
-        + in_flight + 16 * (threads * rows * nu) as u64 // band scratch
-        + 8 * fragments // resolved endpoints, then the assembled grid
-        + 8 * rays as u64; // counts and offsets
+        + 24 * v + ROW_SPAN_BYTES * t + 4 * binned + 16 * (bands + 1) // projected, row spans, bins
+        + keys + moved + spans + threads as u64 * 16 * (band_rays + 1) // bands in flight
+        + 8 * fragments + 4 * rays + BAND_BYTES * bands // every band's endpoints and counts
+        + 4 * fragments + 4 * (rays + 1); // the assembled grid
     MemoryEstimate { fragments, bytes }
+}
+
+/// Bytes of a span of the dexelizer: its first ray, its length and two depths.
+const SPAN_BYTES: u64 = 24;
+/// Bytes of a triangle's row range in the dexelizer's bins (`Option<(usize, usize)>`).
+const ROW_SPAN_BYTES: u64 = size_of::<Option<(usize, usize)>>() as u64;
+/// Bytes per band beyond its endpoints and counts: its result's header, its chunk for the
+/// assembly, and the smallest capacity of its endpoints.
+const BAND_BYTES: u64 = 128;
+
+/// What the triangles bring to one band of rows.
+#[derive(Debug, Clone, Copy, Default)]
+struct BandCount {
+    /// Fragments on its rows.
+    fragments: u64,
+    /// Rows of a triangle with fragments (the dexelizer's spans).
+    spans: u64,
+    /// Triangles binned to it.
+    triangles: u64,
+}
+
+/// The rows whose ray centres may lie in the projected triangle (the dexelizer's bins),
+/// clamped to the frame's `nw` rows; `None` if no row can.
+fn rows_reached(tri: &[[f64; 2]; 3], nw: usize) -> Option<(usize, usize)> {
+    let lo = ceil(tri.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min)).max(0.0);
+    let hi = floor(tri.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max)).min(nw as f64 - 1.0);
+    (lo <= hi).then_some((lo as usize, hi as usize))
+}
+
+/// A projected triangle prepared for counting its ray centres row by row.
+struct Rasterized {
+    /// The vertices by row.
+    top: [f64; 2],
+    mid: [f64; 2],
+    bot: [f64; 2],
+    /// `dx/dy` of the edges top-bot, top-mid and mid-bot.
+    slopes: [f64; 3],
+    /// The ray columns its vertices span, clamped to the frame.
+    columns: [f64; 2],
+}
+
+impl Rasterized {
+    /// The triangle of projected vertices `tri` in a frame of `nu` columns; `None` when it
+    /// covers no ray: zero projected area (exact `orient2d`, as the dexelizer) or no column.
+    fn of(tri: &[[f64; 2]; 3], nu: usize) -> Option<Rasterized> {
+        let c = |p: [f64; 2]| Coord { x: p[0], y: p[1] };
+        if orient2d(c(tri[0]), c(tri[1]), c(tri[2])) == 0.0 {
+            return None;
+        }
+        let xmin = ceil(tri[0][0].min(tri[1][0]).min(tri[2][0])).max(0.0);
+        let xmax = floor(tri[0][0].max(tri[1][0]).max(tri[2][0])).min(nu as f64 - 1.0);
+        if xmin > xmax {
+            return None;
+        }
+        let mut v = *tri;
+        v.sort_unstable_by(|p, q| p[1].total_cmp(&q[1]));
+        let [top, mid, bot] = v;
+        let slope = |p: [f64; 2], q: [f64; 2]| {
+            if p[1] == q[1] {
+                0.0
+            } else {
+                (q[0] - p[0]) / (q[1] - p[1])
+            }
+        };
+        let slopes = [slope(top, bot), slope(top, mid), slope(mid, bot)];
+        Some(Rasterized { top, mid, bot, slopes, columns: [xmin, xmax] })
+    }
+
+    /// The ray centres on `rows` (inside the triangle's rows) that its closed x-span at each
+    /// row holds, widened by the rounding of its crossings, and the rows with any: upper bounds
+    /// of the dexelizer's fragments and spans there.
+    fn count(&self, rows: std::ops::RangeInclusive<usize>) -> (u64, u64) {
+        let Rasterized { top, mid, bot, slopes: [long, upper, lower], columns: [xmin, xmax] } =
+            *self;
+        // As in the dexelizer: the long edge crosses every row, the two short ones meet at
+        // `mid`, and each crossing is clamped to its edge's extent.
+        let cross = |p: [f64; 2], q: [f64; 2], slope: f64, y: f64| {
+            (p[0] + (y - p[1]) * slope).clamp(p[0].min(q[0]), p[0].max(q[0]))
+        };
+        let (mut fragments, mut spans) = (0, 0);
+        for j in rows {
+            let y = j as f64;
+            let x0 = cross(top, bot, long, y);
+            let x1 = if y < mid[1] { cross(top, mid, upper, y) } else { cross(mid, bot, lower, y) };
+            let (xl, xr) = (x0.min(x1), x0.max(x1));
+            // The crossings are within 1e-10 of the exact ones (the dexelizer relies on it).
+            let tol = 1e-9 * (1.0 + xl.abs().max(xr.abs()));
+            let lo = ceil(xl - tol).max(xmin);
+            let hi = floor(xr + tol).min(xmax);
+            if lo <= hi {
+                fragments += (hi - lo) as u64 + 1;
+                spans += 1;
+            }
+        }
+        (fragments, spans)
+    }
 }
 
 /// The memory the system can still give without swapping: `MemAvailable` of `/proc/meminfo`,
@@ -244,42 +360,85 @@ pub fn human_bytes(bytes: u64) -> String {
 mod tests {
     use super::*;
     use crate::grid::frame::Axis;
-    use crate::mesh::primitives::{icosphere, merge, torus};
+    use crate::mesh::primitives::{cuboid, icosphere, merge, torus};
     use crate::mesh::MeshBuffer;
+    use crate::offset::mesh_offset::OffsetSurface;
     use crate::progress::Progress;
     use crate::sample::dexelize_mesh::{dexelize, DexelizeOptions};
+    use crate::zonotope::{Fit, Zonotope};
+
+    /// The estimate and the real fragments of `mesh` in `frame`.
+    fn bound_and_real(mesh: &Mesh, frame: &Frame) -> (MemoryEstimate, u64) {
+        (estimate_dexelization(mesh, frame), count_fragments(mesh, frame).unwrap())
+    }
 
     #[test]
-    fn the_fragment_bound_holds_and_is_within_half_on_fine_grids() {
-        // Ten overlapping spheres: no fragment is lost to the winding rule on the raw count,
-        // which is twice the rays covered per sphere.
+    fn the_counter_counts_what_the_dexelizer_produces() {
+        // One sphere in generic position: every covered ray crosses it twice and keeps both.
+        let mesh = Mesh::new(icosphere([0.31, -0.17, 0.05], 1.0, 3)).unwrap();
+        for dir in [Axis::Z.unit(), [0.3, -0.5, 0.81]] {
+            let frame = Frame::covering(&mesh.bbox(), dir, 0.03, 0.03).unwrap();
+            let d = dexelize(&mesh, &frame, &DexelizeOptions::default(), &Progress::new());
+            let real = count_fragments(&mesh, &frame).unwrap();
+            assert_eq!(real, d.unwrap().grid.fragments() as u64, "{dir:?}");
+        }
+    }
+
+    #[test]
+    fn the_fragment_bound_holds_and_is_tight_on_overlapping_spheres() {
+        // Ten overlapping spheres: most of their fragments are resolved away, but all count.
         let spheres: Vec<MeshBuffer> =
             (0..10).map(|k| icosphere([0.1 * f64::from(k), 0.0, 0.0], 1.0, 3)).collect();
         let mesh = Mesh::new(merge(&spheres)).unwrap();
         for delta in [0.2, 0.05, 0.01] {
             let frame = Frame::axis_covering(&mesh.bbox(), Axis::Z, delta, delta).unwrap();
-            let e = estimate_dexelization(&mesh, &frame);
-            let single = Mesh::new(icosphere([0.0; 3], 1.0, 3)).unwrap();
-            let covered: u64 = (0..10)
-                .map(|k| {
-                    let m = single.map_vertices(|p| [p[0] + 0.1 * f64::from(k), p[1], p[2]]);
-                    let d = dexelize(
-                        &m.unwrap(),
-                        &frame,
-                        &DexelizeOptions::default(),
-                        &Progress::new(),
-                    );
-                    d.unwrap().grid.fragments() as u64
-                })
-                .sum();
-            assert!(e.fragments >= covered, "{delta}: {} < {covered}", e.fragments);
-            assert!(e.bytes > 8 * e.fragments);
-            if delta == 0.01 {
-                assert!(
-                    (e.fragments as f64) < 1.5 * covered as f64,
-                    "{} vs {covered}",
-                    e.fragments
-                );
+            let (e, real) = bound_and_real(&mesh, &frame);
+            assert!(e.fragments >= real, "{delta}: {} < {real}", e.fragments);
+            // The spheres' vertices on the axis lie on rays: a few points count twice.
+            assert!(e.fragments as f64 <= 1.02 * real as f64, "{delta}: {} vs {real}", e.fragments);
+            assert!(e.bytes > 12 * e.fragments);
+        }
+    }
+
+    #[test]
+    fn the_fragment_bound_is_tight_on_the_thin_triangles_of_offset_surfaces() {
+        // The silhouette quads of an offset surface are long thin triangles: a bound by area
+        // and perimeter counted them several times over.
+        let mesh = Mesh::new(icosphere([0.3, -0.2, 0.1], 1.0, 2)).unwrap();
+        let z = Zonotope::truncated_cuboctahedron(0.3, Fit::Best).unwrap();
+        for erode in [false, true] {
+            let mut s =
+                if erode { OffsetSurface::complement(&mesh) } else { OffsetSurface::new(&mesh) }
+                    .unwrap();
+            for &g in z.generators() {
+                s.dilate(g).unwrap();
+            }
+            let surface = if erode { s.into_eroded_mesh() } else { s.into_mesh() }.unwrap();
+            for (dir, delta) in
+                [(Axis::Z.unit(), 0.05), (Axis::X.unit(), 0.01), ([0.2, 0.5, 0.8], 0.02)]
+            {
+                let frame = Frame::covering(&surface.bbox(), dir, delta, delta).unwrap();
+                let (e, real) = bound_and_real(&surface, &frame);
+                assert!(e.fragments >= real, "{dir:?} {delta}: {} < {real}", e.fragments);
+                let ratio = e.fragments as f64 / real as f64;
+                assert!(ratio <= 1.01, "{dir:?} {delta}: {} vs {real}", e.fragments);
+            }
+        }
+    }
+
+    #[test]
+    fn the_fragment_bound_holds_when_vertices_and_edges_lie_on_rays() {
+        // Every vertex and edge of these boxes lies on ray centres: the bound counts each
+        // point on a shared edge in both triangles, the dexelizer in one, so within twice.
+        let boxes =
+            merge(&[cuboid([0.0; 3], [1.0, 2.0, 1.0]), cuboid([0.5, 0.5, 0.5], [2.0, 1.0, 3.0])]);
+        let mesh = Mesh::new(boxes).unwrap();
+        for axis in [Axis::X, Axis::Y, Axis::Z] {
+            for delta in [0.5, 0.25, 0.125] {
+                let frame = Frame::axis_covering(&mesh.bbox(), axis, delta, 0.0).unwrap();
+                let (e, real) = bound_and_real(&mesh, &frame);
+                assert!(e.fragments >= real, "{axis:?} {delta}: {} < {real}", e.fragments);
+                assert!(e.fragments <= 2 * real, "{axis:?} {delta}: {} vs {real}", e.fragments);
             }
         }
     }
