@@ -4,6 +4,7 @@ mod cli;
 mod dex_files;
 mod export;
 mod memory;
+mod memory_bound;
 mod mesh_path;
 mod models;
 mod open_close;
