@@ -2,8 +2,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use dexmorph::mesh::primitives::{icosphere, merge, torus};
+use dexmorph::offset::mesh_offset::OffsetSurface;
 use dexmorph::offset::segment_morphology::{dilate_along, erode_along};
-use dexmorph::{dexelize, DexelizeOptions, Frame, Mesh, Progress};
+use dexmorph::sample::memory_estimate::{count_fragments, estimate_dexelization};
+use dexmorph::{dexelize, DexelizeOptions, Frame, Mesh, Progress, Shape};
 
 fn solids() -> Vec<(&'static str, Mesh)> {
     vec![
@@ -45,5 +47,35 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// The memory bound of a dexelization against the dexelization it bounds, on the surface the
+/// mesh path dexelizes: the tori dilated by the default ball at 1 mm (without its generator
+/// along the rays, which the mesh path leaves to the rays), whose silhouette quads are long
+/// thin triangles covering each ray many times over.
+fn bench_estimate(c: &mut Criterion) {
+    let (_, mesh) = &solids()[1];
+    let mut surface = OffsetSurface::new(mesh).unwrap();
+    for &g in Shape::default().zonotope(1.0).unwrap().generators() {
+        if g[0] != 0.0 || g[1] != 0.0 {
+            surface.dilate(g).unwrap();
+        }
+    }
+    let surface = surface.into_mesh().unwrap();
+    let frame = Frame::covering(&surface.bbox(), [0.0, 0.0, 1.0], 0.1, 0.1).unwrap();
+    let mut group = c.benchmark_group("memory_estimate");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(count_fragments(&surface, &frame).unwrap()));
+    group.bench_function("offset-tori/estimate", |b| {
+        b.iter(|| estimate_dexelization(&surface, &frame))
+    });
+    group.bench_function("offset-tori/count_fragments", |b| {
+        b.iter(|| count_fragments(&surface, &frame).unwrap())
+    });
+    let opts = DexelizeOptions::default();
+    group.bench_function("offset-tori/dexelize", |b| {
+        b.iter(|| dexelize(&surface, &frame, &opts, &Progress::new()).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_estimate);
 criterion_main!(benches);

@@ -160,13 +160,10 @@ impl Rasterized {
     /// The triangle of projected vertices `tri` in a frame of `nu` columns; `None` when it
     /// covers no ray: zero projected area (exact `orient2d`, as the dexelizer) or no column.
     fn of(tri: &[[f64; 2]; 3], nu: usize) -> Option<Rasterized> {
-        let c = |p: [f64; 2]| Coord { x: p[0], y: p[1] };
-        if orient2d(c(tri[0]), c(tri[1]), c(tri[2])) == 0.0 {
-            return None;
-        }
         let xmin = ceil(tri[0][0].min(tri[1][0]).min(tri[2][0])).max(0.0);
         let xmax = floor(tri[0][0].max(tri[1][0]).max(tri[2][0])).min(nu as f64 - 1.0);
-        if xmin > xmax {
+        let c = |p: [f64; 2]| Coord { x: p[0], y: p[1] };
+        if xmin > xmax || orient2d(c(tri[0]), c(tri[1]), c(tri[2])) == 0.0 {
             return None;
         }
         let mut v = *tri;
