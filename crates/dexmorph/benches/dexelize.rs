@@ -60,20 +60,22 @@ fn bench_estimate(c: &mut Criterion) {
         }
     }
     let surface = surface.into_mesh().unwrap();
-    let frame = Frame::covering(&surface.bbox(), [0.0, 0.0, 1.0], 0.1, 0.1).unwrap();
     let mut group = c.benchmark_group("memory_estimate");
     group.sample_size(10);
-    group.throughput(Throughput::Elements(count_fragments(&surface, &frame).unwrap()));
-    group.bench_function("offset-tori/estimate", |b| {
-        b.iter(|| estimate_dexelization(&surface, &frame))
-    });
-    group.bench_function("offset-tori/count_fragments", |b| {
-        b.iter(|| count_fragments(&surface, &frame).unwrap())
-    });
-    let opts = DexelizeOptions::default();
-    group.bench_function("offset-tori/dexelize", |b| {
-        b.iter(|| dexelize(&surface, &frame, &opts, &Progress::new()).unwrap())
-    });
+    for delta in [0.1, 0.05] {
+        let frame = Frame::covering(&surface.bbox(), [0.0, 0.0, 1.0], delta, delta).unwrap();
+        group.throughput(Throughput::Elements(count_fragments(&surface, &frame).unwrap()));
+        group.bench_function(format!("offset-tori-{delta}/estimate"), |b| {
+            b.iter(|| estimate_dexelization(&surface, &frame))
+        });
+        group.bench_function(format!("offset-tori-{delta}/count_fragments"), |b| {
+            b.iter(|| count_fragments(&surface, &frame).unwrap())
+        });
+        let opts = DexelizeOptions::default();
+        group.bench_function(format!("offset-tori-{delta}/dexelize"), |b| {
+            b.iter(|| dexelize(&surface, &frame, &opts, &Progress::new()).unwrap())
+        });
+    }
     group.finish();
 }
 

@@ -154,11 +154,14 @@ struct Rasterized {
     slopes: [f64; 3],
     /// The ray columns its vertices span, clamped to the frame.
     columns: [f64; 2],
+    /// The rounding of its crossings is below this: they are within 1e-10 of the exact ones
+    /// (the dexelizer relies on it), as they lie between its vertices.
+    tolerance: f64,
 }
 
 impl Rasterized {
     /// The triangle of projected vertices `tri` in a frame of `nu` columns; `None` when it
-    /// covers no ray: zero projected area (exact `orient2d`, as the dexelizer) or no column.
+    /// covers no ray: no column, or zero projected area (exact `orient2d`, as the dexelizer).
     fn of(tri: &[[f64; 2]; 3], nu: usize) -> Option<Rasterized> {
         let xmin = ceil(tri[0][0].min(tri[1][0]).min(tri[2][0])).max(0.0);
         let xmax = floor(tri[0][0].max(tri[1][0]).max(tri[2][0])).min(nu as f64 - 1.0);
@@ -177,33 +180,59 @@ impl Rasterized {
             }
         };
         let slopes = [slope(top, bot), slope(top, mid), slope(mid, bot)];
-        Some(Rasterized { top, mid, bot, slopes, columns: [xmin, xmax] })
+        let largest = tri.iter().fold(0.0, |m: f64, p| m.max(p[0].abs()));
+        Some(Rasterized {
+            top,
+            mid,
+            bot,
+            slopes,
+            columns: [xmin, xmax],
+            tolerance: 1e-9 * (1.0 + largest),
+        })
     }
 
     /// The ray centres on `rows` (inside the triangle's rows) that its closed x-span at each
     /// row holds, widened by the rounding of its crossings, and the rows with any: upper bounds
     /// of the dexelizer's fragments and spans there.
     fn count(&self, rows: std::ops::RangeInclusive<usize>) -> (u64, u64) {
-        let Rasterized { top, mid, bot, slopes: [long, upper, lower], columns: [xmin, xmax] } =
+        let (first, last) = (*rows.start(), *rows.end());
+        // The rows above `mid` cross the upper short edge, the others the lower one.
+        let split = (ceil(self.mid[1]).max(0.0) as usize).clamp(first, last + 1);
+        let [_, upper, lower] = self.slopes;
+        let (a, b) = self.count_rows(first..split, self.top, upper, self.mid);
+        let (c, d) = self.count_rows(split..last + 1, self.mid, lower, self.bot);
+        (a + c, b + d)
+    }
+
+    /// [`Rasterized::count`] on `rows` whose span is bounded by the long edge and the short
+    /// edge `p -> q` of slope `short`.
+    fn count_rows(
+        &self,
+        rows: std::ops::Range<usize>,
+        p: [f64; 2],
+        short: f64,
+        q: [f64; 2],
+    ) -> (u64, u64) {
+        let Rasterized { top, bot, slopes: [long, ..], columns: [xmin, xmax], tolerance, .. } =
             *self;
-        // As in the dexelizer: the long edge crosses every row, the two short ones meet at
-        // `mid`, and each crossing is clamped to its edge's extent.
-        let cross = |p: [f64; 2], q: [f64; 2], slope: f64, y: f64| {
-            (p[0] + (y - p[1]) * slope).clamp(p[0].min(q[0]), p[0].max(q[0]))
-        };
+        // As in the dexelizer, each crossing is clamped to its edge's extent.
+        let (l0, l1) = (top[0].min(bot[0]), top[0].max(bot[0]));
+        let (s0, s1) = (p[0].min(q[0]), p[0].max(q[0]));
         let (mut fragments, mut spans) = (0, 0);
         for j in rows {
             let y = j as f64;
-            let x0 = cross(top, bot, long, y);
-            let x1 = if y < mid[1] { cross(top, mid, upper, y) } else { cross(mid, bot, lower, y) };
-            let (xl, xr) = (x0.min(x1), x0.max(x1));
-            // The crossings are within 1e-10 of the exact ones (the dexelizer relies on it).
-            let tol = 1e-9 * (1.0 + xl.abs().max(xr.abs()));
-            let lo = ceil(xl - tol).max(xmin);
-            let hi = floor(xr + tol).min(xmax);
+            let x0 = (top[0] + (y - top[1]) * long).clamp(l0, l1);
+            let x1 = (p[0] + (y - p[1]) * short).clamp(s0, s1);
+            let lo = (x0.min(x1) - tolerance).max(xmin);
+            let hi = (x0.max(x1) + tolerance).min(xmax);
             if lo <= hi {
-                fragments += (hi - lo) as u64 + 1;
-                spans += 1;
+                // Both are at least `xmin >= 0`: truncation is the floor.
+                let (l, h) = (lo as u64, hi as u64);
+                let l = l + u64::from((l as f64) < lo);
+                if l <= h {
+                    fragments += h - l + 1;
+                    spans += 1;
+                }
             }
         }
         (fragments, spans)
