@@ -14,8 +14,8 @@
 //!
 //! The dexelization ([`crate::dexelize`]) holds, besides the mesh and its projected vertices,
 //! its row spans and its bins of triangles per band of rows: per band in flight (one per
-//! thread), the band's spans (24 bytes each, one per row a triangle covers, in a vector that
-//! grows geometrically: up to twice that), its fragments (4 bytes each), the intervals of one
+//! thread), the band's spans (24 bytes each, room for one per row of each triangle that
+//! covers rays, in a vector that grows geometrically: up to twice that), its fragments (4 bytes each), the intervals of one
 //! ray being moved along it (at most twice its fragments) and four counters per ray; for every
 //! band, its resolved endpoints (4 bytes each, at most one per fragment, in a vector that grows
 //! geometrically: up to 8 bytes per fragment) and one count per ray; and the assembled grid, a
@@ -75,9 +75,9 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
                         band.triangles += 1;
                         if let Some(r) = &rasterized {
                             let start = (b0 + k) * rows;
-                            let (f, s) = r.count(first.max(start)..=last.min(start + rows - 1));
-                            band.fragments += f;
-                            band.spans += s;
+                            let (a, b) = (first.max(start), last.min(start + rows - 1));
+                            band.fragments += r.count(a..=b);
+                            band.rows += (b - a + 1) as u64;
                         }
                     }
                 }
@@ -89,7 +89,7 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
             |mut a, b| {
                 for (x, y) in a.iter_mut().zip(&b) {
                     x.fragments += y.fragments;
-                    x.spans += y.spans;
+                    x.rows += y.rows;
                     x.triangles += y.triangles;
                 }
                 a
@@ -106,7 +106,7 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
     };
     let keys = largest(per_band.iter().map(|b| 4 * b.fragments).collect());
     let moved = largest(per_band.iter().map(|b| 8 * b.fragments).collect());
-    let spans = largest(per_band.iter().map(|b| 2 * SPAN_BYTES * b.spans).collect());
+    let spans = largest(per_band.iter().map(|b| 2 * SPAN_BYTES * b.rows).collect());
     let (v, t, rays) = (mesh.vertices().len() as u64, mesh.triangles().len() as u64, frame.rays());
     let (rays, bands, band_rays) = (rays as u64, bands as u64, (rows * nu) as u64);
     let bytes = 24 * v + 12 * t // the mesh
@@ -121,17 +121,17 @@ pub fn estimate_dexelization(mesh: &Mesh, frame: &Frame) -> MemoryEstimate {
 const SPAN_BYTES: u64 = 24;
 /// Bytes of a triangle's row range in the dexelizer's bins (`Option<(usize, usize)>`).
 const ROW_SPAN_BYTES: u64 = size_of::<Option<(usize, usize)>>() as u64;
-/// Bytes per band beyond its endpoints and counts: its result's header, its chunk for the
-/// assembly, and the smallest capacity of its endpoints.
-const BAND_BYTES: u64 = 128;
+/// Bytes per band beyond its endpoints and counts: its result's header (as collected, and
+/// again in its chunk for the assembly) and the smallest capacity of its endpoints.
+const BAND_BYTES: u64 = 256;
 
 /// What the triangles bring to one band of rows.
 #[derive(Debug, Clone, Copy, Default)]
 struct BandCount {
     /// Fragments on its rows.
     fragments: u64,
-    /// Rows of a triangle with fragments (the dexelizer's spans).
-    spans: u64,
+    /// Rows of the triangles that cover rays on them: the dexelizer reserves a span for each.
+    rows: u64,
     /// Triangles binned to it.
     triangles: u64,
 }
@@ -192,16 +192,15 @@ impl Rasterized {
     }
 
     /// The ray centres on `rows` (inside the triangle's rows) that its closed x-span at each
-    /// row holds, widened by the rounding of its crossings, and the rows with any: upper bounds
-    /// of the dexelizer's fragments and spans there.
-    fn count(&self, rows: std::ops::RangeInclusive<usize>) -> (u64, u64) {
+    /// row holds, widened by the rounding of its crossings: an upper bound of the dexelizer's
+    /// fragments there.
+    fn count(&self, rows: std::ops::RangeInclusive<usize>) -> u64 {
         let (first, last) = (*rows.start(), *rows.end());
         // The rows above `mid` cross the upper short edge, the others the lower one.
         let split = (ceil(self.mid[1]).max(0.0) as usize).clamp(first, last + 1);
         let [_, upper, lower] = self.slopes;
-        let (a, b) = self.count_rows(first..split, self.top, upper, self.mid);
-        let (c, d) = self.count_rows(split..last + 1, self.mid, lower, self.bot);
-        (a + c, b + d)
+        self.count_rows(first..split, self.top, upper, self.mid)
+            + self.count_rows(split..last + 1, self.mid, lower, self.bot)
     }
 
     /// [`Rasterized::count`] on `rows` whose span is bounded by the long edge and the short
@@ -212,13 +211,13 @@ impl Rasterized {
         p: [f64; 2],
         short: f64,
         q: [f64; 2],
-    ) -> (u64, u64) {
+    ) -> u64 {
         let Rasterized { top, bot, slopes: [long, ..], columns: [xmin, xmax], tolerance, .. } =
             *self;
         // As in the dexelizer, each crossing is clamped to its edge's extent.
         let (l0, l1) = (top[0].min(bot[0]), top[0].max(bot[0]));
         let (s0, s1) = (p[0].min(q[0]), p[0].max(q[0]));
-        let (mut fragments, mut spans) = (0, 0);
+        let mut fragments = 0;
         for j in rows {
             let y = j as f64;
             let x0 = (top[0] + (y - top[1]) * long).clamp(l0, l1);
@@ -228,14 +227,10 @@ impl Rasterized {
             if lo <= hi {
                 // Both are at least `xmin >= 0`: truncation is the floor.
                 let (l, h) = (lo as u64, hi as u64);
-                let l = l + u64::from((l as f64) < lo);
-                if l <= h {
-                    fragments += h - l + 1;
-                    spans += 1;
-                }
+                fragments += (h + 1).saturating_sub(l + u64::from((l as f64) < lo));
             }
         }
-        (fragments, spans)
+        fragments
     }
 }
 
