@@ -2,8 +2,9 @@
 
 Runs a fixed list of `dexmorph` commands (dexelizations along an axis and an oblique direction,
 offsets on the mesh path and on dexels, by the families, the ball and an oblique tool, from a
-mesh and from a `.dex` grid, mesh exports, slice stacks and pictures) on the shared test models
-and compares a SHA-256 of each output's content with `manifest.json` beside this script:
+mesh and from a `.dex` grid, mesh exports, slice stacks and pictures, and a default dexelization
+of every closed, oriented shared model, `CLOSED_MODELS`) on the shared test models and compares
+a SHA-256 of each output's content with `manifest.json` beside this script:
 
 - `.dex` grids: the frame, the depth domain, the CSR offsets and the depths (the metadata,
   which names the tool's version and the source path, is left out);
@@ -78,6 +79,43 @@ COMMANDS: dict[str, list[str]] = {
     "render-grid": ["render", "{o:torus-tc-close.dex}", "--size", "256", "-o",
                     "{o:torus.png}"],
 }
+
+#: Every closed, consistently oriented shared model (watertight in the models' README, and the
+#: three defective ones that are closed and oriented once welded), dexelized with the default
+#: options at about 1/64 of its largest extent: a broken mesh's repair must leave these
+#: bit-identical.
+CLOSED_MODELS: dict[str, str] = {
+    "organic/cheburashka.obj": "0.014",
+    "organic/cow.obj": "0.16",
+    "organic/fandisk.obj": "0.08",
+    "organic/homer.obj": "0.013",
+    "organic/rocker-arm.obj": "0.016",
+    "cad/1002_tray_bottom.STL": "5.5",
+    "cad/20mm-xyz-cube.stl": "0.3",
+    "cad/7_8ths_cube.stl": "0.6",
+    "cad/Rose_Leaves.stl": "1.5",
+    "cad/angle_block.STL": "0.02",
+    "cad/box.STL": "0.11",
+    "cad/cylinder.stl": "0.12",
+    "cad/featuretype.STL": "0.08",
+    "cad/idler_riser.STL": "0.045",
+    "cad/octagonal_pocket.stl": "0.0035",
+    "cad/origin_inside.STL": "0.016",
+    "cad/plate_holes.STL": "4.8",
+    "cad/pyramids.3mf": "5.4",
+    "cad/round.stl": "0.95",
+    "cad/servo.stl": "0.8",
+    "cad/torus.STL": "0.047",
+    "cad/unit_cube.STL": "0.016",
+    "cad/unit_sphere.STL": "0.03",
+    "defective/P_XPM_0331_01.3mf": "1.6",
+    "defective/busted.STL": "0.18",
+    "defective/spot.obj": "0.027",
+}
+for _model, _resolution in CLOSED_MODELS.items():
+    _stem = Path(_model).stem
+    COMMANDS[f"dexelize-closed-{_stem}"] = ["dexelize", "{m:" + _model + "}", "-r", _resolution,
+                                           "-o", "{o:closed-" + _stem + ".dex}"]
 
 
 def expand(arg: str, out: Path) -> str:
