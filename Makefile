@@ -82,9 +82,11 @@ update-hashes: build develop
 	$(PY) tests/regression/check_hashes.py --update
 
 # manifold3d's exact results for the oracles' default cases, stored in the repository
-# (crates/dexmorph-py/tests/fixtures/exact): computes the missing or stale ones again.
+# (crates/dexmorph-py/tests/fixtures/exact): computes the missing or stale ones again; and the
+# winding-number oracle's volumes of the defective models (fixtures/winding_oracle.json).
 fixtures: develop
 	$(PY) $(PYCRATE)/tests/fixtures/make_exact.py
+	$(PY) $(PYCRATE)/tests/winding_oracle.py --models $(DEXMORPH_MODELS) defective
 
 # Speed against the peers, side by side (figures in bench-out/).
 bench: setup build develop
