@@ -100,6 +100,7 @@ bench: setup build develop
 	$(PY) bench/mesh_path_vs_peers.py
 	$(PY) bench/scene_vs_parts.py
 	$(PY) bench/tpms_vs_dense.py
+	$(PY) bench/winding_vs_libigl.py
 
 # The slow accuracy sweeps (all models, all families) against the exact oracles. The mesh
 # path's manifold3d results are kept in bench-out/oracle-cache: a stopped run resumes quickly.

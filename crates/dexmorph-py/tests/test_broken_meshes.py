@@ -417,6 +417,12 @@ def test_winding_on_a_closed_model_is_its_solid(models: Path) -> None:
 def test_an_unknown_rule_and_a_bad_tolerance_are_refused(models: Path) -> None:
     """`--inside` takes auto, strict or winding; `--weld` a finite tolerance above 0."""
     path = models / "cad" / "unit_cube.STL"
+    for rule in ("auto", "strict", "winding"):
+        report = succeeded(run("dexelize", path, "-r", "0.1", "--inside", rule))
+        assert report["volume"] == pytest.approx(1.0, rel=1e-6), rule
+    assert inside_report(succeeded(run("dexelize", path, "-r", "0.1", "--weld", "1e-6")))[
+        "welded_vertices"
+    ] == 0
     assert run("dexelize", path, "-r", "0.1", "--inside", "maybe").code != 0
     for tolerance in ("0", "-1", "nan"):
         assert run("dexelize", path, "-r", "0.1", "--weld", tolerance).code != 0, tolerance
