@@ -414,6 +414,23 @@ def test_winding_on_a_closed_model_is_its_solid(models: Path) -> None:
     )
 
 
+@pytest.mark.parametrize("name", ["organic/fandisk.obj", "cad/box.STL", "defective/spot.obj"])
+def test_auto_on_a_closed_model_is_strict_bit_for_bit(
+    models: Path, tmp_path: Path, name: str
+) -> None:
+    """On a closed, oriented model, auto, strict and a weld merging nothing: one grid."""
+    grids = []
+    for k, flags in enumerate(([], ["--inside", "strict"], ["--weld", "1e-9"])):
+        out = tmp_path / f"{k}.dex"
+        report = succeeded(run("dexelize", models / name, "-r", "0.1", *flags, "-o", out))
+        assert inside_report(report)["ran"] == "strict", flags
+        grids.append(dexmorph.load(out))
+    for grid in grids[1:]:
+        assert grid.frame == grids[0].frame
+        assert np.array_equal(grid.offsets, grids[0].offsets)
+        assert np.array_equal(grid.depths, grids[0].depths)
+
+
 def test_an_unknown_rule_and_a_bad_tolerance_are_refused(models: Path) -> None:
     """`--inside` takes auto, strict or winding; `--weld` a finite tolerance above 0."""
     path = models / "cad" / "unit_cube.STL"
