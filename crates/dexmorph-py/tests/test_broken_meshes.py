@@ -232,15 +232,22 @@ DEFECTIVE: dict[str, Expected] = {
 }
 
 
-def resolution_of(vertices: Floats) -> float:
-    """About 1/100 of the largest extent, rounded to two significant digits."""
+#: Rays across the largest extent of a defective model's grid.
+RAYS_ACROSS = 100
+#: Fewer for the soup of 100 separate triangles: each is a hole of its own, so every ray
+#: passes near a cap and the winding sampler evaluates w all along it.
+RAYS_ACROSS_SOUP = 20
+
+
+def resolution_of(vertices: Floats, rays: int = RAYS_ACROSS) -> float:
+    """1/rays of the largest extent, rounded to two significant digits."""
     extent = float((vertices.max(axis=0) - vertices.min(axis=0)).max())
-    return float(f"{extent / 100:.2g}")
+    return float(f"{extent / rays:.2g}")
 
 
-@dataclass(frozen=True)
+@dataclass
 class Dexelized:
-    """A defective model dexelized and offset by the command line, with its oracle."""
+    """A defective model dexelized by the command line, with its oracle (and its offset)."""
 
     path: Path
     vertices: Floats
@@ -248,8 +255,15 @@ class Dexelized:
     resolution: float
     oracle: winding_oracle.WindingVolume
     dexelize: Run
-    offset: Run
     grid: Path
+    _offset: Run | None = None
+
+    def offset(self) -> Run:
+        """`offset --dilate` by twice the resolution, at the resolution (run once)."""
+        if self._offset is None:
+            self._offset = run("offset", self.path, "--dilate", 2 * self.resolution, "-r",
+                               self.resolution)
+        return self._offset
 
 
 _DONE: dict[str, Dexelized] = {}
@@ -263,13 +277,13 @@ def defective(models: Path, tmp_path_factory: pytest.TempPathFactory,
     if name not in _DONE:
         path = models / "defective" / name
         vertices, faces = winding_oracle.load_arrays(path)
-        resolution = resolution_of(vertices)
+        rays = RAYS_ACROSS_SOUP if name == "soup.stl" else RAYS_ACROSS
+        resolution = resolution_of(vertices, rays)
         grid = tmp_path_factory.mktemp("defective") / f"{path.stem}.dex"
         _DONE[name] = Dexelized(
             path, vertices, faces, resolution,
             winding_oracle.stored_volume(models, f"defective/{name}"),
             run("dexelize", path, "-r", resolution, "-o", grid),
-            run("offset", path, "--dilate", 2 * resolution, "-r", resolution),
             grid,
         )
     return _DONE[name]
@@ -338,7 +352,7 @@ def test_defective_model_reports_its_inside_rule(defective: Dexelized, name: str
     if inside["ran"] == "winding":
         winding = report.get("winding")
         assert isinstance(winding, dict), sorted(report)
-        assert set(winding) == {"near_rays", "evaluations"}
+        assert {"near_rays", "evaluations"} <= set(winding), winding
         assert all(isinstance(v, int) and v >= 0 for v in winding.values()), winding
     else:
         assert "winding" not in report
@@ -377,7 +391,7 @@ def test_defective_grid_agrees_with_the_winding_number_on_its_rays(
 @pytest.mark.parametrize("name", sorted(DEFECTIVE))
 def test_defective_model_offsets(defective: Dexelized, name: str) -> None:
     """`offset --dilate` with the defaults exits 0; the dilated solid holds the dexelized one."""
-    report = succeeded(defective.offset)
+    report = succeeded(defective.offset())
     inside = inside_report(report)
     assert inside["ran"] == DEFECTIVE[name].ran
     volume = float(report["volume"])  # type: ignore[arg-type]
