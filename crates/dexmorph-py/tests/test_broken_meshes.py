@@ -635,13 +635,15 @@ def test_damaged_copy_gives_the_intact_grid(
     intact = tmp_path / "intact.dex"
     succeeded(run("dexelize", models / name, "-r", resolution, "-o", intact))
     rng = np.random.default_rng(16)
-    broken = write_obj(tmp_path / "broken.obj", *DAMAGES[damage](vertices, faces, rng))
+    damaged = DAMAGES[damage](vertices, faces, rng)
+    broken = write_obj(tmp_path / "broken.obj", *damaged)
     out = tmp_path / "broken.dex"
     weld = ["--weld", "1e-5"] if damage == "soup" else []
     report = succeeded(run("dexelize", broken, "-r", resolution, *weld, "-o", out))
     inside = inside_report(report)
     if damage == "soup":
-        assert inside["welded_vertices"] == 3 * len(faces) - len(vertices)
+        # Merged by the tolerance: the soup's distinct corners, less the intact vertices.
+        assert inside["welded_vertices"] == len(np.unique(damaged[0], axis=0)) - len(vertices)
     if damage == "duplicate":
         assert inside["duplicated_shells"] == 1
         assert inside["ran"] == "strict"
@@ -763,7 +765,8 @@ def test_weld_merges_a_jittered_soup() -> None:
     soup_v, soup_f = as_soup(vertices, faces, np.random.default_rng(16))
     welded = Mesh(soup_v, soup_f, weld=1e-5)
     report = welded.inside_report()
-    assert report["welded_vertices"] == 36 - 8
+    # The soup's distinct corners (kept in the cube's box, some coincide) merge into 8.
+    assert report["welded_vertices"] == len(np.unique(soup_v, axis=0)) - 8
     assert (report["ran"], report["boundary_edges"]) == ("strict", 0)
     assert welded.vertices.shape == (8, 3)
     assert welded.dexelize(0.25).stats()["volume"] == pytest.approx(1.0, abs=1e-5)
@@ -809,9 +812,10 @@ def test_load_mesh_takes_inside_and_weld(models: Path, tmp_path: Path) -> None:
     assert dexmorph.load_mesh(path, inside="strict").inside_report()["ran"] == "strict"
     assert dexmorph.load_mesh(path, inside="winding").inside_report()["asked"] == "winding"
     vertices, faces = unit_cube()
-    soup = write_obj(tmp_path / "soup.obj", *as_soup(vertices, faces, np.random.default_rng(1)))
+    soup_v, soup_f = as_soup(vertices, faces, np.random.default_rng(1))
+    soup = write_obj(tmp_path / "soup.obj", soup_v, soup_f)
     welded = dexmorph.load_mesh(soup, weld=1e-5)
-    assert welded.inside_report()["welded_vertices"] == 28
+    assert welded.inside_report()["welded_vertices"] == len(np.unique(soup_v, axis=0)) - 8
     assert welded.inside_report()["ran"] == "strict"
     cli = inside_report(succeeded(run("dexelize", soup, "-r", "0.25", "--weld", "1e-5")))
     assert cli == welded.inside_report()
