@@ -10,10 +10,11 @@ Barnes-Hut approximation of Barill et al. 2018) at every sample of the same grid
 each depth cell of each ray (rays times depth cells), thresholded at 1/2. That gives a
 classification of cell centres, not dexmorph's exact interval endpoints, and it is far too slow
 to run on the whole grid: it is timed on a slab of SLAB_ROWS rows of rays spread evenly across
-the grid (all their depth cells), and its seconds scaled to the whole grid by the ratio of rays
-(the output says so). libigl runs in a child process held to 2 CPUs by its affinity mask.
-Every contender runs REPS times, each run a separate process, and the median is reported, with
-every run in bench-out/winding.json.
+the grid (all their depth cells), and the queries' seconds scaled to the whole grid by the
+ratio of rays (the output says so; the tree libigl builds for a call is counted once). libigl
+runs in a child process held to 2 CPUs by its affinity mask. Every contender runs REPS times,
+each run a separate process, and the median is reported, with every run in
+bench-out/winding.json.
 """
 
 from __future__ import annotations
@@ -90,10 +91,16 @@ js = ((np.arange(rows) + 0.5) * nw / rows).astype(int)
 i, j, k = np.meshgrid(np.arange(nu) + 0.5, js + 0.5, np.arange(cells) + 0.5, indexing="ij")
 q = (o + d * i.reshape(-1, 1) * u + d * j.reshape(-1, 1) * w
      + (lo + d * k.reshape(-1, 1)) * v)
+# Each call builds libigl's tree again: its cost, from a call with one query, is paid once
+# per grid, not once per slab.
+start = time.perf_counter()
+igl.fast_winding_number(V, F, q[:1])
+build = time.perf_counter() - start
 start, cpu = time.perf_counter(), time.process_time()
 wn = igl.fast_winding_number(V, F, q)
 seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
-print(json.dumps({"seconds": seconds, "cpu_seconds": cpu, "slab_rays": int(nu * rows),
+print(json.dumps({"seconds": seconds, "build_seconds": min(build, seconds),
+                  "cpu_seconds": cpu, "slab_rays": int(nu * rows),
                   "cells": cells, "queries": int(len(q)),
                   "inside": int(np.count_nonzero(wn >= 0.5))}))
 """
@@ -142,8 +149,11 @@ def main() -> None:
             "igl_slab_rays": igl["slab_rays"], "igl_slab_queries": igl["queries"],
             "igl_slab_s": igl["seconds"], "igl_slab_all_s": igl["all_seconds"],
             "igl_slab_cpu_s": igl["cpu_seconds"],
-            "igl_queries_per_s": igl["queries"] / igl["seconds"],
-            "igl_whole_grid_s": igl["seconds"] * scale, "igl_scale": scale,
+            "igl_build_s": igl["build_seconds"],
+            "igl_queries_per_s": igl["queries"] / (igl["seconds"] - igl["build_seconds"]),
+            "igl_whole_grid_s": igl["build_seconds"]
+            + (igl["seconds"] - igl["build_seconds"]) * scale,
+            "igl_scale": scale,
         })
     print(f"{'model':<20}{'rays':>9}{'cells':>7}{'winding 1t':>12}{'winding 2t':>12}"
           f"{'strict 2t':>11}{'overhead':>10}{'libigl (scaled)':>17}{'x libigl':>10}"
@@ -162,7 +172,8 @@ def main() -> None:
     for r in rows:
         print(f"libigl on {r['model']}: fast_winding_number timed on {r['igl_slab_rays']} of "
               f"{r['rays']} rays ({SLAB_ROWS} rows spread over the grid, "
-              f"{r['igl_slab_queries']} queries, {r['igl_slab_s']:.2f} s), scaled by "
+              f"{r['igl_slab_queries']} queries, {r['igl_slab_s']:.2f} s of which "
+              f"{r['igl_build_s']:.2f} s build its tree), the queries' seconds scaled by "
               f"{r['igl_scale']:.0f} to the whole grid ({r['samples']:.3g} samples: "
               f"~{math.ceil(r['igl_whole_grid_s'])} s), held to {THREADS} CPUs")
     print(f"every run in bench-out/winding.json; at {time.strftime('%Y-%m-%d %H:%M')}")
