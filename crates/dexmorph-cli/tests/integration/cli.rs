@@ -312,30 +312,34 @@ fn resolution_for(path: &Path) -> String {
 }
 
 #[test]
-fn defective_models_give_a_reported_result_or_a_clear_error() {
+fn defective_models_dexelize_by_default_and_strict_keeps_its_errors() {
     let Some(models) = models_dir() else { return };
-    let mut reported = 0;
+    let mut refused = 0;
     for path in files_in(&models.join("defective")) {
         let p = path.to_str().unwrap();
         let r = resolution_for(&path);
-        let strict = dexmorph(&["dexelize", p, "-r", &r, "--json"]);
-        let lenient = dexmorph(&["dexelize", p, "-r", &r, "--json", "--allow-unbalanced"]);
-        for out in [&strict, &lenient] {
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert!(matches!(out.status.code(), Some(0) | Some(2)), "{p}: {:?} {err}", out.status);
+        // The soup's hundred caps make it slow: fewer rays are enough to see it run.
+        let r = if p.ends_with("soup.stl") { format!("{}", 4.0 * r.parse::<f64>().unwrap()) } else { r };
+        let auto = dexmorph(&["dexelize", p, "-r", &r, "--json"]);
+        let err = String::from_utf8_lossy(&auto.stderr);
+        assert_eq!(auto.status.code(), Some(0), "{p}: {err}");
+        let v = json_of(&auto);
+        assert_eq!(v["inside"]["asked"], "auto", "{p}");
+        assert_eq!(v["unbalanced_rays"], 0, "{p}");
+        if v["fragments"] == 0 {
+            assert!(err.contains("the mesh encloses no interior"), "{p}: {err}");
         }
+        let strict = dexmorph(&["dexelize", p, "-r", &r, "--json", "--inside", "strict"]);
         if strict.status.code() == Some(2) {
             let err = String::from_utf8_lossy(&strict.stderr);
             assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-            if err.contains("unbalanced") {
-                assert!(err.contains(p) && err.contains("--allow-unbalanced"), "{err}");
-                let v = json_of(&lenient);
-                assert!(v["unbalanced_rays"].as_u64().unwrap() > 0, "{p}");
-                reported += 1;
-            }
+            assert!(err.contains("unbalanced") && err.contains(p), "{err}");
+            refused += 1;
+        } else {
+            assert_eq!(json_of(&strict)["inside"]["ran"], "strict", "{p}");
         }
     }
-    assert!(reported >= 5, "only {reported} defective models reported unbalanced rays");
+    assert!(refused >= 5, "only {refused} defective models refused by --inside strict");
 }
 
 #[test]

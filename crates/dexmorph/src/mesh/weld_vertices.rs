@@ -169,6 +169,7 @@ impl Mesh {
             triangles,
             input_vertices: self.input_vertices,
             dropped_triangles: self.dropped_triangles + dropped,
+            winding: self.winding,
         };
         Ok((out, merged))
     }
