@@ -23,8 +23,7 @@ pub fn run(
     // A mesh is described as the file has it (or as --inside leaves it), with what the rule
     // asked for (auto by default) would do to it.
     let asked = inside.inside.unwrap_or_default();
-    let read_as =
-        InsideArgs { inside: Some(inside.inside.unwrap_or(InsideRule::Strict)), ..inside };
+    let read_as = InsideArgs { default: Some(InsideRule::Strict), ..inside };
     let contents = model::read(path, scale, voxels, read_as)?;
     timer.lap("load");
     match contents {

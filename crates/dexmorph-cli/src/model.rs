@@ -71,6 +71,10 @@ pub struct InsideArgs {
     /// else, for polygon soups [default: only vertices at one position].
     #[arg(long, value_name = "TOL")]
     pub weld: Option<f64>,
+    /// The rule when `--inside` is not given (`None`: auto); `info` describes a mesh as the
+    /// file has it.
+    #[arg(skip)]
+    pub default: Option<InsideRule>,
 }
 
 /// `--inside`: [`InsideRule`]'s names, its error as clap wants it.
@@ -204,7 +208,7 @@ fn read_mesh_file(path: &Path, scale: Scale, inside: InsideArgs) -> Result<Conte
     let mesh = Mesh::new(buffer).with_context(name)?;
     // The tolerance is in the file's units.
     let weld = inside.weld.map(|t| t * scale.scale.unwrap_or(1.0));
-    let rule = inside.inside.unwrap_or_default();
+    let rule = inside.inside.or(inside.default).unwrap_or_default();
     let (mesh, report) = mesh.with_inside_rule(rule, weld).with_context(name)?;
     Ok(Contents::Solid(Solid::Mesh(Model { mesh, loaded, inside: report })))
 }

@@ -319,7 +319,11 @@ fn defective_models_dexelize_by_default_and_strict_keeps_its_errors() {
         let p = path.to_str().unwrap();
         let r = resolution_for(&path);
         // The soup's hundred caps make it slow: fewer rays are enough to see it run.
-        let r = if p.ends_with("soup.stl") { format!("{}", 4.0 * r.parse::<f64>().unwrap()) } else { r };
+        let r = if p.ends_with("soup.stl") {
+            format!("{}", 4.0 * r.parse::<f64>().unwrap())
+        } else {
+            r
+        };
         let auto = dexmorph(&["dexelize", p, "-r", &r, "--json"]);
         let err = String::from_utf8_lossy(&auto.stderr);
         assert_eq!(auto.status.code(), Some(0), "{p}: {err}");

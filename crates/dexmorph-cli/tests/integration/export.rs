@@ -102,7 +102,10 @@ fn bad_input_exits_2_and_leaves_no_file() {
         (vec![m, "-o", o], "--resolution is needed to dexelize a mesh"),
         (vec![m, "-r", "0", "-o", o], "--resolution 0 must be a positive finite length"),
         (vec![m, "-r", "0.1", "-o", o, "--decimate", "-1"], "--decimate -1 must be"),
-        (vec![open.to_str().unwrap(), "-r", "0.1", "-o", o, "--inside", "strict"], "rays ended unbalanced"),
+        (
+            vec![open.to_str().unwrap(), "-r", "0.1", "-o", o, "--inside", "strict"],
+            "rays ended unbalanced",
+        ),
         (vec![thin.to_str().unwrap(), "-r", "0.1", "-o", o], "nothing to export"),
         (vec!["missing.stl", "-r", "0.1", "-o", o], "missing.stl"),
     ];
