@@ -49,7 +49,7 @@ def block() -> Mesh:
 def open_box() -> Mesh:
     """The unit box without its top face: rays through the top end unbalanced."""
     vertices, faces = shapes.box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
-    return Mesh(vertices, faces[2:])
+    return Mesh(vertices, faces[2:], inside="strict")
 
 
 def same(a: DexelGrid, b: DexelGrid) -> bool:

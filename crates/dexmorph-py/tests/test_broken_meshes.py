@@ -261,8 +261,11 @@ class Dexelized:
     def offset(self) -> Run:
         """`offset --dilate` by twice the resolution, at the resolution (run once)."""
         if self._offset is None:
+            # The soup's hundred caps make every ray walk near one; its automatic oversampling
+            # (5 times the rays each way) would take most of a minute.
+            fine = ("--oversample", "1") if self.path.name == "soup.stl" else ()
             self._offset = run("offset", self.path, "--dilate", 2 * self.resolution, "-r",
-                               self.resolution)
+                               self.resolution, *fine)
         return self._offset
 
 
@@ -601,7 +604,7 @@ def test_damage_generators_damage(models: Path) -> None:
     assert np.abs(soup_vertices - vertices[faces].reshape(-1, 3)).max() <= 1e-6
     doubled_vertices, doubled = with_duplicate(vertices, faces, rng)
     assert len(doubled) == 2 * len(faces)
-    welded = Mesh(doubled_vertices, doubled)
+    welded = Mesh(doubled_vertices, doubled, inside="strict")
     assert welded.info()["non_manifold_edges"] == 3 * len(faces) // 2
 
 

@@ -52,7 +52,7 @@ def test_tetrahedron_info() -> None:
 def test_inverted_mesh_has_negative_volume() -> None:
     """Reversed triangles give a negative volume."""
     vertices, faces = shapes.tetrahedron()
-    info = Mesh(vertices, faces[:, ::-1]).info()
+    info = Mesh(vertices, faces[:, ::-1], inside="strict").info()
     assert info["oriented"] is True
     assert info["volume"] == pytest.approx(-1 / 6, rel=1e-12)
 
@@ -72,7 +72,7 @@ def test_misoriented_edges_are_counted() -> None:
     vertices, faces = shapes.tetrahedron()
     faces = faces.copy()
     faces[0] = faces[0, ::-1]
-    info = Mesh(vertices, faces).info()
+    info = Mesh(vertices, faces, inside="strict").info()
     assert info["closed"] is True
     assert info["oriented"] is False
     assert info["misoriented_edges"] == 3
@@ -235,7 +235,7 @@ def test_load_mesh_validation_error_names_the_file(tmp_path: Path) -> None:
 def test_dexelize_unbalanced() -> None:
     """Unbalanced rays raise unless allowed; allowed, they are counted and dropped."""
     vertices, faces = shapes.tetrahedron()
-    open_mesh = Mesh(vertices, faces[1:])
+    open_mesh = Mesh(vertices, faces[1:], inside="strict")
     with pytest.raises(DexmorphError, match=r"^\d+ rays ended unbalanced"):
         open_mesh.dexelize(0.05)
     grid = open_mesh.dexelize(0.05, allow_unbalanced=True)

@@ -206,7 +206,7 @@ def test_identity_and_errors(sphere: Mesh) -> None:
 def test_unbalanced_input_raises_or_is_counted() -> None:
     """An open mesh fails unless allow_unbalanced, which counts the dropped rays."""
     vertices, faces = shapes.box((0, 0, 0), (1, 1, 1))
-    open_box = Mesh(vertices, faces[2:])  # no bottom: rays along z end unbalanced
+    open_box = Mesh(vertices, faces[2:], inside="strict")  # no bottom: rays along z end unbalanced
     with pytest.raises(dexmorph.DexmorphError, match="unbalanced"):
         dexmorph.offset(open_box, [("dilate", 0.1)], 0.1, shape="cube")
     grid, report = dexmorph.offset(
