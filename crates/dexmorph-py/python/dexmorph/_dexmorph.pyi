@@ -125,14 +125,15 @@ class Mesh:
         winding rule where it stays open.
         """
     def inside_report(self) -> dict[str, object] | None:
-        """What the inside rule found and did, as `dexmorph dexelize --json` reports it under
-        `inside` (asked, ran, repaired, components, boundary_edges, boundary_loops,
-        non_manifold_edges, triangles_flipped, components_flipped, inverted_shells,
-        duplicated_shells, welded_vertices); None for a mesh dexmorph made."""
+        """What the inside rule found and did; None for a mesh dexmorph made.
+
+        The keys of `dexmorph dexelize --json`'s `inside`: asked, ran, repaired, components,
+        boundary_edges, boundary_loops, non_manifold_edges, triangles_flipped,
+        components_flipped, inverted_shells, duplicated_shells, welded_vertices.
+        """
     @property
     def uses_winding_rule(self) -> bool:
-        """Whether the mesh's samplings take the generalized winding number rather than the
-        strict winding count."""
+        """Whether the mesh's samplings take the generalized winding number (not the count)."""
     @property
     def vertices(self) -> npt.NDArray[np.float64]:
         """Welded vertex positions, (n, 3) float64, a read-only view on the mesh's memory."""
