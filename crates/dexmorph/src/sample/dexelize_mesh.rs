@@ -130,14 +130,7 @@ fn dexelize_rays(
     rule: Option<&WindingRule>,
 ) -> Result<Dexelization> {
     let (nu, nw) = (frame.nu(), frame.nw());
-    let projected: Vec<Projected> = mesh
-        .vertices()
-        .par_iter()
-        .map(|&p| {
-            let (x, y, z) = frame.to_local(p);
-            [x, y, z]
-        })
-        .collect();
+    let projected = project(mesh, frame);
 
     let (xmax, ymax) = (nu as f64 - 0.5, nw as f64 - 0.5);
     let outside = |p: &Projected| p[0] < -0.5 || p[0] > xmax || p[1] < -0.5 || p[1] > ymax;
@@ -201,14 +194,7 @@ fn dexelize_rays(
 /// Fails with [`Error::OutOfMemory`] when a band's spans cannot be held.
 pub fn count_fragments(mesh: &Mesh, frame: &Frame) -> Result<u64> {
     let (nu, nw) = (frame.nu(), frame.nw());
-    let projected: Vec<Projected> = mesh
-        .vertices()
-        .par_iter()
-        .map(|&p| {
-            let (x, y, z) = frame.to_local(p);
-            [x, y, z]
-        })
-        .collect();
+    let projected = project(mesh, frame);
     let rows_per_band = band_rows(nu, nw);
     let bands = nw.div_ceil(rows_per_band);
     let binned = bin_triangles(mesh, &projected, nw, rows_per_band, bands);
@@ -225,6 +211,17 @@ pub fn count_fragments(mesh: &Mesh, frame: &Frame) -> Result<u64> {
         })
         .collect::<Result<_>>()?;
     Ok(per_band.iter().sum())
+}
+
+/// Every vertex of `mesh` in `frame`'s coordinates, once.
+fn project(mesh: &Mesh, frame: &Frame) -> Vec<Projected> {
+    mesh.vertices()
+        .par_iter()
+        .map(|&p| {
+            let (x, y, z) = frame.to_local(p);
+            [x, y, z]
+        })
+        .collect()
 }
 
 /// Rays in one band must fit the 31 bits a [`Span`] gives its length.

@@ -1,12 +1,12 @@
 //! The winding rule along rays: the solid where a mesh's generalized winding number is at
 //! least 1/2, for meshes with holes, open shells or inconsistent orientation.
 //!
-//! Every boundary loop of the mesh ([`boundary_loops`]: the net boundary of its triangles,
+//! Every boundary loop of the mesh (`mesh::boundary_loops`: the net boundary of its triangles,
 //! which non-manifold and misoriented edges enter by their net use) is closed by a fan to its
 //! centroid. The capped mesh has no boundary, so the exact dexelizer
-//! ([`crate::sample::dexelize_mesh`]) reads off its crossings an integer winding count on every
+//! ([`crate::dexelize`]) reads off its crossings an integer winding count on every
 //! ray, balanced by construction. The mesh's own winding number is that count less the caps'
-//! ([`crate::sample::winding_number`]), which is below 1/4 in magnitude outside the caps'
+//! (`sample::winding_number`), which is below 1/4 in magnitude outside the caps'
 //! influence balls: there the solid is where the count is at least 1, exactly as the strict
 //! rule has it. Where a ray passes through an influence ball, the stretch inside the ball is
 //! walked between crossings by safe steps of the caps' winding number (never crossing the
