@@ -842,11 +842,13 @@ impl<'a> Builder<'a> {
             }
         };
         let leaf = match self.offer(reference) {
-            Some(_) if inside != (InsideRule::Auto, None) => {
-                return Err(self.fail(format!(
-                    "'{reference}' is a mesh held in memory: its inside rule and welding were \
-                     chosen when it was made; inside and weld apply to mesh files"
-                )))
+            // A mesh held in memory, made ready again for the rule and welding asked for.
+            Some(SceneLeaf::Mesh(mesh)) if inside != (InsideRule::Auto, None) => {
+                let (mesh, _) = (*mesh)
+                    .clone()
+                    .with_inside_rule(inside.0, inside.1)
+                    .map_err(|e| self.fail(format!("{reference}: {e}")))?;
+                SceneLeaf::Mesh(Arc::new(mesh))
             }
             Some(leaf) => leaf,
             None if is_voxel_file(reference) => {
