@@ -317,13 +317,10 @@ fn defective_models_dexelize_by_default_and_strict_keeps_its_errors() {
     let mut refused = 0;
     for path in files_in(&models.join("defective")) {
         let p = path.to_str().unwrap();
-        let r = resolution_for(&path);
-        // The soup's hundred caps make it slow: fewer rays are enough to see it run.
-        let r = if p.ends_with("soup.stl") {
-            format!("{}", 4.0 * r.parse::<f64>().unwrap())
-        } else {
-            r
-        };
+        // 50 rays across (the Python tests hold the volumes to an oracle at finer spacings);
+        // the soup's hundred caps make every ray walk near one: 25.
+        let coarser = if p.ends_with("soup.stl") { 8.0 } else { 4.0 };
+        let r = format!("{}", coarser * resolution_for(&path).parse::<f64>().unwrap());
         let auto = dexmorph(&["dexelize", p, "-r", &r, "--json"]);
         let err = String::from_utf8_lossy(&auto.stderr);
         assert_eq!(auto.status.code(), Some(0), "{p}: {err}");

@@ -122,7 +122,9 @@ impl Mesh {
             || found.components_flipped > 0
             || found.duplicated_shells > 0;
         let mut mesh = if changed { repaired } else { mesh };
-        let closed = MeshInfo::of(&mesh).oriented;
+        // The repair's figures are of its result: no net boundary (a misoriented edge has net
+        // use 2) and no edge of more than two triangles is a closed, oriented mesh.
+        let closed = found.boundary_edges == 0 && found.non_manifold_edges == 0;
         let winding = rule == InsideRule::Winding || !closed;
         mesh.winding = winding;
         let ran = if winding { "winding" } else { "strict" };
